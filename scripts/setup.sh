@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# Installs what building and testing LISE needs, skipping whatever is already
+# present at the right version. Safe to run again; CI runs it on every build.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+TRUNK_VERSION=0.21.14
+# Must equal the wasm-bindgen crate version pinned in Cargo.toml / Cargo.lock.
+WASM_BINDGEN_VERSION=$(grep -A1 '^name = "wasm-bindgen"$' Cargo.lock | sed -n 's/^version = "\(.*\)"/\1/p')
+BINARYEN_NPM_VERSION=132.0.0
+
+log() { printf '[setup] %s\n' "$*"; }
+have_version() { command -v "$1" >/dev/null 2>&1 && "$1" --version 2>/dev/null | grep -q "$2"; }
+
+export PATH="$HOME/.cargo/bin:$PATH"
+
+if ! rustup target list --installed | grep -q '^wasm32-unknown-unknown$'; then
+  log "adding Rust target wasm32-unknown-unknown"
+  rustup target add wasm32-unknown-unknown
+fi
+
+if ! command -v chromium >/dev/null || ! command -v chromedriver >/dev/null; then
+  log "installing chromium and chromium-driver"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq chromium chromium-driver >/dev/null
+fi
+
+if ! have_version wasm-bindgen "$WASM_BINDGEN_VERSION"; then
+  log "building wasm-bindgen-cli $WASM_BINDGEN_VERSION (about 10 minutes)"
+  # --locked fails here: the CLI's lock file pins a crate the registry lacks.
+  cargo install --force wasm-bindgen-cli --version "$WASM_BINDGEN_VERSION"
+fi
+
+if ! have_version trunk "$TRUNK_VERSION"; then
+  log "building trunk $TRUNK_VERSION (about 17 minutes)"
+  cargo install --locked --force trunk --version "$TRUNK_VERSION"
+fi
+
+# Node tools for the end-to-end tests and wasm-opt (Debian's binaryen is too old
+# for current rustc output), pinned by package-lock.json.
+if [ ! -x node_modules/.bin/wasm-opt ] || ! node_modules/.bin/wasm-opt --version | grep -q "${BINARYEN_NPM_VERSION%%.*}" \
+   || [ ! -d node_modules/playwright-core ]; then
+  log "installing node packages"
+  npm ci --no-audit --no-fund --loglevel=error
+fi
+log "ready"

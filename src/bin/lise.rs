@@ -1,0 +1,52 @@
+//! `lise`, the engineer's command-line face: label photo surveys by their
+//! markers, generate synthetic scenes, and (later) train and export the scale
+//! estimator. Each subcommand lives in its own file under `src/bin/lise/`.
+
+#[cfg(not(target_arch = "wasm32"))]
+mod cli {
+    #[path = "lise/detect.rs"]
+    pub mod detect;
+    #[path = "lise/label.rs"]
+    pub mod label;
+    #[path = "lise/synth.rs"]
+    pub mod synth;
+
+    use clap::{Parser, Subcommand};
+
+    /// Scale estimation and measurement for visual inspection.
+    #[derive(Parser)]
+    #[command(name = "lise", version, about, long_about = None)]
+    pub struct Cli {
+        #[command(subcommand)]
+        pub command: Command,
+    }
+
+    #[derive(Subcommand)]
+    pub enum Command {
+        /// Find ArUco/AprilTag markers in images.
+        Detect(detect::Args),
+        /// Label a photo survey (one folder per scene) with each photo's scale from its marker.
+        Label(label::Args),
+        /// Generate synthetic survey scenes with exact ground truth.
+        Synth(synth::Args),
+    }
+
+    pub fn main() -> anyhow::Result<()> {
+        match Cli::parse().command {
+            Command::Detect(args) => detect::run(args),
+            Command::Label(args) => label::run(args),
+            Command::Synth(args) => synth::run(args),
+        }
+    }
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+fn main() {
+    if let Err(err) = cli::main() {
+        eprintln!("lise: error: {err:#}");
+        std::process::exit(1);
+    }
+}
+
+#[cfg(target_arch = "wasm32")]
+fn main() {}

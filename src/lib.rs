@@ -1,0 +1,22 @@
+//! LISE: scale estimation and measurement for the visual inspection of civil
+//! structures from a single photo.
+//!
+//! The library is shared by both faces of the crate, the web app (wasm32) and
+//! the native command-line binary. Layers, each using only those above it in
+//! this list:
+//! - primitives: [`geometry`], [`photo`];
+//! - domain: [`marker`] (ArUco dictionaries, detection, scale from a marker);
+//! - pipelines: [`synth`] (procedural survey scenes with exact ground truth);
+//! - native only: [`survey`] (labelling a folder of photos by their markers);
+//! - browser only: `app` (the Yew components).
+
+pub mod geometry;
+pub mod marker;
+pub mod photo;
+pub mod synth;
+
+#[cfg(not(target_arch = "wasm32"))]
+pub mod survey;
+
+#[cfg(target_arch = "wasm32")]
+pub mod app;

@@ -1,0 +1,108 @@
+//! Decoding a photo into the one grayscale copy that every later step reads.
+//!
+//! Only the luminance is kept: marker detection and the texture estimator are
+//! both grayscale methods, and one 8-bit plane of a 20 MP photo is 20 MB where
+//! an RGBA copy would be 80 MB (which matters in a phone's browser tab).
+
+use image::{DynamicImage, GrayImage, ImageDecoder, ImageReader, Limits};
+use std::io::Cursor;
+
+/// The largest photo accepted, in pixels. A 20 MP phone photo is about a
+/// quarter of it; anything larger is refused before it is decoded.
+pub const MAX_PIXELS: u64 = 80_000_000;
+
+/// Why a photo could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum PhotoError {
+    #[error("not an image this program can read (JPEG or PNG expected): {0}")]
+    UnknownFormat(String),
+    #[error("the image is {width}×{height} px ({mp:.0} MP), more than the {max} MP accepted", mp = (*width as f64) * (*height as f64) / 1e6, max = MAX_PIXELS / 1_000_000)]
+    TooLarge { width: u32, height: u32 },
+    #[error("the image file is damaged or truncated: {0}")]
+    Corrupt(String),
+    #[error("the image is empty (0 pixels)")]
+    Empty,
+}
+
+/// Decodes JPEG or PNG bytes into a grayscale image in display orientation
+/// (the EXIF orientation tag is applied), refusing huge or damaged files.
+pub fn decode_gray(bytes: &[u8]) -> Result<GrayImage, PhotoError> {
+    let reader = ImageReader::new(Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| PhotoError::UnknownFormat(e.to_string()))?;
+    if reader.format().is_none() {
+        return Err(PhotoError::UnknownFormat("the file's first bytes match no known image format".into()));
+    }
+    let mut decoder = reader.into_decoder().map_err(classify)?;
+    let (width, height) = decoder.dimensions();
+    if width == 0 || height == 0 {
+        return Err(PhotoError::Empty);
+    }
+    if u64::from(width) * u64::from(height) > MAX_PIXELS {
+        return Err(PhotoError::TooLarge { width, height });
+    }
+    let mut limits = Limits::default();
+    limits.max_alloc = Some(MAX_PIXELS * 4 + (64 << 20));
+    decoder.set_limits(limits).map_err(classify)?;
+    let orientation = decoder.orientation().unwrap_or(image::metadata::Orientation::NoTransforms);
+    let mut img = DynamicImage::from_decoder(decoder).map_err(classify)?;
+    img.apply_orientation(orientation);
+    Ok(to_gray(img))
+}
+
+/// Luminance (Rec. 601 weights, as `image` uses) of any decoded image.
+fn to_gray(img: DynamicImage) -> GrayImage {
+    match img {
+        DynamicImage::ImageLuma8(g) => g,
+        other => other.into_luma8(),
+    }
+}
+
+fn classify(e: image::ImageError) -> PhotoError {
+    match e {
+        image::ImageError::Unsupported(u) => PhotoError::UnknownFormat(u.to_string()),
+        image::ImageError::Limits(_) => PhotoError::Corrupt(format!("decoding would need too much memory ({e})")),
+        other => PhotoError::Corrupt(other.to_string()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use image::{ImageEncoder, Luma};
+
+    fn png_bytes(img: &GrayImage) -> Vec<u8> {
+        let mut out = Vec::new();
+        image::codecs::png::PngEncoder::new(&mut out)
+            .write_image(img.as_raw(), img.width(), img.height(), image::ExtendedColorType::L8)
+            .unwrap();
+        out
+    }
+
+    #[test]
+    fn decodes_png_to_gray() {
+        let img = GrayImage::from_fn(7, 5, |x, y| Luma([(x * 30 + y) as u8]));
+        let back = decode_gray(&png_bytes(&img)).unwrap();
+        assert_eq!(back, img);
+    }
+
+    #[test]
+    fn refuses_text_and_truncated_files() {
+        let err = decode_gray(b"this is not an image").unwrap_err();
+        assert!(matches!(err, PhotoError::UnknownFormat(_)), "{err}");
+        let img = GrayImage::from_fn(64, 64, |x, y| Luma([(x ^ y) as u8]));
+        let bytes = png_bytes(&img);
+        let err = decode_gray(&bytes[..bytes.len() / 2]).unwrap_err();
+        assert!(matches!(err, PhotoError::Corrupt(_)), "{err}");
+    }
+
+    #[test]
+    fn refuses_huge_images_before_decoding() {
+        // A valid PNG header claiming 20000 × 20000 px, with no pixel data.
+        let mut bytes = png_bytes(&GrayImage::new(1, 1));
+        bytes[16..20].copy_from_slice(&20000u32.to_be_bytes());
+        bytes[20..24].copy_from_slice(&20000u32.to_be_bytes());
+        let err = decode_gray(&bytes).unwrap_err();
+        assert!(matches!(err, PhotoError::TooLarge { .. }) || matches!(err, PhotoError::Corrupt(_)), "{err}");
+    }
+}

@@ -1,0 +1,1 @@
+//! Procedural survey scenes with exact ground truth (to be written).
