@@ -1,0 +1,177 @@
+//! `lise synth`: a synthetic photo survey with exact ground truth.
+
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use lise::synth::{write_survey, ImageFormat, Span, SurveyOptions, TextureChoice};
+use std::path::PathBuf;
+
+/// Ranges are written `LO:HI` (drawn per image) or a single value. The same
+/// seed and options always give byte-identical files. Every image's truth
+/// (`<image>.json`: px/mm, marker corners in OpenCV order, camera settings,
+/// homography) sits beside it; `survey.json` at the root records the settings.
+/// With tilt the scale varies over the image: `px_per_mm` is the scale a
+/// perfect reading of the first real marker gives (mean side px / side mm),
+/// or the scale at the image centre when there is no marker.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Output folder; scenes become sub-folders `scene_000/`, images `img_000.jpg` + `img_000.json`.
+    pub out: PathBuf,
+    /// Seed of every random choice.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Number of scenes (one surface location each, photographed several times).
+    #[arg(long, default_value_t = 4)]
+    pub scenes: usize,
+    /// Images per scene (same surface, each with its own camera and markers).
+    #[arg(long, default_value_t = 5, value_name = "N")]
+    pub images_per_scene: usize,
+    /// Image size in pixels, WIDTHxHEIGHT (e.g. 5184x3456 for 18 MP).
+    #[arg(long, default_value = "1600x1200", value_parser = parse_size, value_name = "WxH")]
+    pub size: (u32, u32),
+    /// Nominal scale, px/mm, drawn log-uniformly (frontal scale at the image centre; the truth records the exact label).
+    #[arg(long, default_value = "2:10", value_name = "LO:HI")]
+    pub px_per_mm: Span,
+    /// Surface family: concrete, asphalt, masonry, or mixed (a family drawn per scene).
+    #[arg(long, default_value = "mixed", value_name = "FAMILY")]
+    pub texture: TextureChoice,
+    /// Real markers per image (0 for none; several get distinct ids).
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    pub markers: usize,
+    /// Decoys per image: marker-like squares whose bits are no code of the dictionary (marked "decoy": true).
+    #[arg(long, default_value = "0", value_name = "LO:HI")]
+    pub decoys: Span,
+    /// Chance (0–1) that the first marker is placed across the image border, cut by it.
+    #[arg(long, default_value_t = 0.0, value_name = "P")]
+    pub cut_probability: f64,
+    /// Marker dictionary, by its OpenCV name with or without DICT_ (e.g. ARUCO_ORIGINAL, 4X4_50, APRILTAG_36h11).
+    #[arg(long, default_value = "ARUCO_ORIGINAL", value_name = "NAME")]
+    pub dictionary: String,
+    /// Marker ids to draw from (default: the whole dictionary).
+    #[arg(long, value_name = "LO:HI")]
+    pub ids: Option<Span>,
+    /// Printed marker side (outer black square), mm.
+    #[arg(long, default_value = "94", value_name = "LO:HI")]
+    pub marker_mm: Span,
+    /// Marker side in image pixels instead of mm (e.g. 16:29 for tiny markers); the side in mm then follows from the local scale.
+    #[arg(long, value_name = "LO:HI", conflicts_with = "marker_mm")]
+    pub marker_side_px: Option<Span>,
+    /// Out-of-plane tilt of the surface, degrees (about an in-plane axis of random direction).
+    #[arg(long, default_value = "0:25", value_name = "LO:HI")]
+    pub tilt_deg: Span,
+    /// In-plane camera rotation, degrees.
+    #[arg(long, default_value = "0:360", value_name = "LO:HI")]
+    pub rotation_deg: Span,
+    /// Focal length as a multiple of the image width (1 ≈ a 36 mm lens on a full-frame 3:2 camera).
+    #[arg(long, default_value_t = 1.0, value_name = "F")]
+    pub focal_factor: f64,
+    /// Defocus blur, Gaussian sigma in pixels.
+    #[arg(long, default_value = "0:1.5", value_name = "LO:HI")]
+    pub blur_px: Span,
+    /// Sensor noise, Gaussian sigma in 8-bit levels.
+    #[arg(long, default_value = "0:4", value_name = "LO:HI")]
+    pub noise: Span,
+    /// Tone-curve exponent (output = input^gamma).
+    #[arg(long, default_value = "0.85:1.2", value_name = "LO:HI")]
+    pub gamma: Span,
+    /// Exposure factor.
+    #[arg(long, default_value = "0.85:1.15", value_name = "LO:HI")]
+    pub brightness: Span,
+    /// Vignetting: relative light loss at the image corners.
+    #[arg(long, default_value = "0:0.3", value_name = "LO:HI")]
+    pub vignetting: Span,
+    /// Linear lighting gradient: relative change from the centre to the edge, in a random direction.
+    #[arg(long, default_value = "0:0.25", value_name = "LO:HI")]
+    pub gradient: Span,
+    /// Image format: jpg or png.
+    #[arg(long, default_value = "jpg", value_name = "FORMAT")]
+    pub format: ImageFormat,
+    /// JPEG quality, 1–100.
+    #[arg(long, default_value = "80:95", value_name = "LO:HI")]
+    pub jpeg_quality: Span,
+    /// Subsamples per axis for pixels touching a marker (antialiasing of the print).
+    #[arg(long, default_value_t = 5, value_name = "N")]
+    pub supersampling: u32,
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s.split_once(['x', 'X', '×']).ok_or_else(|| format!("`{s}` is not WIDTHxHEIGHT"))?;
+    let parse = |t: &str| t.trim().parse::<u32>().map_err(|_| format!("`{t}` is not a whole number of pixels"));
+    let (w, h) = (parse(w)?, parse(h)?);
+    if w == 0 || h == 0 {
+        return Err("image size must not be zero".into());
+    }
+    Ok((w, h))
+}
+
+impl Args {
+    fn options(&self) -> SurveyOptions {
+        SurveyOptions {
+            seed: self.seed,
+            scenes: self.scenes,
+            images_per_scene: self.images_per_scene,
+            width: self.size.0,
+            height: self.size.1,
+            px_per_mm: self.px_per_mm,
+            texture: self.texture,
+            markers: self.markers,
+            decoys: self.decoys,
+            cut_probability: self.cut_probability,
+            dictionary: self.dictionary.clone(),
+            ids: self.ids,
+            marker_mm: self.marker_mm,
+            marker_side_px: self.marker_side_px,
+            tilt_deg: self.tilt_deg,
+            rotation_deg: self.rotation_deg,
+            focal_factor: self.focal_factor,
+            blur_px: self.blur_px,
+            noise: self.noise,
+            gamma: self.gamma,
+            brightness: self.brightness,
+            vignetting: self.vignetting,
+            gradient: self.gradient,
+            format: self.format,
+            jpeg_quality: self.jpeg_quality,
+            supersampling: self.supersampling,
+        }
+    }
+}
+
+pub fn run(args: Args) -> Result<()> {
+    if !(0.0..=1.0).contains(&args.cut_probability) {
+        bail!("--cut-probability must be between 0 and 1, got {}", args.cut_probability);
+    }
+    if args.px_per_mm.min <= 0.0 {
+        bail!("--px-per-mm must be positive, got {}", args.px_per_mm);
+    }
+    let options = args.options();
+    let total = options.scenes * options.images_per_scene;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    let bar = ProgressBar::new(total as u64).with_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} images  {elapsed} (eta {eta})  {msg}").expect("valid template"),
+    );
+    let written = write_survey(&options, &args.out, |w| {
+        bar.set_message(format!("{} ({:.2} px/mm)", w.image.display(), w.px_per_mm));
+        bar.inc(1);
+    })
+    .with_context(|| format!("synthetic survey in {}", args.out.display()))?;
+    bar.finish_and_clear();
+    println!(
+        "{} images in {} scenes written to {} (survey.json lists the settings)",
+        written.len(),
+        options.scenes,
+        args.out.display()
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_parse() {
+        assert_eq!(parse_size("5184x3456").unwrap(), (5184, 3456));
+        assert!(parse_size("5184").is_err());
+        assert!(parse_size("0x10").is_err());
+    }
+}

@@ -1,0 +1,462 @@
+//! Survey options (ranges for every knob) and the draw of each image's
+//! [`SceneSpec`] from them.
+//!
+//! Every choice derives from the survey seed: scene `s` draws its surface
+//! (family and texture seed) from a ChaCha8 stream seeded by `(seed, s)`, and
+//! image `i` of it draws its camera, markers and effects from a stream seeded
+//! by `(seed, s, i)`. So the same seed and options give the same specs, and
+//! hence byte-identical files; and one image can be re-rendered alone.
+//! All images of a scene show the same surface (one location photographed
+//! several times), each from its own camera.
+
+use super::camera::{CameraPose, PlaneView};
+use super::effects::Effects;
+use super::noise::derive;
+use super::print::{MarkerContent, MarkerSpec};
+use super::render::{decoy_content, place_print, plane_view, SceneSpec};
+use super::texture::TextureKind;
+use super::SynthError;
+use crate::geometry::Point;
+use crate::marker::Dictionary;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
+
+/// A closed range of values, written `lo:hi` (or one value for both).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Span {
+    pub min: f64,
+    pub max: f64,
+}
+
+impl Span {
+    pub const fn new(min: f64, max: f64) -> Span {
+        Span { min, max }
+    }
+
+    pub const fn fixed(v: f64) -> Span {
+        Span { min: v, max: v }
+    }
+
+    /// Uniform over the range.
+    pub fn uniform(&self, rng: &mut ChaCha8Rng) -> f64 {
+        if self.max > self.min { rng.random_range(self.min..=self.max) } else { self.min }
+    }
+
+    /// Log-uniform over the range (equal odds for each ratio, as for scales).
+    pub fn log_uniform(&self, rng: &mut ChaCha8Rng) -> f64 {
+        if self.max > self.min && self.min > 0.0 {
+            rng.random_range(self.min.ln()..=self.max.ln()).exp()
+        } else {
+            self.min
+        }
+    }
+
+    /// A whole number in the range, ends included.
+    pub fn integer(&self, rng: &mut ChaCha8Rng) -> u64 {
+        let (lo, hi) = (self.min.ceil().max(0.0) as u64, self.max.floor().max(0.0) as u64);
+        if hi > lo { rng.random_range(lo..=hi) } else { lo }
+    }
+}
+
+impl FromStr for Span {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let number = |t: &str| t.trim().parse::<f64>().map_err(|_| format!("`{t}` is not a number"));
+        let span = match s.split_once(':') {
+            Some((a, b)) => Span::new(number(a)?, number(b)?),
+            None => Span::fixed(number(s)?),
+        };
+        if !(span.min.is_finite() && span.max.is_finite()) || span.min > span.max {
+            return Err(format!("`{s}` is not a range lo:hi with lo ≤ hi"));
+        }
+        Ok(span)
+    }
+}
+
+impl fmt::Display for Span {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.min == self.max { write!(f, "{}", self.min) } else { write!(f, "{}:{}", self.min, self.max) }
+    }
+}
+
+/// Which surface family a survey uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TextureChoice {
+    Concrete,
+    Asphalt,
+    Masonry,
+    /// A family drawn per scene.
+    Mixed,
+}
+
+impl FromStr for TextureChoice {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        if s.eq_ignore_ascii_case("mixed") {
+            return Ok(TextureChoice::Mixed);
+        }
+        Ok(match s.parse::<TextureKind>().map_err(|e| format!("{e}, or mixed"))? {
+            TextureKind::Concrete => TextureChoice::Concrete,
+            TextureKind::Asphalt => TextureChoice::Asphalt,
+            TextureKind::Masonry => TextureChoice::Masonry,
+        })
+    }
+}
+
+/// Image file format of a survey.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ImageFormat {
+    Jpeg,
+    Png,
+}
+
+impl ImageFormat {
+    pub fn extension(self) -> &'static str {
+        match self {
+            ImageFormat::Jpeg => "jpg",
+            ImageFormat::Png => "png",
+        }
+    }
+}
+
+impl FromStr for ImageFormat {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().as_str() {
+            "jpg" | "jpeg" => Ok(ImageFormat::Jpeg),
+            "png" => Ok(ImageFormat::Png),
+            _ => Err(format!("unknown image format `{s}` (expected jpg or png)")),
+        }
+    }
+}
+
+/// The settings of a synthetic survey: counts, sizes and a range for every knob.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SurveyOptions {
+    pub seed: u64,
+    pub scenes: usize,
+    pub images_per_scene: usize,
+    pub width: u32,
+    pub height: u32,
+    /// Nominal px/mm, drawn log-uniformly.
+    pub px_per_mm: Span,
+    pub texture: TextureChoice,
+    /// Real markers per image.
+    pub markers: usize,
+    /// Decoys per image (a whole number drawn from the range).
+    pub decoys: Span,
+    /// Chance that the first marker is placed across the image border.
+    pub cut_probability: f64,
+    pub dictionary: String,
+    /// Marker ids to draw from; `None` for the whole dictionary.
+    pub ids: Option<Span>,
+    /// Marker side, mm (outer black square).
+    pub marker_mm: Span,
+    /// Marker side in image pixels instead; the side in mm is then derived from
+    /// the local scale where the marker lands.
+    pub marker_side_px: Option<Span>,
+    pub tilt_deg: Span,
+    /// Camera roll about the optical axis.
+    pub rotation_deg: Span,
+    /// Focal length as a multiple of the image width.
+    pub focal_factor: f64,
+    pub blur_px: Span,
+    pub noise: Span,
+    pub gamma: Span,
+    pub brightness: Span,
+    pub vignetting: Span,
+    pub gradient: Span,
+    pub format: ImageFormat,
+    pub jpeg_quality: Span,
+    pub supersampling: u32,
+}
+
+impl Default for SurveyOptions {
+    fn default() -> Self {
+        SurveyOptions {
+            seed: 0,
+            scenes: 4,
+            images_per_scene: 5,
+            width: 1600,
+            height: 1200,
+            px_per_mm: Span::new(2.0, 10.0),
+            texture: TextureChoice::Mixed,
+            markers: 1,
+            decoys: Span::fixed(0.0),
+            cut_probability: 0.0,
+            dictionary: "ARUCO_ORIGINAL".to_owned(),
+            ids: None,
+            marker_mm: Span::fixed(94.0),
+            marker_side_px: None,
+            tilt_deg: Span::new(0.0, 25.0),
+            rotation_deg: Span::new(0.0, 360.0),
+            focal_factor: 1.0,
+            blur_px: Span::new(0.0, 1.5),
+            noise: Span::new(0.0, 4.0),
+            gamma: Span::new(0.85, 1.2),
+            brightness: Span::new(0.85, 1.15),
+            vignetting: Span::new(0.0, 0.3),
+            gradient: Span::new(0.0, 0.25),
+            format: ImageFormat::Jpeg,
+            jpeg_quality: Span::new(80.0, 95.0),
+            supersampling: 5,
+        }
+    }
+}
+
+/// How often a random placement is retried before giving up.
+const PLACEMENT_TRIES: usize = 500;
+
+/// Surface family and texture seed of scene `scene`.
+pub fn scene_surface(options: &SurveyOptions, scene: usize) -> (TextureKind, u64) {
+    let mut rng = ChaCha8Rng::seed_from_u64(derive(options.seed, 0x5CE0_0000 + scene as u64));
+    let kind = match options.texture {
+        TextureChoice::Concrete => TextureKind::Concrete,
+        TextureChoice::Asphalt => TextureKind::Asphalt,
+        TextureChoice::Masonry => TextureKind::Masonry,
+        TextureChoice::Mixed => TextureKind::ALL[rng.random_range(0..TextureKind::ALL.len())],
+    };
+    (kind, rng.random())
+}
+
+/// The seed of image `image` of scene `scene`.
+pub fn image_seed(options: &SurveyOptions, scene: usize, image: usize) -> u64 {
+    derive(derive(options.seed, 0x1A6E_0000 + scene as u64), image as u64)
+}
+
+/// Draws the full spec of image `image` of scene `scene`.
+pub fn scene_spec(options: &SurveyOptions, scene: usize, image: usize) -> Result<SceneSpec, SynthError> {
+    let seed = image_seed(options, scene, image);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let (texture, texture_seed) = scene_surface(options, scene);
+    let mut spec = SceneSpec {
+        width: options.width,
+        height: options.height,
+        px_per_mm: options.px_per_mm.log_uniform(&mut rng),
+        camera: CameraPose {
+            tilt_deg: options.tilt_deg.uniform(&mut rng),
+            tilt_axis_deg: rng.random_range(0.0..180.0),
+            rotation_deg: options.rotation_deg.uniform(&mut rng),
+            focal_px: Some(options.focal_factor * options.width as f64),
+        },
+        texture,
+        texture_seed,
+        markers: Vec::new(),
+        effects: draw_effects(options, &mut rng),
+        seed,
+        supersampling: options.supersampling,
+    };
+    let view = plane_view(&spec)?;
+    let dictionary = Dictionary::by_name(&options.dictionary)
+        .ok_or_else(|| SynthError::UnknownDictionary(options.dictionary.clone()))?;
+    let ids = draw_ids(options, dictionary, &mut rng)?;
+    let decoys = options.decoys.integer(&mut rng) as usize;
+    for (k, id) in ids.into_iter().enumerate() {
+        let cut = k == 0 && rng.random_bool(options.cut_probability.clamp(0.0, 1.0));
+        let marker = place_marker(options, &spec, &view, MarkerContent::Code { id }, cut, &mut rng)?;
+        spec.markers.push(marker);
+    }
+    for _ in 0..decoys {
+        let content = decoy_content(&options.dictionary, rng.random())?;
+        let marker = place_marker(options, &spec, &view, content, false, &mut rng)?;
+        spec.markers.push(marker);
+    }
+    Ok(spec)
+}
+
+fn draw_effects(options: &SurveyOptions, rng: &mut ChaCha8Rng) -> Effects {
+    Effects {
+        blur_sigma_px: options.blur_px.uniform(rng),
+        noise_sigma: options.noise.uniform(rng),
+        gamma: options.gamma.uniform(rng),
+        brightness: options.brightness.uniform(rng),
+        vignetting: options.vignetting.uniform(rng),
+        gradient: options.gradient.uniform(rng),
+        gradient_angle_deg: rng.random_range(0.0..360.0),
+        jpeg_quality: match options.format {
+            ImageFormat::Jpeg => Some(options.jpeg_quality.integer(rng).clamp(1, 100) as u8),
+            ImageFormat::Png => None,
+        },
+    }
+}
+
+/// Distinct marker ids for the image's real markers.
+fn draw_ids(options: &SurveyOptions, dictionary: &Dictionary, rng: &mut ChaCha8Rng) -> Result<Vec<u32>, SynthError> {
+    let last = dictionary.len() as f64 - 1.0;
+    let span = options.ids.unwrap_or(Span::new(0.0, last));
+    if span.max > last || span.min < 0.0 {
+        return Err(SynthError::Invalid(format!(
+            "ids {span} are outside {} (ids 0:{last})",
+            dictionary.name
+        )));
+    }
+    let available = (span.max.floor() - span.min.ceil() + 1.0).max(0.0) as usize;
+    if available < options.markers {
+        return Err(SynthError::Invalid(format!("{} markers need {} distinct ids, the range {span} has {available}", options.markers, options.markers)));
+    }
+    let mut ids: Vec<u32> = Vec::with_capacity(options.markers);
+    while ids.len() < options.markers {
+        let id = span.integer(rng) as u32;
+        if !ids.contains(&id) {
+            ids.push(id);
+        }
+    }
+    Ok(ids)
+}
+
+/// Places one marker or decoy at random: fully inside the image (or across its
+/// border when `cut`), clear of the prints already placed.
+fn place_marker(
+    options: &SurveyOptions,
+    spec: &SceneSpec,
+    view: &PlaneView,
+    content: MarkerContent,
+    cut: bool,
+    rng: &mut ChaCha8Rng,
+) -> Result<MarkerSpec, SynthError> {
+    let (w, h) = (spec.width as f64, spec.height as f64);
+    let placed: Vec<(Point, f64)> = spec.markers.iter().map(|m| reach_px(m, view)).collect::<Result<_, _>>()?;
+    let side_px_wanted = options.marker_side_px.map(|s| s.uniform(rng));
+    let side_mm_drawn = options.marker_mm.uniform(rng);
+    for _ in 0..PLACEMENT_TRIES {
+        let centre = if cut { border_point(w, h, rng) } else { Point::new(rng.random_range(0.0..w), rng.random_range(0.0..h)) };
+        let side_mm = match side_px_wanted {
+            Some(px) => px / view.px_per_mm_at(centre),
+            None => side_mm_drawn,
+        };
+        let marker = MarkerSpec {
+            dictionary: options.dictionary.clone(),
+            content: content.clone(),
+            side_mm,
+            centre_px: centre,
+            rotation_deg: rng.random_range(0.0..360.0),
+            margin_cells: 1.0,
+        };
+        let (c, r) = reach_px(&marker, view)?;
+        let fits = if cut { crosses_border(&marker, view, w, h)? } else { sheet_inside(&marker, view, w, h)? };
+        let clear = placed.iter().all(|(pc, pr)| pc.distance(c) > pr + r);
+        if fits && clear {
+            return Ok(marker);
+        }
+    }
+    Err(SynthError::Invalid(format!(
+        "could not place a {} mm marker in a {}×{} image at {:.2} px/mm; use a smaller marker or scale, fewer markers, or a larger image",
+        side_mm_drawn, spec.width, spec.height, spec.px_per_mm
+    )))
+}
+
+/// A point near a random image border, for markers that the border cuts.
+fn border_point(w: f64, h: f64, rng: &mut ChaCha8Rng) -> Point {
+    let along = rng.random_range(0.15..0.85);
+    match rng.random_range(0..4) {
+        0 => Point::new(along * w, 0.0),
+        1 => Point::new(w, along * h),
+        2 => Point::new(along * w, h),
+        _ => Point::new(0.0, along * h),
+    }
+}
+
+/// Whether a marker's outer square is partly inside and partly outside the image.
+fn crosses_border(marker: &MarkerSpec, view: &PlaneView, w: f64, h: f64) -> Result<bool, SynthError> {
+    let corners = place_print(marker, view)?.corners().map(|p| view.to_image.apply(p));
+    let inside = corners.iter().filter(|c| c.x >= 0.0 && c.y >= 0.0 && c.x <= w && c.y <= h).count();
+    Ok(inside > 0 && inside < 4)
+}
+
+/// Whether a print's whole sheet lies inside the image.
+fn sheet_inside(marker: &MarkerSpec, view: &PlaneView, w: f64, h: f64) -> Result<bool, SynthError> {
+    let corners = place_print(marker, view)?.paper_corners().map(|p| view.to_image.apply(p));
+    Ok(corners.iter().all(|c| c.x >= 0.0 && c.y >= 0.0 && c.x <= w && c.y <= h))
+}
+
+/// The circle, in image px, that holds a print's whole sheet.
+fn reach_px(marker: &MarkerSpec, view: &PlaneView) -> Result<(Point, f64), SynthError> {
+    let print = place_print(marker, view)?;
+    let centre = marker.centre_px;
+    let r = print.paper_corners().iter().map(|&p| view.to_image.apply(p).distance(centre)).fold(0.0, f64::max);
+    Ok((centre, r))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spans_parse() {
+        assert_eq!("2:10".parse::<Span>().unwrap(), Span::new(2.0, 10.0));
+        assert_eq!("94".parse::<Span>().unwrap(), Span::fixed(94.0));
+        assert!("10:2".parse::<Span>().is_err());
+        assert!("a:b".parse::<Span>().is_err());
+        assert_eq!(Span::new(2.0, 10.0).to_string(), "2:10");
+    }
+
+    #[test]
+    fn draws_stay_in_range() {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let s = Span::new(2.0, 10.0);
+        for _ in 0..100 {
+            let v = s.log_uniform(&mut rng);
+            assert!((2.0..=10.0).contains(&v));
+            let k = Span::new(0.0, 2.0).integer(&mut rng);
+            assert!(k <= 2);
+        }
+    }
+
+    #[test]
+    fn choices_parse() {
+        assert_eq!("Mixed".parse::<TextureChoice>().unwrap(), TextureChoice::Mixed);
+        assert_eq!("asphalt".parse::<TextureChoice>().unwrap(), TextureChoice::Asphalt);
+        assert_eq!("jpeg".parse::<ImageFormat>().unwrap(), ImageFormat::Jpeg);
+        assert!("tiff".parse::<ImageFormat>().is_err());
+    }
+
+    fn small() -> SurveyOptions {
+        SurveyOptions { width: 320, height: 240, px_per_mm: Span::new(0.8, 1.2), ..SurveyOptions::default() }
+    }
+
+    #[test]
+    fn specs_are_reproducible_and_scenes_share_a_surface() {
+        let o = small();
+        assert_eq!(scene_spec(&o, 1, 2).unwrap(), scene_spec(&o, 1, 2).unwrap());
+        let (a, b) = (scene_spec(&o, 1, 0).unwrap(), scene_spec(&o, 1, 1).unwrap());
+        assert_eq!((a.texture, a.texture_seed), (b.texture, b.texture_seed));
+        assert_ne!(a.seed, b.seed);
+        assert_ne!(scene_spec(&o, 0, 0).unwrap().texture_seed, a.texture_seed);
+    }
+
+    #[test]
+    fn markers_fit_unless_cut() {
+        let o = SurveyOptions { markers: 2, decoys: Span::fixed(1.0), width: 640, height: 480, ..small() };
+        for i in 0..5 {
+            let spec = scene_spec(&o, 0, i).unwrap();
+            assert_eq!(spec.markers.len(), 3);
+            assert!(spec.markers[2].is_decoy());
+        }
+        let cut = SurveyOptions { cut_probability: 1.0, ..small() };
+        let spec = scene_spec(&cut, 0, 0).unwrap();
+        let view = plane_view(&spec).unwrap();
+        assert!(crosses_border(&spec.markers[0], &view, 320.0, 240.0).unwrap());
+    }
+
+    #[test]
+    fn marker_side_in_pixels_sets_the_size() {
+        let o = SurveyOptions { marker_side_px: Some(Span::new(16.0, 29.0)), tilt_deg: Span::fixed(0.0), ..small() };
+        let spec = scene_spec(&o, 0, 0).unwrap();
+        let px = spec.markers[0].side_mm * spec.px_per_mm;
+        assert!((16.0..=29.0).contains(&px), "{px}");
+    }
+
+    #[test]
+    fn a_marker_too_big_for_the_image_is_an_error() {
+        let o = SurveyOptions { px_per_mm: Span::fixed(10.0), ..small() };
+        assert!(matches!(scene_spec(&o, 0, 0), Err(SynthError::Invalid(_))));
+    }
+}
