@@ -66,6 +66,22 @@ fn classify(e: image::ImageError) -> PhotoError {
     }
 }
 
+/// The image's intensity at a continuous position by bilinear interpolation,
+/// with pixel centres at integer + 0.5 and the border pixels extended outward.
+pub fn sample_bilinear(img: &GrayImage, x: f64, y: f64) -> f32 {
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let fx = (x - 0.5).clamp(0.0, (w - 1) as f64);
+    let fy = (y - 0.5).clamp(0.0, (h - 1) as f64);
+    let (x0, y0) = (fx as usize, fy as usize);
+    let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
+    let (tx, ty) = ((fx - x0 as f64) as f32, (fy - y0 as f64) as f32);
+    let raw = img.as_raw();
+    let at = |xx: usize, yy: usize| f32::from(raw[yy * w + xx]);
+    let top = at(x0, y0) * (1.0 - tx) + at(x1, y0) * tx;
+    let bottom = at(x0, y1) * (1.0 - tx) + at(x1, y1) * tx;
+    top * (1.0 - ty) + bottom * ty
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -77,6 +93,15 @@ mod tests {
             .write_image(img.as_raw(), img.width(), img.height(), image::ExtendedColorType::L8)
             .unwrap();
         out
+    }
+
+    #[test]
+    fn bilinear_sampling_uses_pixel_centres() {
+        let img = GrayImage::from_fn(2, 1, |x, _| Luma([if x == 0 { 0 } else { 100 }]));
+        assert_eq!(sample_bilinear(&img, 0.5, 0.5), 0.0);
+        assert_eq!(sample_bilinear(&img, 1.5, 0.5), 100.0);
+        assert_eq!(sample_bilinear(&img, 1.0, 0.5), 50.0);
+        assert_eq!(sample_bilinear(&img, -3.0, 9.0), 0.0);
     }
 
     #[test]

@@ -1,0 +1,98 @@
+//! `lise detect`: markers in each image, as JSON lines or a table.
+
+use anyhow::{bail, Context, Result};
+use lise::marker::{detect, DetectorConfig, Dictionary};
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Images to search (JPEG or PNG).
+    #[arg(required = true)]
+    pub images: Vec<PathBuf>,
+    /// Dictionary to search, as OpenCV names it without `DICT_` (e.g.
+    /// ARUCO_ORIGINAL, 4X4_50, 5X5_100, APRILTAG_36h11); repeat for several.
+    /// Default: ARUCO_ORIGINAL and the 1000-id 4×4 to 7×7 sets and APRILTAG_36h11.
+    #[arg(long = "dictionary", short = 'd', value_name = "D")]
+    pub dictionaries: Vec<String>,
+    /// One JSON object per line per image instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Smallest marker side in pixels to search for.
+    #[arg(long, default_value_t = 16.0, value_name = "PX")]
+    pub min_side: f64,
+    /// Skip sub-pixel corner refinement.
+    #[arg(long)]
+    pub no_refine: bool,
+}
+
+/// Resolves dictionary names, naming the unknown one and the known ones.
+pub fn detector_config(names: &[String], min_side: f64, refine: bool) -> Result<DetectorConfig> {
+    let mut cfg = if names.is_empty() {
+        DetectorConfig::default()
+    } else {
+        let dicts = names
+            .iter()
+            .map(|n| {
+                Dictionary::by_name(n).with_context(|| {
+                    format!("unknown dictionary '{n}'; known: {}", Dictionary::names().join(", "))
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        DetectorConfig::with_dictionaries(dicts)
+    };
+    if !(min_side.is_finite() && min_side >= 4.0) {
+        bail!("--min-side must be at least 4 px, got {min_side}");
+    }
+    cfg.min_marker_side_px = min_side;
+    cfg.refine_corners = refine;
+    Ok(cfg)
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let cfg = detector_config(&args.dictionaries, args.min_side, !args.no_refine)?;
+    let mut failures = 0;
+    if !args.json {
+        println!("{:<40} {:>11} {:>16} {:>5} {:>7} {:>6}  corners (TL TR BR BL)", "image", "size", "dictionary", "id", "quality", "ms");
+    }
+    for path in &args.images {
+        let gray = match std::fs::read(path)
+            .with_context(|| format!("cannot read {}", path.display()))
+            .and_then(|b| lise::photo::decode_gray(&b).with_context(|| format!("{}", path.display())))
+        {
+            Ok(g) => g,
+            Err(e) => {
+                eprintln!("lise: {e:#}");
+                failures += 1;
+                continue;
+            }
+        };
+        let start = Instant::now();
+        let found = detect(&gray, &cfg);
+        let ms = start.elapsed().as_secs_f64() * 1e3;
+        if args.json {
+            let detections: Vec<serde_json::Value> = found
+                .iter()
+                .map(|d| serde_json::json!({"id": d.id, "dictionary": d.dictionary, "corners": d.corners.map(|p| p.to_array())}))
+                .collect();
+            let line = serde_json::json!({
+                "image": path.display().to_string(), "width": gray.width(), "height": gray.height(),
+                "detections": detections, "ms": (ms * 1000.0).round() / 1000.0,
+            });
+            println!("{line}");
+        } else {
+            let size = format!("{}×{}", gray.width(), gray.height());
+            if found.is_empty() {
+                println!("{:<40} {:>11} {:>16} {:>5} {:>7} {:>6.1}", path.display(), size, "-", "-", "-", ms);
+            }
+            for d in &found {
+                let corners: Vec<String> = d.corners.iter().map(|p| format!("({:.2},{:.2})", p.x, p.y)).collect();
+                println!("{:<40} {:>11} {:>16} {:>5} {:>7.2} {:>6.1}  {}", path.display(), size, d.dictionary, d.id, d.quality, ms, corners.join(" "));
+            }
+        }
+    }
+    if failures > 0 {
+        bail!("{failures} of {} images could not be read", args.images.len());
+    }
+    Ok(())
+}

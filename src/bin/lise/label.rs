@@ -1,0 +1,78 @@
+//! `lise label`: every photo of a survey labelled with its scale from its marker.
+
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use lise::survey::{label_photo, list_survey, Label, LabelStatus, LabelSummary, CSV_HEADER};
+use rayon::prelude::*;
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Survey folder: one sub-folder per scene, photos (jpg/jpeg/png, any case) inside.
+    pub root: PathBuf,
+    /// Printed side of the marker's black square, in millimetres.
+    #[arg(long, value_name = "MM")]
+    pub marker_mm: f64,
+    /// Dictionary of the marker (default: search the common ones).
+    #[arg(long = "dictionary", short = 'd', value_name = "D")]
+    pub dictionaries: Vec<String>,
+    /// Where to write the CSV (one row per photo).
+    #[arg(long, default_value = "labels.csv")]
+    pub out: PathBuf,
+    /// Smallest marker side in pixels to search for.
+    #[arg(long, default_value_t = 16.0, value_name = "PX")]
+    pub min_side: f64,
+}
+
+pub fn run(args: Args) -> Result<()> {
+    if !(args.marker_mm.is_finite() && args.marker_mm > 0.0) {
+        bail!("--marker-mm must be a positive length in mm, got {}", args.marker_mm);
+    }
+    let cfg = super::detect::detector_config(&args.dictionaries, args.min_side, true)?;
+    let survey = list_survey(&args.root).with_context(|| format!("cannot read survey folder {}", args.root.display()))?;
+    for stray in &survey.outside_scenes {
+        eprintln!("lise: skipped {}: photos must sit in a scene folder (<root>/<scene>/<photo>)", stray.display());
+    }
+    if survey.photos.is_empty() {
+        bail!("no photos (jpg, jpeg, png) in scene folders under {}", args.root.display());
+    }
+    let bar = ProgressBar::new(survey.photos.len() as u64).with_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} photos  {elapsed} (eta {eta})  {msg}").expect("valid template"),
+    );
+    let labels: Vec<Label> = survey
+        .photos
+        .par_iter()
+        .map(|p| {
+            let label = label_photo(p, args.marker_mm, &cfg);
+            bar.inc(1);
+            label
+        })
+        .collect();
+    bar.finish_and_clear();
+    write_csv(&args.out, &labels)?;
+    for l in labels.iter().filter(|l| l.status != LabelStatus::Ok) {
+        eprintln!("lise: {} not labelled ({}): {}", l.photo.path.display(), l.status, l.reason);
+    }
+    let s = LabelSummary::of(&labels);
+    let scenes: std::collections::BTreeSet<&str> = labels.iter().map(|l| l.photo.scene.as_str()).collect();
+    println!(
+        "{} photos in {} scenes: {} labelled, {} no marker, {} several markers, {} implausible, {} unreadable; written to {}",
+        s.total(), scenes.len(), s.ok, s.no_marker, s.several_markers, s.implausible, s.unreadable, args.out.display()
+    );
+    Ok(())
+}
+
+/// Writes the CSV next to its final name first, so an interrupted run never
+/// leaves a half-written `labels.csv`.
+fn write_csv(out: &PathBuf, labels: &[Label]) -> Result<()> {
+    let tmp = out.with_extension("csv.partial");
+    let mut w = csv::Writer::from_path(&tmp).with_context(|| format!("cannot write {}", tmp.display()))?;
+    w.write_record(CSV_HEADER)?;
+    for l in labels {
+        w.write_record(l.csv_record())?;
+    }
+    w.flush()?;
+    drop(w);
+    std::fs::rename(&tmp, out).with_context(|| format!("cannot move {} to {}", tmp.display(), out.display()))?;
+    Ok(())
+}

@@ -1,0 +1,168 @@
+//! The detector: candidates from the pyramid, cells read and matched against
+//! each dictionary in all four rotations, corners refined, duplicates merged.
+
+use super::bits::read_cells;
+use super::candidates::{find_candidates, Candidate};
+use super::dictionary::Dictionary;
+use super::refine::refine_corners;
+use super::Detection;
+use crate::geometry::Point;
+use image::GrayImage;
+
+/// What to look for and how hard.
+#[derive(Debug, Clone)]
+pub struct DetectorConfig {
+    /// Dictionaries to match, in order of preference when a candidate matches
+    /// several equally well.
+    pub dictionaries: Vec<&'static Dictionary>,
+    /// Smallest marker side, in pixels, that is searched for. Lower finds
+    /// smaller markers and costs time on large photos.
+    pub min_marker_side_px: f64,
+    /// How much darker than its neighbourhood a pixel must be to count as
+    /// dark, in grey levels.
+    pub threshold_delta: i32,
+    /// Largest share of border cells allowed to read white.
+    pub max_border_errors: f64,
+    /// Sub-pixel corner refinement by edge-line fitting.
+    pub refine_corners: bool,
+}
+
+impl Default for DetectorConfig {
+    fn default() -> Self {
+        DetectorConfig {
+            dictionaries: Dictionary::common(),
+            min_marker_side_px: 16.0,
+            threshold_delta: 7,
+            max_border_errors: 0.15,
+            refine_corners: true,
+        }
+    }
+}
+
+impl DetectorConfig {
+    /// The default settings searching only `dictionaries`.
+    pub fn with_dictionaries(dictionaries: Vec<&'static Dictionary>) -> Self {
+        DetectorConfig { dictionaries, ..Default::default() }
+    }
+}
+
+/// Every marker of the configured dictionaries found in `img`.
+pub fn detect(img: &GrayImage, cfg: &DetectorConfig) -> Vec<Detection> {
+    if img.width() < 8 || img.height() < 8 || cfg.dictionaries.is_empty() {
+        return Vec::new();
+    }
+    let candidates = find_candidates(img, cfg.min_marker_side_px, cfg.threshold_delta);
+    let decode = |c: &Candidate| decode_candidate(img, c, cfg);
+    #[cfg(not(target_arch = "wasm32"))]
+    let found: Vec<Detection> = {
+        use rayon::prelude::*;
+        candidates.par_iter().filter_map(decode).collect()
+    };
+    #[cfg(target_arch = "wasm32")]
+    let found: Vec<Detection> = candidates.iter().filter_map(decode).collect();
+    merge_duplicates(found)
+}
+
+/// The best dictionary match of a candidate, with its corners refined and
+/// put in the printed marker's order.
+fn decode_candidate(img: &GrayImage, candidate: &Candidate, cfg: &DetectorConfig) -> Option<Detection> {
+    let mut best: Option<(Detection, usize)> = None;
+    let mut sizes: Vec<usize> = cfg.dictionaries.iter().map(|d| d.marker_size).collect();
+    sizes.sort_unstable();
+    sizes.dedup();
+    for n in sizes {
+        let Some(reading) = read_cells(img, &candidate.corners, n) else { continue };
+        if reading.border_errors > cfg.max_border_errors {
+            continue;
+        }
+        for dict in cfg.dictionaries.iter().filter(|d| d.marker_size == n) {
+            let Some(m) = dict.identify(reading.bits) else { continue };
+            if best.as_ref().is_some_and(|(b, _)| b.corrected_bits <= m.distance) {
+                continue;
+            }
+            let corners = printed_order(&candidate.corners, m.rotation);
+            let quality = quality(reading.contrast_margin, m.distance, dict.max_correction_bits, reading.border_errors);
+            let detection = Detection { id: m.id, dictionary: dict.name, corners, quality, corrected_bits: m.distance };
+            best = Some((detection, n + 2));
+        }
+    }
+    let (mut detection, cells) = best?;
+    if cfg.refine_corners {
+        match refine_corners(img, &detection.corners, cells) {
+            Some(fine) => detection.corners = fine,
+            // The cells decoded, so it is a marker; its edges are just too
+            // blurred or cluttered to fit. Keep the coarse corners, flagged.
+            None => detection.quality *= 0.5,
+        }
+    }
+    Some(detection)
+}
+
+/// Candidate corners (clockwise, starting anywhere) reordered so the first is
+/// the printed marker's top-left. The cells were read with the candidate's
+/// first corner as the grid's top-left; the dictionary says the grid shows the
+/// code turned `rotation` quarter turns clockwise, which moves the printed
+/// top-left corner to the grid's corner number `rotation`.
+fn printed_order(corners: &[Point; 4], rotation: u8) -> [Point; 4] {
+    let k = rotation as usize % 4;
+    std::array::from_fn(|i| corners[(i + k) % 4])
+}
+
+/// A 0–1 figure of how surely a detection is real: the contrast margin of its
+/// cells, lowered by corrected bits and white border cells.
+fn quality(contrast_margin: f64, corrected: u32, max_correction: u32, border_errors: f64) -> f64 {
+    let correction_penalty = f64::from(corrected) / f64::from(max_correction + 1);
+    (contrast_margin * (1.0 - 0.5 * correction_penalty) * (1.0 - border_errors)).clamp(0.0, 1.0)
+}
+
+/// One detection per physical marker: candidates from neighbouring pyramid
+/// levels (or the inner and outer outline of one border) find the same marker.
+fn merge_duplicates(mut found: Vec<Detection>) -> Vec<Detection> {
+    found.sort_by(|a, b| b.quality.total_cmp(&a.quality));
+    let mut kept: Vec<Detection> = Vec::new();
+    for d in found {
+        let (centre, side) = centre_and_side(&d.corners);
+        let duplicate = kept.iter().any(|k| {
+            let (kc, ks) = centre_and_side(&k.corners);
+            centre.distance(kc) < 0.3 * side.min(ks)
+        });
+        if !duplicate {
+            kept.push(d);
+        }
+    }
+    kept.sort_by(|a, b| (a.dictionary, a.id).cmp(&(b.dictionary, b.id)));
+    kept
+}
+
+fn centre_and_side(corners: &[Point; 4]) -> (Point, f64) {
+    let centre = corners.iter().fold(Point::default(), |acc, p| acc.add(*p)).scale(0.25);
+    let side = crate::marker::scale::side_lengths(corners).iter().sum::<f64>() / 4.0;
+    (centre, side)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn printed_order_rotates_the_corner_list() {
+        let c = [Point::new(0.0, 0.0), Point::new(1.0, 0.0), Point::new(1.0, 1.0), Point::new(0.0, 1.0)];
+        assert_eq!(printed_order(&c, 0), c);
+        assert_eq!(printed_order(&c, 1)[0], c[1]);
+        assert_eq!(printed_order(&c, 3)[0], c[3]);
+    }
+
+    #[test]
+    fn duplicates_of_one_marker_merge_into_the_best() {
+        let square = |x: f64, q: f64| Detection {
+            id: 1,
+            dictionary: "4X4_50",
+            corners: [Point::new(x, 0.0), Point::new(x + 50.0, 0.0), Point::new(x + 50.0, 50.0), Point::new(x, 50.0)],
+            quality: q,
+            corrected_bits: 0,
+        };
+        let merged = merge_duplicates(vec![square(0.0, 0.5), square(1.0, 0.9), square(200.0, 0.7)]);
+        assert_eq!(merged.len(), 2);
+        assert!(merged.iter().any(|d| d.quality == 0.9));
+    }
+}
