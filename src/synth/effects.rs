@@ -121,16 +121,41 @@ pub fn gaussian_blur(src: &[f32], width: usize, height: usize, sigma: f64) -> Ve
 /// Tone curve, noise and rounding to 8-bit levels.
 fn quantise(tones: &[f32], width: usize, e: &Effects, seed: u64) -> Vec<u8> {
     let mut pixels = vec![0u8; tones.len()];
-    let (gamma, sigma) = (e.gamma, e.noise_sigma);
+    let curve = ToneCurve::new(e.gamma);
+    let sigma = e.noise_sigma;
     for_each_row(&mut pixels, width, |y, out| {
         let row = &tones[y * width..(y + 1) * width];
         for (x, (o, &t)) in out.iter_mut().zip(row).enumerate() {
-            let level = 255.0 * (t.clamp(0.0, 1.0) as f64).powf(gamma);
+            let level = curve.level(t);
             let noisy = if sigma > 0.0 { level + sigma * pixel_normal(seed, x, y) } else { level };
             *o = noisy.round().clamp(0.0, 255.0) as u8;
         }
     });
     pixels
+}
+
+/// The tone curve `255 · t^gamma` as a table with linear interpolation: a
+/// power per pixel would dominate the cost of developing a 20 MP image, and
+/// the table is within a few hundredths of a level of it.
+struct ToneCurve {
+    table: Vec<f64>,
+}
+
+impl ToneCurve {
+    const STEPS: usize = 4096;
+
+    fn new(gamma: f64) -> ToneCurve {
+        let table = (0..=Self::STEPS).map(|i| 255.0 * (i as f64 / Self::STEPS as f64).powf(gamma)).collect();
+        ToneCurve { table }
+    }
+
+    #[inline]
+    fn level(&self, tone: f32) -> f64 {
+        let u = tone.clamp(0.0, 1.0) as f64 * Self::STEPS as f64;
+        let i = (u as usize).min(Self::STEPS - 1);
+        let f = u - i as f64;
+        self.table[i] + f * (self.table[i + 1] - self.table[i])
+    }
 }
 
 /// A standard normal deviate for pixel `(x, y)`; neighbouring pixel pairs share
@@ -166,6 +191,18 @@ mod tests {
         let sd = (img.iter().map(|&v| (v as f64 - mean).powi(2)).sum::<f64>() / n).sqrt();
         assert!((mean - 127.5).abs() < 0.5, "{mean}");
         assert!((sd - 5.0).abs() < 0.3, "{sd}");
+    }
+
+    #[test]
+    fn tone_curve_table_follows_the_power() {
+        for gamma in [0.8, 1.0, 1.25] {
+            let curve = ToneCurve::new(gamma);
+            for i in 0..=1000 {
+                let t = i as f64 / 1000.0;
+                let exact = 255.0 * t.powf(gamma);
+                assert!((curve.level(t as f32) - exact).abs() < 0.3, "{gamma} at {t}");
+            }
+        }
     }
 
     #[test]

@@ -38,6 +38,11 @@ pub struct Recipe {
     pub stone_tone: (f64, f64),
     /// Amplitude of the mineral grain inside each stone.
     pub stone_grain: f64,
+    /// Strength of the shading that makes stones look rounded under a
+    /// low light: relative brightening on the lit side, darkening opposite.
+    pub relief: f64,
+    /// Direction the light comes from, degrees in the surface plane.
+    pub light_deg: f64,
     /// Base tone of the matrix (cement paste or bitumen mastic).
     pub matrix_tone: f64,
     /// Large-scale mottling of the matrix: amplitude and coarsest wavelength (mm).
@@ -64,6 +69,8 @@ impl Recipe {
             rounded_share: r.unit(),
             stone_tone: (paste + r.range(-0.2, 0.15), r.range(0.05, 0.13)),
             stone_grain: r.range(0.02, 0.07),
+            relief: r.range(0.0, 0.12),
+            light_deg: r.range(0.0, 360.0),
             matrix_tone: paste,
             mottle: (r.range(0.02, 0.07), r.range(60.0, 200.0)),
             sand: (r.range(0.03, 0.07), r.range(1.5, 3.0)),
@@ -85,6 +92,8 @@ impl Recipe {
             rounded_share: r.range(0.0, 0.15),
             stone_tone: (r.range(0.3, 0.6), r.range(0.06, 0.12)),
             stone_grain: r.range(0.02, 0.05),
+            relief: r.range(0.05, 0.25),
+            light_deg: r.range(0.0, 360.0),
             matrix_tone: binder,
             mottle: (r.range(0.01, 0.04), r.range(80.0, 250.0)),
             sand: (r.range(0.03, 0.06), r.range(1.0, 2.0)),
@@ -164,6 +173,8 @@ pub struct AggregateSurface {
     mottle: Fbm,
     sand: Fbm,
     grain_amplitude: f64,
+    /// Light direction scaled by the relief strength.
+    relief: (f64, f64),
 }
 
 impl AggregateSurface {
@@ -200,6 +211,10 @@ impl AggregateSurface {
             mottle: Fbm { seed: derive(seed, 0x3077), wavelength_mm: recipe.mottle.1, octaves: 3, gain: 0.5, amplitude: recipe.mottle.0 },
             sand: Fbm { seed: derive(seed, 0x5A4D), wavelength_mm: recipe.sand.1, octaves: 3, gain: 0.7, amplitude: recipe.sand.0 },
             grain_amplitude: recipe.stone_grain,
+            relief: {
+                let (s, c) = recipe.light_deg.to_radians().sin_cos();
+                (recipe.relief * c, recipe.relief * s)
+            },
         }
     }
 
@@ -228,6 +243,9 @@ impl AggregateSurface {
     fn particle_tone(&self, p: &Particle, x: f64, y: f64, distance: f64, mm_per_px: f64) -> f64 {
         match p.material {
             Material::Stone => {
+                // A dome lit from one side: brighter where its surface faces the light.
+                let r = p.bound as f64;
+                let shade = 1.0 + (self.relief.0 * (x - p.x) + self.relief.1 * (y - p.y)) / r;
                 let grain = Fbm {
                     seed: p.grain_seed as u64,
                     wavelength_mm: 1.2,
@@ -235,7 +253,7 @@ impl AggregateSurface {
                     gain: 0.6,
                     amplitude: self.grain_amplitude,
                 };
-                p.tone as f64 + grain.at(x, y, mm_per_px)
+                p.tone as f64 * shade + grain.at(x, y, mm_per_px)
             }
             // A pore is shadowed deepest at its centre and lighter at its lip.
             Material::Void => {

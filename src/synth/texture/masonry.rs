@@ -8,7 +8,7 @@
 //! antialiased from the signed distance to the worn unit outline.
 
 use super::Surface;
-use crate::synth::noise::{derive, hash2, unit, CellRng, Fbm};
+use crate::synth::noise::{derive, hash2, mix64, octave_weight, unit, CellRng, Fbm};
 
 /// What a masonry wall is made of, in millimetres.
 #[derive(Debug, Clone, PartialEq)]
@@ -27,6 +27,8 @@ pub struct Recipe {
     pub wear_mm: f64,
     /// Depth of the shadow in bed joints (0 = flush joints).
     pub joint_shadow: f64,
+    /// Darkness of the small pits in the unit faces.
+    pub pits: f64,
 }
 
 impl Recipe {
@@ -44,6 +46,7 @@ impl Recipe {
             grain: (r.range(0.02, 0.06), r.range(6.0, 20.0), if block { r.range(0.06, 0.12) } else { r.range(0.03, 0.07) }),
             wear_mm: r.range(0.3, 2.0),
             joint_shadow: r.range(0.0, 0.35),
+            pits: r.range(0.05, 0.3),
         }
     }
 }
@@ -78,12 +81,39 @@ impl MasonrySurface {
         if course.rem_euclid(2) == 1 { length / 2.0 + jitter } else { jitter }
     }
 
-    /// Tone of unit `(column, course)`: its own base plus the grain.
-    fn unit_tone(&self, column: i64, course: i64, x: f64, y: f64, mm_per_px: f64) -> f64 {
+    /// Base tone of unit `(column, course)`, before its surface grain.
+    fn unit_tone(&self, column: i64, course: i64) -> f64 {
         let h = hash2(derive(self.seed, 5), column, course);
         let (mean, spread) = self.recipe.unit_tone;
-        let base = mean + spread * crate::synth::noise::normal_pair(h).0;
-        base + self.coarse.at(x, y, mm_per_px) + self.speckle.at(x, y, mm_per_px)
+        mean + spread * crate::synth::noise::normal_pair(h).0
+    }
+
+    /// Surface grain of the units at a point (one field over the wall; each
+    /// unit's own base tone sets it apart from its neighbours), with pits.
+    fn unit_grain(&self, x: f64, y: f64, mm_per_px: f64) -> f64 {
+        self.coarse.at(x, y, mm_per_px) + self.speckle.at(x, y, mm_per_px) - self.pit_depth(x, y, mm_per_px)
+    }
+
+    /// Small round pits in the unit faces: at most one per 3 mm lattice cell,
+    /// kept inside its cell so that one cell decides each point. Below the
+    /// pixel they fade into the mean instead of aliasing.
+    fn pit_depth(&self, x: f64, y: f64, mm_per_px: f64) -> f64 {
+        const CELL_MM: f64 = 3.0;
+        let (cx, cy) = ((x / CELL_MM).floor(), (y / CELL_MM).floor());
+        let h = hash2(derive(self.seed, 6), cx as i64, cy as i64);
+        if unit(h) > 0.35 {
+            return 0.0;
+        }
+        let radius = 0.2 + 0.5 * unit(mix64(h ^ 1));
+        let visible = octave_weight(4.0 * radius, mm_per_px);
+        if visible <= 0.0 {
+            return 0.0;
+        }
+        let room = CELL_MM - 2.0 * radius;
+        let px = (cx * CELL_MM) + radius + room * unit(mix64(h ^ 2));
+        let py = (cy * CELL_MM) + radius + room * unit(mix64(h ^ 3));
+        let d = (x - px).hypot(y - py) - radius;
+        visible * self.recipe.pits * (0.5 - d / mm_per_px).clamp(0.0, 1.0)
     }
 
     fn mortar_tone(&self, y_in_course: f64, x: f64, y: f64, mm_per_px: f64) -> f64 {
@@ -137,9 +167,12 @@ impl Surface for MasonrySurface {
         for &(column, c, d) in &candidates[..n] {
             let cover = (0.5 - d / mm_per_px).clamp(0.0, 1.0);
             if cover > 0.0 {
-                colour += (1.0 - alpha) * cover * self.unit_tone(column, c, x, y, mm_per_px);
+                colour += (1.0 - alpha) * cover * self.unit_tone(column, c);
                 alpha += (1.0 - alpha) * cover;
             }
+        }
+        if alpha > 0.0 {
+            colour += alpha * self.unit_grain(x, y, mm_per_px);
         }
         if alpha < 0.999 {
             colour += (1.0 - alpha) * self.mortar_tone(y_in_course, x, y, mm_per_px);
@@ -161,6 +194,7 @@ mod tests {
             grain: (0.0, 10.0, 0.0),
             wear_mm: 0.0,
             joint_shadow: 0.0,
+            pits: 0.0,
         };
         let mut s = MasonrySurface::new(recipe, 1);
         s.mortar_sand.amplitude = 0.0;
