@@ -72,19 +72,38 @@ class Subset:
     expect_markers: bool = True
 
 
-# The image sets. `synth_args` are `lise synth` flags for the set (see
-# src/bin/lise/synth.rs); the output folder, count and seed are added per run.
+DICTIONARY = "ARUCO_ORIGINAL"  # the method's marker (SPEC.md); both detectors search only it
+SMALL = ["--size", "1200x800", "--format", "png"]
+# Mild, realistic camera effects unless a set varies one of them.
+CALM = ["--gamma", "0.9:1.1", "--brightness", "0.9:1.1", "--vignetting", "0:0.2", "--gradient", "0:0.2"]
+SHARP = ["--blur-px", "0:0.5", "--noise", "0:2"]
+FRONTAL = ["--tilt-deg", "0:10"]
+TWO_MARKERS = ["--markers", "2", "--marker-side-px", "40:160", "--px-per-mm", "1:4"]
+
+# The image sets: `lise synth` flags (src/bin/lise/synth.rs) beyond the output
+# folder, seed and counts, which are added per run.
 SUBSETS = [
-    Subset("sharp", "frontal to 10° tilt, sharp, low noise, 1200×800", 40, 8, ["--preset", "sharp"]),
-    Subset("blurred", "Gaussian defocus σ 1–3 px, 1200×800", 40, 8, ["--preset", "blurred"]),
-    Subset("noisy", "sensor noise σ 8–20 levels, 1200×800", 40, 8, ["--preset", "noisy"]),
-    Subset("tilted", "out-of-plane tilt 10–25°, 1200×800", 40, 8, ["--preset", "tilted"]),
-    Subset("tiny", "marker side 16–29 px, 1200×800", 40, 8, ["--preset", "tiny"]),
-    Subset("no-marker", "textured surfaces, no marker, 1200×800", 30, 6, ["--preset", "no-marker"], expect_markers=False),
-    Subset("decoys", "black squares with random inner bits, no true marker", 30, 6, ["--preset", "decoys"], expect_markers=False),
-    Subset("1MP", "1224×816, one marker, for speed", 20, 4, ["--preset", "speed-1mp"], speed=True),
-    Subset("20MP", "5184×3456, one marker, for speed", 5, 2, ["--preset", "speed-20mp"], speed=True),
+    Subset("sharp", "2 markers, sides 40–160 px, tilt ≤ 10°, blur σ ≤ 0.5 px, noise σ ≤ 2", 40, 10,
+           SMALL + CALM + SHARP + FRONTAL + TWO_MARKERS),
+    Subset("blurred", "as sharp, defocus blur σ 1–3 px", 40, 10,
+           SMALL + CALM + FRONTAL + TWO_MARKERS + ["--blur-px", "1:3", "--noise", "0:2"]),
+    Subset("noisy", "as sharp, sensor noise σ 8–20 levels", 40, 10,
+           SMALL + CALM + FRONTAL + TWO_MARKERS + ["--blur-px", "0:0.5", "--noise", "8:20"]),
+    Subset("tilted", "as sharp, out-of-plane tilt 15–25°", 40, 10,
+           SMALL + CALM + SHARP + TWO_MARKERS + ["--tilt-deg", "15:25"]),
+    Subset("tiny", "2 markers, sides 16–29 px, tilt ≤ 10°", 40, 10,
+           SMALL + CALM + SHARP + FRONTAL + ["--markers", "2", "--marker-side-px", "16:29", "--px-per-mm", "1:4"]),
+    Subset("no-marker", "concrete, asphalt, masonry without any marker, default effects", 30, 10,
+           SMALL + ["--markers", "0", "--px-per-mm", "1:6"], expect_markers=False),
+    Subset("decoys", "3–6 marker-like squares of random bits (no code of any common dictionary), no marker", 30, 10,
+           SMALL + CALM + SHARP + FRONTAL + ["--markers", "0", "--decoys", "3:6", "--marker-side-px", "40:160", "--px-per-mm", "1:4"],
+           expect_markers=False),
+    Subset("1MP", "1224×816, 1 marker of 94 mm at 1–3 px/mm, default effects", 20, 5,
+           ["--size", "1224x816", "--format", "png", "--markers", "1", "--px-per-mm", "1:3"], speed=True),
+    Subset("20MP", "5184×3456, 1 marker of 94 mm at 2–8 px/mm, default effects", 5, 2,
+           ["--size", "5184x3456", "--format", "png", "--markers", "1", "--px-per-mm", "2:8"], speed=True),
 ]
+IMAGES_PER_SCENE = 5
 
 
 # ----------------------------------------------------------------------------- ground truth
@@ -104,17 +123,22 @@ def load_truth(json_path: Path, image_path: Path) -> Truth:
     """Reads one image's ground truth as `lise synth` writes it."""
     doc = json.loads(json_path.read_text())
     markers = []
+    decoys = 0
+    dictionary = None
     for m in doc.get("markers", []):
+        dictionary = dictionary or m.get("dictionary")
+        if m.get("decoy") or m.get("id") is None:
+            decoys += 1  # any detection on a decoy is a false positive
+            continue
         corners = np.asarray(m["corners"], dtype=float).reshape(4, 2)
-        markers.append((int(m["id"]), corners, m.get("dictionary")))
-    dictionary = doc.get("dictionary") or next((d for _, _, d in markers if d), None)
+        markers.append((int(m["id"]), corners))
     return Truth(
         image=str(image_path),
         width=int(doc["width"]),
         height=int(doc["height"]),
         dictionary=dictionary,
-        markers=[(i, c) for i, c, _ in markers],
-        extra={k: v for k, v in doc.items() if k not in ("markers",)},
+        markers=markers,
+        extra={"decoys": decoys, "camera": doc.get("camera"), "px_per_mm": doc.get("px_per_mm")},
     )
 
 
@@ -313,10 +337,14 @@ def render(meta: dict, results: dict) -> str:
         "detection is a false positive. Corner errors are per corner, over the found markers, in px.",
         "",
     ]
-    lines += ["| set | images | what |", "|---|---|---|"]
+    lines += ["| set | images | markers | decoys | what |", "|---|---|---|---|---|"]
     for s in meta["subsets"]:
-        lines.append(f"| {s['name']} | {s['images']} | {s['what']} |")
+        lines.append(f"| {s['name']} | {s['images']} | {s['true_markers']} | {s['decoys']} | {s['what']} |")
     lines.append("")
+    if any(s.get("synth") for s in meta["subsets"]):
+        lines += ["<details><summary>The <code>lise synth</code> command of each set</summary>", ""]
+        lines += [f"- {s['name']}: `{s['synth']}`" for s in meta["subsets"] if s.get("synth")]
+        lines += ["", "</details>", ""]
 
     detectors = meta["detectors"]
     accuracy_sets = [s for s in meta["subsets"] if s["expect_markers"]]
@@ -377,14 +405,17 @@ def write_section(text: str, path: Path) -> None:
 # ----------------------------------------------------------------------------- main
 
 
-def synthesise(binary: Path, subset: Subset, count: int, seed: int, folder: Path) -> None:
+def synthesise(binary: Path, subset: Subset, count: int, seed: int, folder: Path) -> list:
     if folder.exists():
         shutil.rmtree(folder)
-    folder.mkdir(parents=True)
-    cmd = [str(binary), "synth", *subset.synth_args, "--count", str(count), "--seed", str(seed), "--out", str(folder)]
+    per_scene = min(IMAGES_PER_SCENE, count)
+    scenes = -(-count // per_scene)
+    cmd = [str(binary), "synth", str(folder), "--seed", str(seed), "--scenes", str(scenes),
+           "--images-per-scene", str(per_scene), "--dictionary", DICTIONARY, *subset.synth_args]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)} failed:\n{proc.stderr[-2000:]}")
+    return cmd
 
 
 def main() -> None:
@@ -428,13 +459,14 @@ def main() -> None:
         count = subset.quick_count if args.quick else subset.count
         folder = (args.images / subset.name) if args.images else (OUT / "images" / subset.name)
         t0 = time.time()
+        synth_cmd = None
         if not args.images:
-            synthesise(args.lise, subset, count, args.seed + 1000 * i, folder)
+            synth_cmd = synthesise(args.lise, subset, count, args.seed + 1000 * i, folder)
         images = list_images(folder)[:count]
         if not images:
             raise SystemExit(f"no images with ground truth in {folder}")
         truths = [load_truth(p.with_suffix(".json"), p) for p in images]
-        dictionary = next((t.dictionary for t in truths if t.dictionary), "ARUCO_ORIGINAL")
+        dictionary = next((t.dictionary for t in truths if t.dictionary), DICTIONARY)
         grays = {str(p): cv2.imread(str(p), cv2.IMREAD_GRAYSCALE) for p in images}
         for t in truths:
             g = grays[t.image]
@@ -442,7 +474,10 @@ def main() -> None:
         synth_s = time.time() - t0
         meta["subsets"].append(
             {"name": subset.name, "what": subset.what, "images": len(images), "dictionary": dictionary,
-             "speed": subset.speed, "expect_markers": subset.expect_markers}
+             "speed": subset.speed, "expect_markers": subset.expect_markers,
+             "true_markers": sum(len(t.markers) for t in truths), "decoys": sum(t.extra["decoys"] for t in truths),
+             "synth": " ".join(["lise", *(os.path.relpath(c, ROOT) if k == 1 else c for k, c in enumerate(synth_cmd[1:]))])
+             if synth_cmd else None}
         )
         runs = {
             "LISE": run_lise(args.lise, images, dictionary, args.repeats, 1),
