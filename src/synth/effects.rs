@@ -163,7 +163,7 @@ impl ToneCurve {
 #[inline]
 fn pixel_normal(seed: u64, x: usize, y: usize) -> f64 {
     let (a, b) = noise::normal_pair(noise::hash2(seed, (x / 2) as i64, y as i64));
-    if x % 2 == 0 { a } else { b }
+    if x.is_multiple_of(2) { a } else { b }
 }
 
 #[cfg(test)]

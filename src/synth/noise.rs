@@ -19,10 +19,12 @@ pub fn mix64(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// Hash of a seed and two signed lattice coordinates.
+/// Hash of a seed and two signed lattice coordinates (one finaliser round over
+/// the coordinates spread by two odd multipliers; cheap enough for every
+/// lattice corner of every noise octave of every pixel).
 #[inline]
 pub fn hash2(seed: u64, x: i64, y: i64) -> u64 {
-    mix64(seed ^ mix64((x as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (y as u64).rotate_left(32)))
+    mix64(seed ^ (x as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (y as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F))
 }
 
 /// Derives an independent seed for a named purpose, so that streams used for

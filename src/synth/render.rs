@@ -175,7 +175,7 @@ fn print_box(print: &Print, view: &PlaneView, width: u32, height: u32) -> Option
     let hi = |f: fn(&Point) -> f64| corners.iter().map(f).fold(f64::NEG_INFINITY, f64::max).ceil() + 1.0;
     let (x0, x1) = (lo(|p| p.x).max(0.0), hi(|p| p.x).min(width as f64 - 1.0));
     let (y0, y1) = (lo(|p| p.y).max(0.0), hi(|p| p.y).min(height as f64 - 1.0));
-    (x0 <= x1 && y0 <= y1).then(|| PixelBox { x0: x0 as usize, x1: x1 as usize, y0: y0 as usize, y1: y1 as usize })
+    (x0 <= x1 && y0 <= y1).then_some(PixelBox { x0: x0 as usize, x1: x1 as usize, y0: y0 as usize, y1: y1 as usize })
 }
 
 /// Tones of every pixel, row-parallel.

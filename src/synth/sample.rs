@@ -185,8 +185,8 @@ impl Default for SurveyOptions {
             seed: 0,
             scenes: 4,
             images_per_scene: 5,
-            width: 1600,
-            height: 1200,
+            width: 2592,
+            height: 1728,
             px_per_mm: Span::new(2.0, 10.0),
             texture: TextureChoice::Mixed,
             markers: 1,
@@ -209,6 +209,47 @@ impl Default for SurveyOptions {
             jpeg_quality: Span::new(80.0, 95.0),
             supersampling: 5,
         }
+    }
+}
+
+impl SurveyOptions {
+    /// Checks the settings before anything is rendered, so that a long run does
+    /// not stop half-way on an impossible draw: ranges in their domains, and
+    /// the largest marker sheet fitting the image at the largest scale.
+    pub fn validate(&self) -> Result<(), SynthError> {
+        let invalid = |m: String| Err(SynthError::Invalid(m));
+        if self.width == 0 || self.height == 0 {
+            return invalid(format!("image size {}×{} is empty", self.width, self.height));
+        }
+        if self.px_per_mm.min <= 0.0 {
+            return invalid(format!("px/mm must be positive, got {}", self.px_per_mm));
+        }
+        if self.marker_mm.min <= 0.0 || self.marker_side_px.is_some_and(|s| s.min <= 0.0) {
+            return invalid("marker sides must be positive".to_owned());
+        }
+        if !(0.0..=1.0).contains(&self.cut_probability) {
+            return invalid(format!("the cut probability must be within 0..1, got {}", self.cut_probability));
+        }
+        if self.tilt_deg.min < 0.0 || self.focal_factor <= 0.0 {
+            return invalid("tilt must be ≥ 0° and the focal factor positive".to_owned());
+        }
+        let dictionary = Dictionary::by_name(&self.dictionary)
+            .ok_or_else(|| SynthError::UnknownDictionary(self.dictionary.clone()))?;
+        let sheet_cells = (dictionary.marker_size + 4) as f64 / (dictionary.marker_size + 2) as f64;
+        let side_px = match self.marker_side_px {
+            Some(px) => px.max,
+            None => self.marker_mm.max * self.px_per_mm.max,
+        };
+        let sheet_px = side_px * sheet_cells;
+        let room = self.width.min(self.height) as f64;
+        if (self.markers > 0 || self.decoys.max >= 1.0) && sheet_px > room {
+            return invalid(format!(
+                "a {} mm marker at {} px/mm needs a {:.0} px sheet (with its margin), more than the {} px the {}×{} image has; \
+                 use a smaller marker or scale range, or a larger image",
+                self.marker_mm.max, self.px_per_mm.max, sheet_px, room, self.width, self.height
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -457,6 +498,11 @@ mod tests {
     #[test]
     fn a_marker_too_big_for_the_image_is_an_error() {
         let o = SurveyOptions { px_per_mm: Span::fixed(10.0), ..small() };
+        assert!(matches!(o.validate(), Err(SynthError::Invalid(_))));
         assert!(matches!(scene_spec(&o, 0, 0), Err(SynthError::Invalid(_))));
+        assert!(small().validate().is_ok());
+        assert!(SurveyOptions::default().validate().is_ok());
+        let unknown = SurveyOptions { dictionary: "9X9_1".into(), ..small() };
+        assert!(matches!(unknown.validate(), Err(SynthError::UnknownDictionary(_))));
     }
 }

@@ -50,6 +50,7 @@ pub fn write_survey(
     out: &Path,
     mut on_image: impl FnMut(&WrittenImage),
 ) -> Result<Vec<WrittenImage>, SynthError> {
+    options.validate()?;
     let mut written = Vec::new();
     for scene in 0..options.scenes {
         let folder = out.join(scene_name(scene));

@@ -3,9 +3,10 @@
 //! Scale conventions (all exact, from the homography the image was rendered
 //! with):
 //! - `px_per_mm` is the label a perfect marker reading would give: the mean of
-//!   the first real marker's four side lengths in pixels over its side in mm
-//!   (as the survey labeller computes it). With no real marker in the image it
-//!   is the local scale at the image centre.
+//!   the first real (not decoy) marker's four side lengths in pixels over its
+//!   side in mm, as the survey labeller computes it (exact even when the
+//!   border cuts the marker). With no real marker it is the local scale at the
+//!   image centre; `px_per_mm_source` says which.
 //! - `px_per_mm_at_centre` is the local scale at the image centre, the square
 //!   root of the homography's area stretch there; `px_per_mm_range` the least
 //!   and greatest local scale over the image. Under tilt these differ: the

@@ -1,6 +1,6 @@
 //! `lise synth`: a synthetic photo survey with exact ground truth.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use lise::synth::{write_survey, ImageFormat, Span, SurveyOptions, TextureChoice};
 use std::path::PathBuf;
@@ -26,7 +26,7 @@ pub struct Args {
     #[arg(long, default_value_t = 5, value_name = "N")]
     pub images_per_scene: usize,
     /// Image size in pixels, WIDTHxHEIGHT (e.g. 5184x3456 for 18 MP).
-    #[arg(long, default_value = "1600x1200", value_parser = parse_size, value_name = "WxH")]
+    #[arg(long, default_value = "2592x1728", value_parser = parse_size, value_name = "WxH")]
     pub size: (u32, u32),
     /// Nominal scale, px/mm, drawn log-uniformly (frontal scale at the image centre; the truth records the exact label).
     #[arg(long, default_value = "2:10", value_name = "LO:HI")]
@@ -137,13 +137,8 @@ impl Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    if !(0.0..=1.0).contains(&args.cut_probability) {
-        bail!("--cut-probability must be between 0 and 1, got {}", args.cut_probability);
-    }
-    if args.px_per_mm.min <= 0.0 {
-        bail!("--px-per-mm must be positive, got {}", args.px_per_mm);
-    }
     let options = args.options();
+    options.validate().context("invalid options")?;
     let total = options.scenes * options.images_per_scene;
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let bar = ProgressBar::new(total as u64).with_style(
