@@ -3,14 +3,18 @@
 //! estimator. Each subcommand lives in its own file under `src/bin/lise/`.
 
 #[cfg(not(target_arch = "wasm32"))]
-mod cli {
-    #[path = "lise/detect.rs"]
-    pub mod detect;
-    #[path = "lise/label.rs"]
-    pub mod label;
-    #[path = "lise/synth.rs"]
-    pub mod synth;
+#[path = "lise/detect.rs"]
+mod detect;
+#[cfg(not(target_arch = "wasm32"))]
+#[path = "lise/label.rs"]
+mod label;
+#[cfg(not(target_arch = "wasm32"))]
+#[path = "lise/synth.rs"]
+mod synth;
 
+#[cfg(not(target_arch = "wasm32"))]
+mod cli {
+    use super::{detect, label, synth};
     use clap::{Parser, Subcommand};
 
     /// Scale estimation and measurement for visual inspection.

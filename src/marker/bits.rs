@@ -17,6 +17,10 @@ pub(crate) struct Reading {
     /// How far the cells sit from the split between black and white, as a share
     /// of the black-to-white difference (1 = every cell pure black or white).
     pub contrast_margin: f64,
+    /// Share of the intensity variance that lies between cells rather than
+    /// within them: near 1 when the grid matches the printed cells, lower
+    /// when cells straddle printed edges (a grid of the wrong size).
+    pub grid_fit: f64,
 }
 
 /// Cells whose black and white means differ by less than this are not a
@@ -31,7 +35,7 @@ pub(crate) fn read_cells(img: &GrayImage, corners: &[Point; 4], n: usize) -> Opt
     let unit = [Point::new(0.0, 0.0), Point::new(grid, 0.0), Point::new(grid, grid), Point::new(0.0, grid)];
     let to_image = Homography::from_points(&unit, corners)?;
     let side_px = crate::marker::scale::side_lengths(corners).iter().sum::<f64>() / 4.0;
-    let means = cell_means(img, &to_image, cells, side_px / grid);
+    let (means, within_variance) = cell_statistics(img, &to_image, cells, side_px / grid);
     let threshold = otsu_split(&means)?;
     let (mut black_sum, mut black_n, mut white_sum, mut white_n) = (0.0f32, 0, 0.0f32, 0);
     for &m in &means {
@@ -62,36 +66,48 @@ pub(crate) fn read_cells(img: &GrayImage, corners: &[Point; 4], n: usize) -> Opt
             bits = (bits << 1) | u64::from(is_white(r, c));
         }
     }
+    let grand_mean = means.iter().sum::<f32>() / means.len() as f32;
+    let between_variance = means.iter().map(|m| (m - grand_mean).powi(2)).sum::<f32>() / means.len() as f32;
+    let grid_fit = between_variance / (between_variance + within_variance).max(f32::MIN_POSITIVE);
     let half_span = (white - black) / 2.0;
     let margin = means.iter().map(|&m| ((m - threshold).abs() / half_span).min(1.0)).sum::<f32>() / means.len() as f32;
     Some(Reading {
         bits,
         border_errors: border_white as f64 / border.len() as f64,
         contrast_margin: f64::from(margin),
+        grid_fit: f64::from(grid_fit),
     })
 }
 
-/// Mean intensity of the central part of each cell, row-major. The cell's
-/// outer 20 % on each side is left out: it blurs into the neighbours.
-fn cell_means(img: &GrayImage, to_image: &Homography, cells: usize, cell_px: f64) -> Vec<f32> {
-    let samples = (cell_px * 0.6).round().clamp(2.0, 6.0) as usize;
-    let step = 0.6 / samples as f64;
+/// Mean intensity of the central part of each cell, row-major, and the mean
+/// variance within cells. A cell's outer 15 % on each side is left out: it
+/// blurs into the neighbours.
+fn cell_statistics(img: &GrayImage, to_image: &Homography, cells: usize, cell_px: f64) -> (Vec<f32>, f32) {
+    let samples = (cell_px * 0.7).round().clamp(3.0, 6.0) as usize;
+    let step = 0.7 / samples as f64;
     let mut means = Vec::with_capacity(cells * cells);
+    let mut within = 0.0f32;
     for r in 0..cells {
         for c in 0..cells {
-            let mut sum = 0.0f32;
+            let (mut sum, mut sum_sq) = (0.0f32, 0.0f32);
             for i in 0..samples {
                 for j in 0..samples {
-                    let u = c as f64 + 0.2 + step * (j as f64 + 0.5);
-                    let v = r as f64 + 0.2 + step * (i as f64 + 0.5);
+                    let u = c as f64 + 0.15 + step * (j as f64 + 0.5);
+                    let v = r as f64 + 0.15 + step * (i as f64 + 0.5);
                     let p = to_image.apply(Point::new(u, v));
-                    sum += sample_bilinear(img, p.x, p.y);
+                    let value = sample_bilinear(img, p.x, p.y);
+                    sum += value;
+                    sum_sq += value * value;
                 }
             }
-            means.push(sum / (samples * samples) as f32);
+            let n = (samples * samples) as f32;
+            let mean = sum / n;
+            means.push(mean);
+            within += (sum_sq / n - mean * mean).max(0.0);
         }
     }
-    means
+    let count = means.len() as f32;
+    (means, within / count)
 }
 
 /// The split between two classes of values that maximises the between-class
@@ -148,6 +164,17 @@ mod tests {
         assert_eq!(reading.bits, code);
         assert_eq!(reading.border_errors, 0.0);
         assert!(reading.contrast_margin > 0.95);
+        assert!(reading.grid_fit > 0.95, "{}", reading.grid_fit);
+    }
+
+    #[test]
+    fn a_grid_of_the_wrong_size_fits_worse() {
+        let img = drawn(0b1011_0010_0110_1101);
+        let right = read_cells(&img, &frame(), 4).unwrap().grid_fit;
+        for wrong in [3, 5] {
+            let fit = read_cells(&img, &frame(), wrong).map_or(0.0, |r| r.grid_fit);
+            assert!(fit < right - 0.05, "{wrong}: {fit} vs {right}");
+        }
     }
 
     #[test]

@@ -37,6 +37,7 @@ pub(crate) struct Candidate {
     /// Corners clockwise on screen, starting anywhere.
     pub corners: [Point; 4],
     /// Pyramid level it was found on (0 = full resolution).
+    #[allow(dead_code)] // kept for debugging output
     pub level: usize,
 }
 
@@ -129,8 +130,10 @@ fn candidates_on_level(level: &Level, index: usize, threshold_delta: i32) -> Vec
 }
 
 /// The outline as a convex quadrilateral with sides in range, if it is one.
-fn quadrilateral(points: &[imageproc::point::Point<i32>], lo: f64, hi: f64, w: f64, h: f64) -> Option<[Point; 4]> {
-    let poly = approximate_polygon_dp(points, POLYGON_TOLERANCE * points.len() as f64, true);
+type IPoint = imageproc::point::Point<i32>;
+
+fn quadrilateral(points: &[IPoint], lo: f64, hi: f64, w: f64, h: f64) -> Option<[Point; 4]> {
+    let poly = approximate_closed_outline(points, POLYGON_TOLERANCE * points.len() as f64);
     if poly.len() != 4 {
         return None;
     }
@@ -151,6 +154,40 @@ fn quadrilateral(points: &[imageproc::point::Point<i32>], lo: f64, hi: f64, w: f
     }
     let near_edge = quad.iter().any(|p| p.x < EDGE_MARGIN || p.y < EDGE_MARGIN || p.x > w - EDGE_MARGIN || p.y > h - EDGE_MARGIN);
     (!near_edge).then_some(quad)
+}
+
+/// Douglas–Peucker approximation of a closed outline. The open-curve
+/// algorithm keeps both end points, so the outline is cut in two at points
+/// that are vertices of any polygon approximating it: the point farthest from
+/// the centroid (a quadrilateral's farthest point from its centre is a
+/// corner) and the point farthest from that one.
+fn approximate_closed_outline(points: &[IPoint], epsilon: f64) -> Vec<IPoint> {
+    if points.len() < 4 {
+        return points.to_vec();
+    }
+    let n = points.len() as f64;
+    let cx = points.iter().map(|p| f64::from(p.x)).sum::<f64>() / n;
+    let cy = points.iter().map(|p| f64::from(p.y)).sum::<f64>() / n;
+    let farthest_from = |x: f64, y: f64| {
+        (0..points.len())
+            .max_by(|&a, &b| {
+                let d = |p: &IPoint| (f64::from(p.x) - x).powi(2) + (f64::from(p.y) - y).powi(2);
+                d(&points[a]).total_cmp(&d(&points[b]))
+            })
+            .unwrap_or(0)
+    };
+    let first = farthest_from(cx, cy);
+    let mut ring = points[first..].to_vec();
+    ring.extend_from_slice(&points[..first]);
+    let second = farthest_from(f64::from(ring[0].x), f64::from(ring[0].y));
+    let second = (second + points.len() - first) % points.len();
+    let mut back = ring[second..].to_vec();
+    back.push(ring[0]);
+    let mut poly = approximate_polygon_dp(&ring[..=second], epsilon, false);
+    poly.pop();
+    poly.extend(approximate_polygon_dp(&back, epsilon, false));
+    poly.pop();
+    poly
 }
 
 #[cfg(test)]
@@ -187,6 +224,20 @@ mod tests {
         assert!(found.iter().any(|c| c.level > 0), "{found:?}");
         let c = found.iter().find(|c| c.level > 0).unwrap();
         assert!(c.corners.iter().all(|p| (p.x - 300.0).abs() < 12.0 || (p.x - 700.0).abs() < 12.0));
+    }
+
+    #[test]
+    fn closed_outline_approximation_finds_the_four_corners_wherever_it_starts() {
+        // An axis-aligned 20 px square outline, traced from the middle of a side.
+        let mut outline: Vec<IPoint> = Vec::new();
+        outline.extend((10..20).map(|x| IPoint::new(x, 0)));
+        outline.extend((0..20).map(|y| IPoint::new(20, y)));
+        outline.extend((0..20).map(|x| IPoint::new(20 - x, 20)));
+        outline.extend((0..20).map(|y| IPoint::new(0, 20 - y)));
+        outline.extend((0..10).map(|x| IPoint::new(x, 0)));
+        let mut poly = approximate_closed_outline(&outline, 2.0);
+        poly.sort_by_key(|p| (p.x, p.y));
+        assert_eq!(poly, [IPoint::new(0, 0), IPoint::new(0, 20), IPoint::new(20, 0), IPoint::new(20, 20)]);
     }
 
     #[test]

@@ -63,32 +63,38 @@ pub fn detect(img: &GrayImage, cfg: &DetectorConfig) -> Vec<Detection> {
     merge_duplicates(found)
 }
 
+/// Share of a dictionary's correctable bits that the detector corrects (as
+/// OpenCV's `errorCorrectionRate`): correcting all of them would let random
+/// texture decode too often.
+const ERROR_CORRECTION_RATE: f64 = 0.6;
+/// Grids fitting the candidate worse than this are not read.
+const MIN_GRID_FIT: f64 = 0.75;
+
 /// The best dictionary match of a candidate, with its corners refined and
 /// put in the printed marker's order.
+///
+/// A candidate is read with the grid size that fits its cells best among
+/// the configured sizes and their neighbours: a 5×5 marker read as a 4×4 grid
+/// may well show a valid 4×4 code, but its cells straddle printed edges.
 fn decode_candidate(img: &GrayImage, candidate: &Candidate, cfg: &DetectorConfig) -> Option<Detection> {
-    let mut best: Option<(Detection, usize)> = None;
-    let mut sizes: Vec<usize> = cfg.dictionaries.iter().map(|d| d.marker_size).collect();
-    sizes.sort_unstable();
-    sizes.dedup();
-    for n in sizes {
-        let Some(reading) = read_cells(img, &candidate.corners, n) else { continue };
-        if reading.border_errors > cfg.max_border_errors {
+    let (n, reading) = best_fitting_grid(img, &candidate.corners, cfg)?;
+    if reading.border_errors > cfg.max_border_errors {
+        return None;
+    }
+    let mut best: Option<Detection> = None;
+    for dict in cfg.dictionaries.iter().filter(|d| d.marker_size == n) {
+        let allowed = (ERROR_CORRECTION_RATE * f64::from(dict.max_correction_bits)).floor() as u32;
+        let Some(m) = dict.identify_within(reading.bits, allowed) else { continue };
+        if best.as_ref().is_some_and(|b| b.corrected_bits <= m.distance) {
             continue;
         }
-        for dict in cfg.dictionaries.iter().filter(|d| d.marker_size == n) {
-            let Some(m) = dict.identify(reading.bits) else { continue };
-            if best.as_ref().is_some_and(|(b, _)| b.corrected_bits <= m.distance) {
-                continue;
-            }
-            let corners = printed_order(&candidate.corners, m.rotation);
-            let quality = quality(reading.contrast_margin, m.distance, dict.max_correction_bits, reading.border_errors);
-            let detection = Detection { id: m.id, dictionary: dict.name, corners, quality, corrected_bits: m.distance };
-            best = Some((detection, n + 2));
-        }
+        let corners = printed_order(&candidate.corners, m.rotation);
+        let quality = quality(reading.contrast_margin, m.distance, dict.max_correction_bits, reading.border_errors);
+        best = Some(Detection { id: m.id, dictionary: dict.name, corners, quality, corrected_bits: m.distance });
     }
-    let (mut detection, cells) = best?;
+    let mut detection = best?;
     if cfg.refine_corners {
-        match refine_corners(img, &detection.corners, cells) {
+        match refine_corners(img, &detection.corners, n + 2).filter(|fine| reads_as(img, fine, &detection, cfg)) {
             Some(fine) => detection.corners = fine,
             // The cells decoded, so it is a marker; its edges are just too
             // blurred or cluttered to fit. Keep the coarse corners, flagged.
@@ -96,6 +102,31 @@ fn decode_candidate(img: &GrayImage, candidate: &Candidate, cfg: &DetectorConfig
         }
     }
     Some(detection)
+}
+
+/// The configured marker size whose grid fits the candidate best, if no
+/// unconfigured neighbouring size fits better.
+fn best_fitting_grid(img: &GrayImage, corners: &[Point; 4], cfg: &DetectorConfig) -> Option<(usize, super::bits::Reading)> {
+    let mut sizes: Vec<usize> = cfg.dictionaries.iter().flat_map(|d| [d.marker_size - 1, d.marker_size, d.marker_size + 1]).collect();
+    sizes.sort_unstable();
+    sizes.dedup();
+    let (n, reading) = sizes
+        .into_iter()
+        .filter(|&n| n >= 2)
+        .filter_map(|n| read_cells(img, corners, n).map(|r| (n, r)))
+        .max_by(|a, b| a.1.grid_fit.total_cmp(&b.1.grid_fit))?;
+    let configured = cfg.dictionaries.iter().any(|d| d.marker_size == n);
+    (configured && reading.grid_fit >= MIN_GRID_FIT).then_some((n, reading))
+}
+
+/// Whether the cells inside `corners` (in printed order) still read as the
+/// detected marker: refined corners must not have slid off it.
+fn reads_as(img: &GrayImage, corners: &[Point; 4], detection: &Detection, cfg: &DetectorConfig) -> bool {
+    let Some(dict) = cfg.dictionaries.iter().find(|d| d.name == detection.dictionary) else { return false };
+    read_cells(img, corners, dict.marker_size)
+        .filter(|r| r.border_errors <= cfg.max_border_errors)
+        .and_then(|r| dict.identify(r.bits))
+        .is_some_and(|m| m.id == detection.id && m.rotation == 0)
 }
 
 /// Candidate corners (clockwise, starting anywhere) reordered so the first is

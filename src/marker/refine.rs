@@ -21,11 +21,12 @@ const CORNER_EXCLUSION: f64 = 0.12;
 pub(crate) fn refine_corners(img: &GrayImage, corners: &[Point; 4], n_cells: usize) -> Option<[Point; 4]> {
     let side = crate::marker::scale::side_lengths(corners).iter().sum::<f64>() / 4.0;
     let cell = side / n_cells as f64;
-    let max_shift = (0.5 * cell).max(1.5);
+    let max_shift = cell.max(1.5);
     let mut current = *corners;
-    // A wide search first (coarse corners may be off by most of a cell), then
-    // a narrow one around the first fit.
-    for reach in [(0.6 * cell).max(2.0), (0.25 * cell).clamp(1.5, 4.0)] {
+    // Wide searches first (a coarse corner may be off by most of a cell, and
+    // one bad corner tilts two sides), then a narrow one around the last fit.
+    let wide = (0.6 * cell).max(2.0);
+    for reach in [wide, wide, (0.25 * cell).clamp(1.5, 4.0)] {
         let lines: Vec<(Point, Point)> = (0..4)
             .map(|i| fit_edge(img, current[i], current[(i + 1) % 4], reach))
             .collect::<Option<_>>()?;
