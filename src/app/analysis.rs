@@ -1,0 +1,137 @@
+//! The heavy work on one photo — decoding and marker detection — written once
+//! for both places it can run: the analysis worker (normally) or the page
+//! itself (when no worker could be started).
+
+use super::protocol::{Analysis, FoundMarker};
+use image::GrayImage;
+use js_sys::{Array, Promise};
+use crate::marker::{detect, DetectorConfig};
+use wasm_bindgen::prelude::*;
+use wasm_bindgen::JsCast;
+use wasm_bindgen_futures::JsFuture;
+use web_sys::{Blob, ImageBitmap, ImageBitmapOptions, ImageData, ResizeQuality};
+
+/// The longest side of the preview the page draws, px. Enough for a sharp
+/// picture on a desktop screen or a 3× phone screen; a 20 MP photo at full
+/// size would cost 80 MB of bitmap for nothing.
+pub const PREVIEW_MAX_SIDE: u32 = 2048;
+
+/// Milliseconds since some fixed moment, where the page and workers both have it.
+pub fn now_ms() -> f64 {
+    js_sys::Date::now()
+}
+
+/// Reads a file's bytes.
+pub async fn read_bytes(file: &Blob) -> Result<Vec<u8>, String> {
+    let buffer = JsFuture::from(file.array_buffer())
+        .await
+        .map_err(|e| format!("the file could not be read ({})", describe(&e)))?;
+    Ok(js_sys::Uint8Array::new(&buffer).to_vec())
+}
+
+/// Decodes a photo to grayscale in display orientation, with the message the
+/// user sees when it cannot be done.
+pub fn decode(bytes: &[u8]) -> Result<GrayImage, String> {
+    if bytes.is_empty() {
+        return Err("the file is empty".into());
+    }
+    crate::photo::decode_gray(bytes).map_err(|e| e.to_string())
+}
+
+/// Finds every marker of the common dictionaries.
+pub fn find_markers(gray: &GrayImage) -> Vec<FoundMarker> {
+    detect(gray, &DetectorConfig::default()).iter().map(FoundMarker::from).collect()
+}
+
+/// Puts the timings and results together.
+pub fn analysis(gray: &GrayImage, markers: Vec<FoundMarker>, decode_ms: f64, detect_ms: f64, ran_in: &str) -> Analysis {
+    Analysis {
+        width: gray.width(),
+        height: gray.height(),
+        markers,
+        decode_ms,
+        detect_ms,
+        ran_in: ran_in.to_string(),
+    }
+}
+
+/// Size of a preview of a `w`×`h` photo: the same shape, its longer side at
+/// most [`PREVIEW_MAX_SIDE`].
+pub fn preview_size(w: u32, h: u32) -> (u32, u32) {
+    let long = w.max(h).max(1);
+    if long <= PREVIEW_MAX_SIDE {
+        return (w.max(1), h.max(1));
+    }
+    let k = f64::from(PREVIEW_MAX_SIDE) / f64::from(long);
+    (((f64::from(w) * k).round() as u32).max(1), ((f64::from(h) * k).round() as u32).max(1))
+}
+
+/// A colour preview of the photo made by the browser's own decoder (which
+/// applies the EXIF orientation too), shrunk to [`preview_size`]. Falls back to
+/// a grey preview from our decoded copy when the browser cannot decode the
+/// file or turns it differently than we did, so the outlines always match.
+pub async fn make_preview(file: &Blob, gray: &GrayImage) -> Option<ImageBitmap> {
+    let (pw, ph) = preview_size(gray.width(), gray.height());
+    if let Some(full) = await_bitmap(create_image_bitmap(file.as_ref(), None)).await {
+        let (fw, fh) = (full.width(), full.height());
+        let same_shape = fw > 0
+            && fh > 0
+            && ((f64::from(fw) / f64::from(fh)) / (f64::from(gray.width()) / f64::from(gray.height())) - 1.0).abs() < 0.01;
+        if same_shape {
+            if (fw, fh) == (pw, ph) {
+                return Some(full);
+            }
+            let options = ImageBitmapOptions::new();
+            options.set_resize_width(pw);
+            options.set_resize_height(ph);
+            options.set_resize_quality(ResizeQuality::High);
+            let small = await_bitmap(create_image_bitmap(full.as_ref(), Some(&options))).await;
+            full.close();
+            if small.is_some() {
+                return small;
+            }
+        } else {
+            full.close();
+        }
+    }
+    gray_preview(gray, pw, ph).await
+}
+
+async fn gray_preview(gray: &GrayImage, pw: u32, ph: u32) -> Option<ImageBitmap> {
+    let small = if (pw, ph) == gray.dimensions() {
+        gray.clone()
+    } else {
+        image::imageops::resize(gray, pw, ph, image::imageops::FilterType::Triangle)
+    };
+    let mut rgba = Vec::with_capacity(small.as_raw().len() * 4);
+    for &v in small.as_raw() {
+        rgba.extend_from_slice(&[v, v, v, 255]);
+    }
+    let data = ImageData::new_with_u8_clamped_array_and_sh(wasm_bindgen::Clamped(&rgba), pw, ph).ok()?;
+    await_bitmap(create_image_bitmap(data.as_ref(), None)).await
+}
+
+async fn await_bitmap(promise: Option<Promise>) -> Option<ImageBitmap> {
+    let value = JsFuture::from(promise?).await.ok()?;
+    value.dyn_into::<ImageBitmap>().ok()
+}
+
+/// `createImageBitmap` of whichever global this runs in (window or worker).
+fn create_image_bitmap(source: &JsValue, options: Option<&ImageBitmapOptions>) -> Option<Promise> {
+    let global = js_sys::global();
+    let f = js_sys::Reflect::get(&global, &JsValue::from_str("createImageBitmap")).ok()?;
+    let f: js_sys::Function = f.dyn_into().ok()?;
+    let args = Array::of1(source);
+    if let Some(o) = options {
+        args.push(o.as_ref());
+    }
+    f.apply(&global, &args).ok()?.dyn_into::<Promise>().ok()
+}
+
+/// A short text for a JS exception or value.
+pub fn describe(e: &JsValue) -> String {
+    if let Some(err) = e.dyn_ref::<js_sys::Error>() {
+        return String::from(err.message());
+    }
+    e.as_string().unwrap_or_else(|| format!("{e:?}"))
+}

@@ -1,0 +1,129 @@
+//! The photo, fitted to the screen, with each marker found outlined and named.
+
+use super::analysis::preview_size;
+use super::state::PhotoResult;
+use std::f64::consts::TAU;
+use std::rc::Rc;
+use wasm_bindgen::JsCast;
+use web_sys::{CanvasRenderingContext2d, HtmlCanvasElement};
+use yew::prelude::*;
+
+#[derive(Properties, PartialEq)]
+pub struct PhotoViewProps {
+    pub photo: Rc<PhotoResult>,
+    /// Index of the marker the scale comes from.
+    pub primary: Option<usize>,
+}
+
+#[component]
+pub fn PhotoView(props: &PhotoViewProps) -> Html {
+    let canvas_ref = use_node_ref();
+    let a = &props.photo.analysis;
+    let (w, h) = match &props.photo.preview {
+        Some(b) => (b.width(), b.height()),
+        None => preview_size(a.width, a.height),
+    };
+    {
+        let canvas_ref = canvas_ref.clone();
+        use_effect_with((props.photo.clone(), props.primary), move |(photo, primary)| {
+            if let Some(canvas) = canvas_ref.cast::<HtmlCanvasElement>() {
+                draw(&canvas, photo, *primary);
+            }
+        });
+    }
+    let label = match a.markers.len() {
+        0 => format!("Photo {} ({} × {} px), no marker found", props.photo.name, a.width, a.height),
+        n => format!(
+            "Photo {} ({} × {} px) with {} marker{} outlined: {}",
+            props.photo.name,
+            a.width,
+            a.height,
+            n,
+            if n == 1 { "" } else { "s" },
+            a.markers.iter().map(|m| format!("{} #{}", m.dictionary, m.id)).collect::<Vec<_>>().join(", ")
+        ),
+    };
+    html! {
+        <figure class="photo">
+            <canvas
+                ref={canvas_ref}
+                width={w.to_string()}
+                height={h.to_string()}
+                role="img"
+                aria-label={label}
+                data-testid="photo-canvas"
+                data-markers={a.markers.len().to_string()}
+                data-photo-size={format!("{}x{}", a.width, a.height)}
+            />
+            <figcaption>{props.photo.name.clone()}</figcaption>
+        </figure>
+    }
+}
+
+fn draw(canvas: &HtmlCanvasElement, photo: &PhotoResult, primary: Option<usize>) {
+    let Some(ctx) = canvas
+        .get_context("2d")
+        .ok()
+        .flatten()
+        .and_then(|c| c.dyn_into::<CanvasRenderingContext2d>().ok())
+    else {
+        return;
+    };
+    let (cw, ch) = (f64::from(canvas.width()), f64::from(canvas.height()));
+    ctx.set_fill_style_str("#3a3f44");
+    ctx.fill_rect(0.0, 0.0, cw, ch);
+    if let Some(bitmap) = &photo.preview {
+        let _ = ctx.draw_image_with_image_bitmap_and_dw_and_dh(bitmap, 0.0, 0.0, cw, ch);
+    }
+    let a = &photo.analysis;
+    let k = cw / f64::from(a.width.max(1));
+    // Line widths and text in proportion to the picture, so that they read the
+    // same on a phone and on a desktop whatever the photo's size.
+    let unit = (cw.max(ch) / 500.0).max(1.5);
+    for (i, m) in a.markers.iter().enumerate() {
+        let is_primary = Some(i) == primary;
+        let colour = if is_primary { "#ffd400" } else { "#38d9ff" };
+        let pts: Vec<(f64, f64)> = m.corners.iter().map(|p| (p.x * k, p.y * k)).collect();
+        let outline = |width: f64, style: &str| {
+            ctx.begin_path();
+            ctx.move_to(pts[0].0, pts[0].1);
+            for p in &pts[1..] {
+                ctx.line_to(p.0, p.1);
+            }
+            ctx.close_path();
+            ctx.set_line_width(width);
+            ctx.set_stroke_style_str(style);
+            ctx.stroke();
+        };
+        outline(unit * 2.2, "rgba(0,0,0,0.75)");
+        outline(unit, colour);
+        // Corner dots; the first (the printed top-left) is larger.
+        for (j, p) in pts.iter().enumerate() {
+            let r = if j == 0 { unit * 2.2 } else { unit * 1.4 };
+            ctx.begin_path();
+            let _ = ctx.arc(p.0, p.1, r, 0.0, TAU);
+            ctx.set_fill_style_str(colour);
+            ctx.fill();
+            ctx.set_line_width(unit * 0.6);
+            ctx.set_stroke_style_str("rgba(0,0,0,0.8)");
+            ctx.stroke();
+        }
+        // The name, above the marker's topmost corner.
+        let text = format!("{} #{}", m.dictionary, m.id);
+        let size = (unit * 7.0).round();
+        ctx.set_font(&format!("600 {size}px system-ui, sans-serif"));
+        let top = pts.iter().copied().fold((f64::MAX, f64::MAX), |acc, p| if p.1 < acc.1 { p } else { acc });
+        let tw = ctx.measure_text(&text).map(|t| t.width()).unwrap_or(size * text.len() as f64 * 0.6);
+        let pad = size * 0.3;
+        let x = (top.0 - tw / 2.0).clamp(0.0, (cw - tw - 2.0 * pad).max(0.0));
+        let mut y = top.1 - size * 1.6;
+        if y < 0.0 {
+            y = pts.iter().map(|p| p.1).fold(f64::MIN, f64::max) + size * 0.4;
+        }
+        ctx.set_fill_style_str("rgba(0,0,0,0.72)");
+        ctx.fill_rect(x, y, tw + 2.0 * pad, size * 1.3);
+        ctx.set_fill_style_str(colour);
+        ctx.set_text_baseline("top");
+        let _ = ctx.fill_text(&text, x + pad, y + size * 0.15);
+    }
+}

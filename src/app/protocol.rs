@@ -1,0 +1,83 @@
+//! What the page and the analysis worker say to each other.
+//!
+//! The page posts `{ id, file }` (a `File`, which the structured clone passes
+//! without copying its bytes). The worker answers with plain objects
+//! `{ id, kind, text, bitmap? }`: `kind` is `"progress"` (text: a [`Stage`]
+//! name), `"done"` (text: an [`Analysis`] as JSON, bitmap: a preview
+//! transferred, when the browser could make one) or `"failed"` (text: the
+//! message for the user).
+
+use crate::geometry::Point;
+use serde::{Deserialize, Serialize};
+
+/// One marker found in the photo, as the page keeps it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FoundMarker {
+    pub id: u32,
+    pub dictionary: String,
+    /// Outer corners in photo pixels (display orientation): TL, TR, BR, BL.
+    pub corners: [Point; 4],
+    pub quality: f64,
+    pub corrected_bits: u32,
+}
+
+impl From<&crate::marker::Detection> for FoundMarker {
+    fn from(d: &crate::marker::Detection) -> Self {
+        FoundMarker {
+            id: d.id,
+            dictionary: d.dictionary.to_string(),
+            corners: d.corners,
+            quality: d.quality,
+            corrected_bits: d.corrected_bits,
+        }
+    }
+}
+
+/// The outcome of decoding one photo and searching it for markers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Analysis {
+    /// Size of the decoded photo in display orientation, px.
+    pub width: u32,
+    pub height: u32,
+    pub markers: Vec<FoundMarker>,
+    pub decode_ms: f64,
+    pub detect_ms: f64,
+    /// Where the work ran: "worker" or "page".
+    pub ran_in: String,
+}
+
+/// The steps of an analysis, reported as they start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    Reading,
+    Decoding,
+    Detecting,
+}
+
+impl Stage {
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Reading => "reading",
+            Stage::Decoding => "decoding",
+            Stage::Detecting => "detecting",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Stage> {
+        match name {
+            "reading" => Some(Stage::Reading),
+            "decoding" => Some(Stage::Decoding),
+            "detecting" => Some(Stage::Detecting),
+            _ => None,
+        }
+    }
+
+    /// What the page shows while this step runs.
+    pub fn label(self) -> &'static str {
+        match self {
+            Stage::Reading => "Reading the file…",
+            Stage::Decoding => "Decoding the photo…",
+            Stage::Detecting => "Looking for markers…",
+        }
+    }
+}

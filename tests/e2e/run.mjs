@@ -1,0 +1,319 @@
+// End-to-end tests of the built web app in headless Chromium (playwright-core).
+//
+//   node tests/e2e/run.mjs --dist DIR --fixtures DIR [--screenshots DIR] [--report FILE]
+//
+// The fixtures folder holds synthetic photos made by `lise synth` (scripts/e2e.sh
+// makes them): marker/ (one marker, 1600×1200), big/ (20 MP), blank/ (no marker),
+// each an image with its ground-truth JSON beside it. Prints one line per test
+// and closes with "N passed, N failed"; exits non-zero if any failed.
+import { chromium } from 'playwright-core';
+import { mkdir, readdir, readFile, writeFile } from 'node:fs/promises';
+import { join, resolve } from 'node:path';
+import { startServer } from './server.mjs';
+
+const args = Object.fromEntries(
+  process.argv.slice(2).reduce((acc, a, i, all) => (a.startsWith('--') ? [...acc, [a.slice(2), all[i + 1]]] : acc), []),
+);
+const dist = resolve(args.dist ?? 'dist');
+const fixtures = resolve(args.fixtures ?? 'target/e2e/fixtures');
+const shots = args.screenshots ? resolve(args.screenshots) : null;
+const reportFile = args.report ? resolve(args.report) : null;
+
+const CHROMIUM_ARGS = [
+  '--no-sandbox', '--no-first-run', '--disable-background-networking', '--disable-component-update',
+  '--disable-sync', '--disable-quic',
+];
+const report = {};
+
+// ---------------------------------------------------------------- fixtures
+
+/** The first image in `dir` and its ground truth. */
+async function fixture(name) {
+  const dir = join(fixtures, name);
+  const image = await findImage(dir);
+  const truth = JSON.parse(await readFile(image.replace(/\.(jpe?g|png)$/i, '.json'), 'utf8'));
+  return { image, truth, bytes: await readFile(image) };
+}
+
+async function findImage(dir) {
+  for (const entry of await readdir(dir, { withFileTypes: true })) {
+    const p = join(dir, entry.name);
+    if (entry.isDirectory()) {
+      const found = await findImage(p).catch(() => null);
+      if (found) return found;
+    } else if (/\.(jpe?g|png)$/i.test(entry.name)) {
+      return p;
+    }
+  }
+  throw new Error(`no image under ${dir}`);
+}
+
+/** The px/mm a perfect reading of the truth's first real marker gives. */
+function expectedScale(truth) {
+  const m = truth.markers.find((k) => !k.decoy);
+  const c = m.corners;
+  let sum = 0;
+  for (let i = 0; i < 4; i++) sum += Math.hypot(c[(i + 1) % 4][0] - c[i][0], c[(i + 1) % 4][1] - c[i][1]);
+  return { marker: m, pxPerMm: sum / 4 / m.side_mm };
+}
+
+/** The same JPEG with an EXIF block saying "rotate 90° clockwise to display" (orientation 6). */
+function withExifOrientation6(jpeg) {
+  if (jpeg[0] !== 0xff || jpeg[1] !== 0xd8) throw new Error('not a JPEG');
+  const tiff = Buffer.from([
+    0x4d, 0x4d, 0x00, 0x2a, 0x00, 0x00, 0x00, 0x08, // big-endian TIFF header, IFD at 8
+    0x00, 0x01, // one entry
+    0x01, 0x12, 0x00, 0x03, 0x00, 0x00, 0x00, 0x01, 0x00, 0x06, 0x00, 0x00, // Orientation = 6
+    0x00, 0x00, 0x00, 0x00, // no next IFD
+  ]);
+  const payload = Buffer.concat([Buffer.from('Exif\0\0', 'latin1'), tiff]);
+  const len = payload.length + 2;
+  const app1 = Buffer.concat([Buffer.from([0xff, 0xe1, len >> 8, len & 0xff]), payload]);
+  return Buffer.concat([jpeg.subarray(0, 2), app1, jpeg.subarray(2)]);
+}
+
+// ---------------------------------------------------------------- harness
+
+const tests = [];
+const test = (name, fn) => tests.push({ name, fn });
+function assert(cond, message) {
+  if (!cond) throw new Error(message);
+}
+const near = (got, want, rel) => Math.abs(got - want) <= rel * Math.abs(want);
+
+async function openApp(context, url) {
+  const page = await context.newPage();
+  const errors = [];
+  page.on('pageerror', (e) => errors.push(String(e)));
+  page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+  // Longest main-thread stalls: Long Tasks, and the largest gap between frames.
+  await page.addInitScript(() => {
+    const s = { longTask: 0, frameGap: 0, last: performance.now() };
+    s.reset = () => { s.longTask = 0; s.frameGap = 0; s.last = performance.now(); };
+    try {
+      new PerformanceObserver((list) => {
+        for (const e of list.getEntries()) s.longTask = Math.max(s.longTask, e.duration);
+      }).observe({ type: 'longtask', buffered: true });
+    } catch { /* no Long Tasks API */ }
+    const tick = (now) => { s.frameGap = Math.max(s.frameGap, now - s.last); s.last = now; requestAnimationFrame(tick); };
+    requestAnimationFrame(tick);
+    window.__stalls = s;
+  });
+  await page.goto(url);
+  await page.getByTestId('photo-input').waitFor({ state: 'attached' });
+  return { page, errors };
+}
+
+async function upload(page, name, mimeType, buffer, testid = 'photo-input') {
+  await page.getByTestId(testid).setInputFiles({ name, mimeType, buffer });
+}
+
+async function scaleValue(page) {
+  const text = await page.getByTestId('scale-value').textContent();
+  const v = parseFloat(text.replace(/[^0-9.eE+-]+/g, ' ').trim().split(/\s+/)[0]);
+  assert(Number.isFinite(v), `scale-value has no number: "${text}"`);
+  return v;
+}
+
+/** Waits until the analysis of the current photo is over (status cleared). */
+async function settled(page, timeout = 60_000) {
+  await page.waitForFunction(() => {
+    const s = document.querySelector('[data-testid="status"]');
+    return s && s.textContent.trim() === '';
+  }, null, { timeout });
+}
+
+// ---------------------------------------------------------------- tests
+
+test('a photo with a marker gives the ground-truth px/mm (within 0.5 %), outlined, from the worker', async ({ context, url }) => {
+  const { page, errors } = await openApp(context, url);
+  const { image, truth, bytes } = await fixture('marker');
+  const { marker, pxPerMm } = expectedScale(truth);
+  await upload(page, 'survey-photo.jpg', 'image/jpeg', bytes);
+  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+  const got = await scaleValue(page);
+  assert(near(got, pxPerMm, 0.005), `px/mm ${got}, truth ${pxPerMm.toFixed(4)} (${image})`);
+  const source = await page.getByTestId('scale-source').textContent();
+  assert(source.includes(`${marker.dictionary} #${marker.id}`), `scale-source "${source}"`);
+  const canvas = page.getByTestId('photo-canvas');
+  assert((await canvas.getAttribute('data-markers')) === '1', 'one marker outlined');
+  assert((await canvas.getAttribute('data-photo-size')) === `${truth.width}x${truth.height}`, 'photo size');
+  const ranIn = await page.getByTestId('analysis-info').getAttribute('data-ran-in');
+  assert(ranIn === 'worker', `analysis ran in "${ranIn}", not the worker`);
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  report.small = { got, truth: pxPerMm, relErrPct: (100 * (got - pxPerMm)) / pxPerMm };
+  await page.close();
+});
+
+test('a corrupt or non-image file gives a clear error and keeps the earlier photo and scale', async ({ context, url }) => {
+  const { page, errors } = await openApp(context, url);
+  const { bytes } = await fixture('marker');
+  await upload(page, 'survey-photo.jpg', 'image/jpeg', bytes);
+  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+  const before = await scaleValue(page);
+  const bad = [
+    ['notes.txt', 'text/plain', Buffer.from('this is not a photo\n')],
+    ['truncated.jpg', 'image/jpeg', bytes.subarray(0, Math.floor(bytes.length / 3))],
+    ['empty.jpg', 'image/jpeg', Buffer.alloc(0)],
+  ];
+  for (const [name, type, buf] of bad) {
+    await upload(page, name, type, buf);
+    const err = page.getByTestId('error-message');
+    await err.waitFor({ timeout: 30_000 });
+    const text = await err.textContent();
+    assert(text.includes(name), `error names the file: "${text}"`);
+    assert(text.length > name.length + 20, `error says why: "${text}"`);
+    assert(Math.abs((await scaleValue(page)) - before) < 1e-9, 'earlier scale still shown');
+    assert((await page.getByTestId('photo-canvas').count()) === 1, 'earlier photo still shown');
+  }
+  // The page keeps working: a good photo again clears the error.
+  await upload(page, 'again.jpg', 'image/jpeg', bytes, 'file-input');
+  await page.getByTestId('error-message').waitFor({ state: 'detached', timeout: 60_000 });
+  assert(Math.abs((await scaleValue(page)) - before) < 1e-9, 'same scale again');
+  const pageErrors = errors.filter((e) => !/lise: analysis/.test(e));
+  assert(pageErrors.length === 0, `page errors: ${pageErrors.join(' | ')}`);
+  await page.close();
+});
+
+test('the marker side in mm rescales the result and is remembered after a reload', async ({ context, url }) => {
+  const { page } = await openApp(context, url);
+  const input = page.getByLabel('Marker side (mm)');
+  assert((await input.inputValue()) === '94', `default marker side ${await input.inputValue()}`);
+  const { bytes } = await fixture('marker');
+  await upload(page, 'survey-photo.jpg', 'image/jpeg', bytes);
+  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+  const at94 = await scaleValue(page);
+  await input.fill('47');
+  await page.waitForFunction((v) => {
+    const t = document.querySelector('[data-testid="scale-value"]').textContent;
+    return Math.abs(parseFloat(t) - v) < 1e-3 * v;
+  }, at94 * 2);
+  const src = await page.locator('.readout .source').textContent();
+  assert(src.includes('47 mm'), `source names the size: "${src}"`);
+  await input.fill('0');
+  assert((await page.getByText(/Enter a size from 1 to 2000 mm/).count()) === 1, 'invalid size explained');
+  assert(near(await scaleValue(page), at94 * 2, 1e-3), 'invalid entry keeps the last valid size');
+  await input.fill('47');
+  await page.reload();
+  await page.getByTestId('marker-mm-input').waitFor();
+  assert((await page.getByTestId('marker-mm-input').inputValue()) === '47', 'remembered in localStorage');
+  await page.evaluate(() => localStorage.clear());
+  await page.close();
+});
+
+test('EXIF orientation is respected (a portrait photo stays portrait, the marker still found)', async ({ context, url }) => {
+  const { page, errors } = await openApp(context, url);
+  const { bytes, truth } = await fixture('marker');
+  const { pxPerMm } = expectedScale(truth);
+  await upload(page, 'rotated.jpg', 'image/jpeg', withExifOrientation6(bytes));
+  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+  const canvas = page.getByTestId('photo-canvas');
+  assert((await canvas.getAttribute('data-photo-size')) === `${truth.height}x${truth.width}`, 'decoded turned upright');
+  const [w, h] = [Number(await canvas.getAttribute('width')), Number(await canvas.getAttribute('height'))];
+  assert(h > w, `preview is portrait (${w}×${h})`);
+  assert(near(await scaleValue(page), pxPerMm, 0.005), 'same scale after turning');
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await page.close();
+});
+
+test('a photo without a marker says so', async ({ context, url }) => {
+  const { page } = await openApp(context, url);
+  const { bytes } = await fixture('blank');
+  await upload(page, 'blank.jpg', 'image/jpeg', bytes);
+  await page.getByTestId('no-marker').waitFor({ timeout: 60_000 });
+  assert((await page.getByTestId('scale-value').count()) === 0, 'no scale shown');
+  await page.close();
+});
+
+test('a 20 MP photo is measured while the page stays responsive (longest stall reported)', async ({ context, url }) => {
+  const { page, errors } = await openApp(context, url);
+  const { truth, bytes } = await fixture('big');
+  const { pxPerMm } = expectedScale(truth);
+  await page.waitForTimeout(500);
+  await page.evaluate(() => window.__stalls.reset());
+  const t0 = Date.now();
+  await upload(page, 'big.jpg', 'image/jpeg', bytes);
+  // While it works, the page shows what it is doing.
+  await page.getByTestId('status').filter({ hasText: /Decoding|Looking/ }).waitFor({ timeout: 30_000 });
+  await page.getByTestId('scale-value').waitFor({ timeout: 300_000 });
+  await settled(page);
+  const wall = Date.now() - t0;
+  await page.waitForTimeout(300);
+  const stalls = await page.evaluate(() => ({ longTask: window.__stalls.longTask, frameGap: window.__stalls.frameGap }));
+  const got = await scaleValue(page);
+  const info = await page.getByTestId('analysis-info').textContent();
+  report.big = {
+    size: `${truth.width}x${truth.height}`, bytes: bytes.length, got, truth: pxPerMm, wallMs: wall,
+    longestLongTaskMs: stalls.longTask, longestFrameGapMs: stalls.frameGap, info,
+  };
+  console.log(`   20 MP: ${info}; end to end ${(wall / 1000).toFixed(1)} s; longest main-thread task ` +
+    `${stalls.longTask.toFixed(0)} ms, longest frame gap ${stalls.frameGap.toFixed(0)} ms`);
+  assert(near(got, pxPerMm, 0.005), `px/mm ${got}, truth ${pxPerMm.toFixed(4)}`);
+  assert((await page.getByTestId('photo-canvas').getAttribute('data-photo-size')) === `${truth.width}x${truth.height}`, 'size');
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await page.close();
+});
+
+test('controls are labelled and reachable with the keyboard', async ({ context, url }) => {
+  const { page } = await openApp(context, url);
+  for (const label of ['Take photo', 'Choose file', 'Marker side (mm)']) {
+    assert((await page.getByLabel(label).count()) === 1, `control labelled "${label}"`);
+  }
+  const seen = [];
+  for (let i = 0; i < 6; i++) {
+    await page.keyboard.press('Tab');
+    seen.push(await page.evaluate(() => document.activeElement?.getAttribute('data-testid') ?? document.activeElement?.tagName));
+  }
+  for (const id of ['photo-input', 'file-input', 'marker-mm-input']) {
+    assert(seen.includes(id), `Tab reaches ${id} (saw ${seen.join(', ')})`);
+  }
+  await page.close();
+});
+
+test('screenshots with a detected marker (phone 390×844, desktop 1280×800)', async ({ browser, url }) => {
+  if (!shots) return;
+  await mkdir(shots, { recursive: true });
+  const { bytes } = await fixture('marker');
+  for (const [name, viewport, scale] of [['app-phone.png', { width: 390, height: 844 }, 2], ['app-desktop.png', { width: 1280, height: 800 }, 1]]) {
+    const context = await browser.newContext({ viewport, deviceScaleFactor: scale, isMobile: scale > 1, hasTouch: scale > 1 });
+    const { page } = await openApp(context, url);
+    await upload(page, 'survey-photo.jpg', 'image/jpeg', bytes);
+    await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+    await page.waitForTimeout(200);
+    await page.screenshot({ path: join(shots, name), fullPage: scale > 1 });
+    await context.close();
+  }
+});
+
+// ---------------------------------------------------------------- run
+
+const server = await startServer(dist);
+const browser = await chromium.launch({
+  executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
+  headless: true,
+  args: CHROMIUM_ARGS,
+});
+let passed = 0;
+let failed = 0;
+try {
+  for (const t of tests) {
+    const context = await browser.newContext({ viewport: { width: 1280, height: 800 } });
+    const started = Date.now();
+    try {
+      await t.fn({ browser, context, url: server.url });
+      passed++;
+      console.log(`ok - ${t.name} (${((Date.now() - started) / 1000).toFixed(1)} s)`);
+    } catch (err) {
+      failed++;
+      console.log(`not ok - ${t.name}\n   ${String(err?.stack ?? err).split('\n').slice(0, 4).join('\n   ')}`);
+    } finally {
+      await context.close().catch(() => {});
+    }
+  }
+} finally {
+  await browser.close().catch(() => {});
+  await server.close();
+}
+if (reportFile) await writeFile(reportFile, JSON.stringify(report, null, 2) + '\n');
+console.log(`${passed} passed, ${failed} failed`);
+process.exit(failed === 0 ? 0 : 1);
