@@ -307,3 +307,45 @@ fn tiny_markers_are_the_requested_pixel_size() {
         assert!((15.0..30.0).contains(&side), "side {side} px");
     }
 }
+
+#[test]
+fn the_cli_writes_a_survey_and_explains_its_flags() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_lise"))
+        .arg("synth")
+        .arg(dir.path())
+        .args(["--scenes", "2", "--images-per-scene", "2", "--size", "320x240", "--px-per-mm", "0.8:1.2"])
+        .args(["--format", "png", "--texture", "masonry", "--seed", "5"])
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    for scene in ["scene_000", "scene_001"] {
+        for stem in ["img_000", "img_001"] {
+            let png = dir.path().join(scene).join(format!("{stem}.png"));
+            let img = image::open(&png).unwrap().to_luma8();
+            let truth: lise::synth::GroundTruth =
+                serde_json::from_slice(&std::fs::read(png.with_extension("json")).unwrap()).unwrap();
+            assert_eq!((truth.width, truth.height), img.dimensions());
+            assert_eq!(truth.texture, TextureKind::Masonry);
+            assert_eq!(truth.camera.jpeg_quality, None);
+        }
+    }
+    let survey: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.path().join("survey.json")).unwrap()).unwrap();
+    assert_eq!(survey["images"].as_array().unwrap().len(), 4);
+    assert_eq!(survey["options"]["seed"], 5);
+
+    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_lise"))
+        .arg("synth")
+        .arg(dir.path())
+        .args(["--size", "320x240", "--px-per-mm", "10"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("larger image"));
+
+    let help = std::process::Command::new(env!("CARGO_BIN_EXE_lise")).args(["synth", "--help"]).output().unwrap();
+    let help = String::from_utf8_lossy(&help.stdout);
+    for flag in ["--px-per-mm", "--marker-side-px", "--decoys", "--cut-probability", "--tilt-deg", "--jpeg-quality"] {
+        assert!(help.contains(flag), "--help lacks {flag}");
+    }
+}

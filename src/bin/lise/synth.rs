@@ -5,14 +5,25 @@ use indicatif::{ProgressBar, ProgressStyle};
 use lise::synth::{write_survey, ImageFormat, Span, SurveyOptions, TextureChoice};
 use std::path::PathBuf;
 
-/// Ranges are written `LO:HI` (drawn per image) or a single value. The same
-/// seed and options always give byte-identical files. Every image's truth
-/// (`<image>.json`: px/mm, marker corners in OpenCV order, camera settings,
-/// homography) sits beside it; `survey.json` at the root records the settings.
-/// With tilt the scale varies over the image: `px_per_mm` is the scale a
-/// perfect reading of the first real marker gives (mean side px / side mm),
-/// or the scale at the image centre when there is no marker.
+/// Shown after the flags in `lise synth --help`.
+const AFTER_HELP: &str = "\
+Ranges are written LO:HI (a value drawn per image) or as one value. The same seed and
+options always give byte-identical files.
+
+Each image's ground truth sits beside it as <image>.json: px_per_mm, marker corners in
+OpenCV order (top-left, top-right, bottom-right, bottom-left of the printed marker, in
+pixels with the image spanning [0,W]x[0,H]), decoys, camera settings and the surface-mm
+to image-px homography. survey.json at the root records the settings. With tilt the scale
+varies over the image: px_per_mm is what a perfect reading of the first real marker gives
+(mean side in px / side in mm), or the scale at the image centre when there is no marker.
+
+Examples:
+  lise synth out/train --scenes 50 --images-per-scene 10 --seed 1
+  lise synth out/tiny --markers 2 --marker-side-px 16:29 --px-per-mm 1:4 --size 1200x800
+  lise synth out/bare --markers 0 --decoys 2:4 --marker-side-px 40:160 --texture masonry";
+
 #[derive(clap::Args)]
+#[command(after_help = AFTER_HELP)]
 pub struct Args {
     /// Output folder; scenes become sub-folders `scene_000/`, images `img_000.jpg` + `img_000.json`.
     pub out: PathBuf,
