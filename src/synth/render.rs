@@ -298,3 +298,59 @@ fn marker_truth(spec: &MarkerSpec, print: &Print, view: &PlaneView, w: f64, h: f
         decoy: spec.is_decoy(),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn small_scene() -> SceneSpec {
+        SceneSpec {
+            width: 300,
+            height: 200,
+            px_per_mm: 1.0,
+            camera: CameraPose { tilt_deg: 12.0, tilt_axis_deg: 40.0, rotation_deg: 15.0, focal_px: None },
+            effects: Effects { blur_sigma_px: 1.0, noise_sigma: 2.0, ..Effects::default() },
+            markers: vec![MarkerSpec::code("ARUCO_ORIGINAL", 3, 94.0, Point::new(150.0, 100.0), 30.0)],
+            ..SceneSpec::default()
+        }
+    }
+
+    #[cfg(not(target_arch = "wasm32"))]
+    #[test]
+    fn pixels_do_not_depend_on_the_thread_count() {
+        let on = |threads| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| render(&small_scene()).unwrap().image)
+        };
+        assert_eq!(on(1), on(3));
+    }
+
+    #[test]
+    fn bad_specs_are_refused_with_a_reason() {
+        let unknown = SceneSpec { markers: vec![MarkerSpec::code("NO_SUCH", 0, 94.0, Point::new(1.0, 1.0), 0.0)], ..small_scene() };
+        assert!(matches!(render(&unknown), Err(SynthError::UnknownDictionary(_))));
+        let id = SceneSpec { markers: vec![MarkerSpec::code("4X4_50", 50, 94.0, Point::new(1.0, 1.0), 0.0)], ..small_scene() };
+        assert!(matches!(render(&id), Err(SynthError::Invalid(m)) if m.contains("out of range")));
+        let empty = SceneSpec { width: 0, ..small_scene() };
+        assert!(render(&empty).is_err());
+        let edge_on = SceneSpec { camera: CameraPose { tilt_deg: 75.0, ..CameraPose::default() }, ..small_scene() };
+        assert!(render(&edge_on).is_err());
+    }
+
+    #[test]
+    fn the_label_comes_from_the_first_real_marker() {
+        let mut spec = small_scene();
+        spec.markers.insert(0, MarkerSpec {
+            content: decoy_content("ARUCO_ORIGINAL", 1).unwrap(),
+            side_mm: 40.0,
+            centre_px: Point::new(40.0, 40.0),
+            ..spec.markers[0].clone()
+        });
+        let truth = render(&spec).unwrap().truth;
+        assert!(truth.markers[0].decoy);
+        assert_eq!(truth.px_per_mm_source, "marker");
+        assert_eq!(truth.px_per_mm, truth.markers[1].px_per_mm);
+        let [lo, hi] = truth.px_per_mm_range;
+        assert!(lo < truth.px_per_mm_at_centre && truth.px_per_mm_at_centre < hi);
+    }
+}
