@@ -16,7 +16,7 @@
 //! - [`sample`]: [`SurveyOptions`] with ranges, and the seeded draw of each
 //!   image's spec ([`scene_spec`]);
 //! - [`write_survey`] (native only): a survey folder with truth files;
-//! - [`camera`], [`texture`], [`print`], [`effects`]: the models.
+//! - [`camera`], [`texture`], [`mod@print`], [`effects`]: the models.
 //!
 //! Determinism: every random choice derives from the seeds (ChaCha8 for the
 //! per-image draws, a stateless integer hash inside the renderer), so the same

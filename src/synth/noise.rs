@@ -5,7 +5,7 @@
 //! function of a seed and integer coordinates (a SplitMix64-style integer hash),
 //! so the same seed gives the same image whatever the thread count.
 //!
-//! Value noise is evaluated in world millimetres, and [`fbm`] drops the octaves
+//! Value noise is evaluated in world millimetres, and [`Fbm`] drops the octaves
 //! whose wavelength is too short for the pixel footprint (a level-of-detail
 //! low-pass), so fine texture never aliases into spurious patterns.
 

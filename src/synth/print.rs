@@ -109,6 +109,11 @@ impl Print {
         }
     }
 
+    /// The print's centre, world mm.
+    pub fn centre(&self) -> Point {
+        self.centre
+    }
+
     /// Point at print coordinates `(a, b)` in cells from the outer top-left corner.
     fn world_at(&self, a: f64, b: f64) -> Point {
         let half = (self.n + 2) as f64 / 2.0;

@@ -294,6 +294,7 @@ fn marker_truth(spec: &MarkerSpec, print: &Print, view: &PlaneView, w: f64, h: f
         side_mm: spec.side_mm,
         fully_visible: corners.iter().all(inside),
         px_per_mm: MarkerTruth::mean_side_px(&corners) / spec.side_mm,
+        px_per_mm_local: view.px_per_mm_at(view.to_image.apply(print.centre())),
         corners,
         decoy: spec.is_decoy(),
     }
@@ -348,6 +349,9 @@ mod tests {
         });
         let truth = render(&spec).unwrap().truth;
         assert!(truth.markers[0].decoy);
+        // Over a 94 mm marker the scale barely changes: label and local scale agree.
+        let m = &truth.markers[1];
+        assert!((m.px_per_mm / m.px_per_mm_local - 1.0).abs() < 0.01, "{} vs {}", m.px_per_mm, m.px_per_mm_local);
         assert_eq!(truth.px_per_mm_source, "marker");
         assert_eq!(truth.px_per_mm, truth.markers[1].px_per_mm);
         let [lo, hi] = truth.px_per_mm_range;

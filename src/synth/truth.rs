@@ -59,8 +59,10 @@ pub struct MarkerTruth {
     pub decoy: bool,
     /// Whether all four corners lie inside the image.
     pub fully_visible: bool,
-    /// Mean side length in px over `side_mm`.
+    /// Mean side length in px over `side_mm` (the label a perfect reading gives).
     pub px_per_mm: f64,
+    /// Exact local scale at the marker's centre (square root of the area stretch).
+    pub px_per_mm_local: f64,
 }
 
 /// The camera and pipeline settings of the image.

@@ -59,6 +59,8 @@ pub struct MasonrySurface {
     speckle: Fbm,
     wear: Fbm,
     mortar_sand: Fbm,
+    /// The most the wear noise can move an edge, mm.
+    wear_reach: f64,
 }
 
 impl MasonrySurface {
@@ -68,6 +70,7 @@ impl MasonrySurface {
             speckle: Fbm { seed: derive(seed, 2), wavelength_mm: 1.6, octaves: 2, gain: 0.6, amplitude: recipe.grain.2 },
             wear: Fbm { seed: derive(seed, 3), wavelength_mm: 8.0, octaves: 3, gain: 0.5, amplitude: recipe.wear_mm },
             mortar_sand: Fbm { seed: derive(seed, 4), wavelength_mm: 1.5, octaves: 2, gain: 0.6, amplitude: 0.06 },
+            wear_reach: recipe.wear_mm * (1.0 + 0.5 + 0.25),
             seed,
             recipe,
         }
@@ -137,7 +140,6 @@ impl Surface for MasonrySurface {
         let pitch_y = height + joint;
         let pitch_x = length + joint;
         let course = (y / pitch_y).floor() as i64;
-        let wear = self.wear.at(x, y, mm_per_px.max(0.5)).abs();
         // The point can be covered by a unit of this course (this column or the
         // next, across a head joint) or of the next course (across a bed joint).
         let mut candidates = [(0i64, 0i64, f64::INFINITY); 3];
@@ -152,14 +154,21 @@ impl Surface for MasonrySurface {
             let u = xl - column as f64 * pitch_x;
             // Distance to this unit and, past its end, to the next one along.
             let dy = (-yl).max(yl - height);
-            let d_here = (-u).max(u - length).max(dy) + wear;
-            let d_next = (pitch_x - u).max(u - pitch_x - length).max(dy) + wear;
+            let d_here = (-u).max(u - length).max(dy);
+            let d_next = (pitch_x - u).max(u - pitch_x - length).max(dy);
             candidates[n] = (column, c, d_here);
             n += 1;
             if c == course && n < 3 {
                 candidates[n] = (column + 1, c, d_next);
                 n += 1;
             }
+        }
+        // Wear eats into the units from their outline; it only matters within
+        // its reach of an edge, so the noise is skipped elsewhere.
+        let near_edge = candidates[..n].iter().any(|&(_, _, d)| d > -self.wear_reach - 0.5 * mm_per_px && d < 0.5 * mm_per_px);
+        if near_edge {
+            let wear = self.wear.at(x, y, mm_per_px.max(0.5)).abs();
+            candidates[..n].iter_mut().for_each(|c| c.2 += wear);
         }
         let y_in_course = y - course as f64 * pitch_y;
         let mut colour = 0.0;
