@@ -304,7 +304,7 @@ def versions(binary: Path) -> dict:
 
     return {
         "lise": out([str(binary), "--version"]),
-        "lise_commit": out(["git", "rev-parse", "--short", "HEAD"]),
+        "lise_commit": out(["git", "describe", "--always", "--dirty"]),
         "rustc": out(["rustc", "--version"]),
         "opencv": cv2.__version__,
         "numpy": np.__version__,
@@ -317,13 +317,17 @@ def fmt(v, spec="{:.2f}"):
 
 
 def render(meta: dict, results: dict) -> str:
+    offsets = [abs(v) for r in results.values() for d in r.values() for v in (d["mean_signed_offset_px"] or [])]
+    offset_text = fmt(max(offsets) if offsets else None, "{:.2f}")
     lines = [SECTION, ""]
     lines += [
         f"Measured {meta['date']} with `{meta['command']}`",
-        f"on {meta['machine']['cpu']} ({meta['machine']['nproc']} logical CPUs, load average "
-        f"{', '.join(f'{x:.1f}' for x in meta['machine']['loadavg_at_start'] or [])} at the start; "
-        "the machine was shared, so times are noisy).",
-        f"Versions: {meta['versions']['lise']} at commit {meta['versions']['lise_commit']}, "
+        f"on {meta['machine']['cpu']} ({meta['machine']['nproc']} logical CPUs; 1-minute load average "
+        f"{fmt((meta['machine']['loadavg_at_start'] or [None])[0], '{:.1f}')} at the start and "
+        f"{fmt((meta['machine'].get('loadavg_at_end') or [None])[0], '{:.1f}')} at the end, from other work on the "
+        "machine, so times are noisy).",
+        f"Versions: {meta['versions']['lise']} at commit {meta['versions']['lise_commit']}"
+        f"{' (built with uncommitted changes in the tree)' if meta['versions']['lise_commit'].endswith('-dirty') else ''}, "
         f"{meta['versions']['rustc']}; OpenCV {meta['versions']['opencv']} "
         f"(opencv-contrib-python-headless), NumPy {meta['versions']['numpy']}, Python {meta['versions']['python']}.",
         "",
@@ -332,9 +336,17 @@ def render(meta: dict, results: dict) -> str:
         "with `CORNER_REFINE_SUBPIX`; LISE: `lise detect` defaults, edge-line corner refinement on). Times are the "
         "detection call alone on an already decoded grayscale image, the fastest of "
         f"{meta['repeats']} runs per image, on one thread (`cv2.setNumThreads(1)`, `RAYON_NUM_THREADS=1`) unless "
-        "the row says \"default threads\". A detection counts as found when its id is right and its mean corner "
+        "the row says \"default\" (LISE: rayon's pool, one thread per logical CPU; OpenCV: `cv2.getNumThreads()`). "
+        "The detectors take turns pass by pass over the images. A detection counts as found when its id is right and its mean corner "
         f"distance to the truth is below max({MATCH_MIN_PX:g} px, {MATCH_SIDE_FRACTION:g} × marker side); any other "
-        "detection is a false positive. Corner errors are per corner, over the found markers, in px.",
+        "detection is a false positive. Corner errors are per corner, over the found markers, in px; OpenCV's "
+        "corners are shifted by +0.5 px into the ground truth's convention (pixel centres at integer + 0.5); the "
+        f"mean signed corner offset of every detector on every set is at most {offset_text} px, so the conventions agree.",
+        "",
+        "A caveat on the corner errors: the images come from LISE's own renderer, an exact pinhole homography with "
+        "straight, antialiased edges and no lens distortion. LISE refines corners by fitting lines to the marker's "
+        "edges, which is at its best on such edges; on real photos (distortion, print and focus defects) expect "
+        "larger errors for every detector.",
         "",
     ]
     lines += ["| set | images | markers | decoys | what |", "|---|---|---|---|---|"]
@@ -384,6 +396,8 @@ def render(meta: dict, results: dict) -> str:
             if r is None:
                 continue
             name, _, threads = d.partition(", ")
+            if threads:
+                threads = f"default ({meta['lise_default_threads'] if name == 'LISE' else meta['opencv_default_threads']})"
             lines.append(
                 f"| {s['name']} | {name} | {threads or '1'} | {fmt(r['ms_median'], '{:.1f}')} | "
                 f"{fmt(r['ms_per_mp_median'], '{:.1f}')} | {r['true_positives']}/{r['true_markers']} |"
@@ -453,15 +467,16 @@ def main() -> None:
     meta["speed_detectors"] = speed_detectors
     default_threads = cv2.getNumThreads()
     meta["opencv_default_threads"] = default_threads
+    meta["lise_default_threads"] = os.cpu_count()  # rayon's default pool size
 
     results: dict = {}
-    for i, subset in enumerate(subsets):
+    for subset in subsets:
         count = subset.quick_count if args.quick else subset.count
         folder = (args.images / subset.name) if args.images else (OUT / "images" / subset.name)
         t0 = time.time()
         synth_cmd = None
         if not args.images:
-            synth_cmd = synthesise(args.lise, subset, count, args.seed + 1000 * i, folder)
+            synth_cmd = synthesise(args.lise, subset, count, args.seed + 1000 * SUBSETS.index(subset), folder)
         images = list_images(folder)[:count]
         if not images:
             raise SystemExit(f"no images with ground truth in {folder}")
@@ -479,15 +494,26 @@ def main() -> None:
              "synth": " ".join(["lise", *(os.path.relpath(c, ROOT) if k == 1 else c for k, c in enumerate(synth_cmd[1:]))])
              if synth_cmd else None}
         )
-        runs = {
-            "LISE": run_lise(args.lise, images, dictionary, args.repeats, 1),
-            "OpenCV NONE": run_opencv(images, grays, dictionary, "none", args.repeats, 1),
-            "OpenCV SUBPIX": run_opencv(images, grays, dictionary, "subpix", args.repeats, 1),
+        passes = {
+            "LISE": lambda: run_lise(args.lise, images, dictionary, 1, 1),
+            "OpenCV NONE": lambda: run_opencv(images, grays, dictionary, "none", 1, 1),
+            "OpenCV SUBPIX": lambda: run_opencv(images, grays, dictionary, "subpix", 1, 1),
         }
         if subset.speed:
-            runs["LISE, default threads"] = run_lise(args.lise, images, dictionary, args.repeats, None)
-            runs["OpenCV NONE, default threads"] = run_opencv(images, grays, dictionary, "none", args.repeats, default_threads)
-            runs["OpenCV SUBPIX, default threads"] = run_opencv(images, grays, dictionary, "subpix", args.repeats, default_threads)
+            passes["LISE, default threads"] = lambda: run_lise(args.lise, images, dictionary, 1, None)
+            passes["OpenCV NONE, default threads"] = lambda: run_opencv(images, grays, dictionary, "none", 1, default_threads)
+            passes["OpenCV SUBPIX, default threads"] = lambda: run_opencv(images, grays, dictionary, "subpix", 1, default_threads)
+        # The detectors take turns pass by pass, so a change in the machine's load
+        # hits them alike; each image keeps its fastest time.
+        runs: dict = {}
+        for _ in range(args.repeats):
+            for name, one_pass in passes.items():
+                fresh = one_pass()
+                if name not in runs:
+                    runs[name] = fresh
+                    continue
+                for img, r in fresh.items():
+                    runs[name][img].ms = min(runs[name][img].ms, r.ms)
         results[subset.name] = {name: score(truths, r) for name, r in runs.items()}
         raw = {
             name: {img: {"ms": r.ms, "detections": [{"id": i, "dictionary": d, "corners": c.tolist()} for i, d, c in r.detections]}
@@ -502,6 +528,7 @@ def main() -> None:
         print(f"[{subset.name}] {len(images)} images (rendered in {synth_s:.0f} s, {dictionary}): {summary}", flush=True)
 
     meta["results"] = results
+    meta["machine"]["loadavg_at_end"] = os.getloadavg() if hasattr(os, "getloadavg") else None
     (OUT / "results.json").write_text(json.dumps(meta, indent=2))
     text = render(meta, results)
     if not args.no_report:
