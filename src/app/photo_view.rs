@@ -4,6 +4,7 @@ use super::analysis::preview_size;
 use super::state::PhotoResult;
 use std::f64::consts::TAU;
 use std::rc::Rc;
+use wasm_bindgen::prelude::*;
 use wasm_bindgen::JsCast;
 use web_sys::{CanvasRenderingContext2d, HtmlCanvasElement};
 use yew::prelude::*;
@@ -24,10 +25,28 @@ pub fn PhotoView(props: &PhotoViewProps) -> Html {
         None => preview_size(a.width, a.height),
     };
     {
+        // Draw now, and again when the window's size changes (the outlines
+        // and labels are sized in screen pixels).
         let canvas_ref = canvas_ref.clone();
         use_effect_with((props.photo.clone(), props.primary), move |(photo, primary)| {
-            if let Some(canvas) = canvas_ref.cast::<HtmlCanvasElement>() {
-                draw(&canvas, photo, *primary);
+            let redraw = {
+                let (photo, primary) = (photo.clone(), *primary);
+                move || {
+                    if let Some(canvas) = canvas_ref.cast::<HtmlCanvasElement>() {
+                        draw(&canvas, &photo, primary);
+                    }
+                }
+            };
+            redraw();
+            let listener = Closure::<dyn Fn()>::new(redraw);
+            let window = web_sys::window();
+            if let Some(w) = &window {
+                let _ = w.add_event_listener_with_callback("resize", listener.as_ref().unchecked_ref());
+            }
+            move || {
+                if let Some(w) = &window {
+                    let _ = w.remove_event_listener_with_callback("resize", listener.as_ref().unchecked_ref());
+                }
             }
         });
     }
@@ -77,9 +96,10 @@ fn draw(canvas: &HtmlCanvasElement, photo: &PhotoResult, primary: Option<usize>)
     }
     let a = &photo.analysis;
     let k = cw / f64::from(a.width.max(1));
-    // Line widths and text in proportion to the picture, so that they read the
-    // same on a phone and on a desktop whatever the photo's size.
-    let unit = (cw.max(ch) / 500.0).max(1.5);
+    // Line widths and text in screen pixels, whatever the photo's size and
+    // however much the canvas is shrunk to fit.
+    let css_width = f64::from(canvas.client_width());
+    let unit = if css_width > 0.0 { cw / css_width } else { (cw.max(ch) / 800.0).max(1.0) };
     for (i, m) in a.markers.iter().enumerate() {
         let is_primary = Some(i) == primary;
         let colour = if is_primary { "#ffd400" } else { "#38d9ff" };
@@ -95,22 +115,22 @@ fn draw(canvas: &HtmlCanvasElement, photo: &PhotoResult, primary: Option<usize>)
             ctx.set_stroke_style_str(style);
             ctx.stroke();
         };
-        outline(unit * 2.2, "rgba(0,0,0,0.75)");
-        outline(unit, colour);
+        outline(unit * 4.5, "rgba(0,0,0,0.75)");
+        outline(unit * 2.0, colour);
         // Corner dots; the first (the printed top-left) is larger.
         for (j, p) in pts.iter().enumerate() {
-            let r = if j == 0 { unit * 2.2 } else { unit * 1.4 };
+            let r = if j == 0 { unit * 5.0 } else { unit * 3.0 };
             ctx.begin_path();
             let _ = ctx.arc(p.0, p.1, r, 0.0, TAU);
             ctx.set_fill_style_str(colour);
             ctx.fill();
-            ctx.set_line_width(unit * 0.6);
+            ctx.set_line_width(unit * 1.2);
             ctx.set_stroke_style_str("rgba(0,0,0,0.8)");
             ctx.stroke();
         }
         // The name, above the marker's topmost corner.
         let text = format!("{} #{}", m.dictionary, m.id);
-        let size = (unit * 7.0).round();
+        let size = (unit * 14.0).round();
         ctx.set_font(&format!("600 {size}px system-ui, sans-serif"));
         let top = pts.iter().copied().fold((f64::MAX, f64::MAX), |acc, p| if p.1 < acc.1 { p } else { acc });
         let tw = ctx.measure_text(&text).map(|t| t.width()).unwrap_or(size * text.len() as f64 * 0.6);
