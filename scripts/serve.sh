@@ -9,4 +9,4 @@ scripts/setup.sh
 export PATH="$PWD/node_modules/.bin:$HOME/.cargo/bin:$PATH"
 PORT=${PORT:-8080}
 echo "[serve] building and serving LISE on http://127.0.0.1:$PORT/"
-exec trunk serve --release --no-autoreload --address 127.0.0.1 --port "$PORT"
+exec trunk serve --release --no-autoreload --disable-address-lookup --address 127.0.0.1 --port "$PORT"
