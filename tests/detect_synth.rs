@@ -16,6 +16,7 @@ const H: u32 = 600;
 /// The knobs a subset varies.
 #[derive(Clone, Copy)]
 struct Subset {
+    size: (u32, u32),
     side_px: (f64, f64),
     tilt_deg: (f64, f64),
     blur_px: (f64, f64),
@@ -25,7 +26,7 @@ struct Subset {
     decoys: usize,
 }
 
-const SHARP: Subset = Subset { side_px: (40.0, 160.0), tilt_deg: (0.0, 10.0), blur_px: (0.0, 0.0), noise: (0.0, 0.0), jpeg: None, markers: 1, decoys: 0 };
+const SHARP: Subset = Subset { size: (W, H), side_px: (40.0, 160.0), tilt_deg: (0.0, 10.0), blur_px: (0.0, 0.0), noise: (0.0, 0.0), jpeg: None, markers: 1, decoys: 0 };
 
 fn range(rng: &mut ChaCha8Rng, (lo, hi): (f64, f64)) -> f64 {
     if hi > lo { rng.random_range(lo..hi) } else { lo }
@@ -35,9 +36,10 @@ fn range(rng: &mut ChaCha8Rng, (lo, hi): (f64, f64)) -> f64 {
 fn scene(subset: Subset, index: u64, dictionary: &str) -> (GrayImage, Vec<lise::synth::MarkerTruth>) {
     let mut rng = ChaCha8Rng::seed_from_u64(1000 + index);
     let px_per_mm = range(&mut rng, (1.5, 6.0));
+    let (width, height) = subset.size;
     let mut spec = SceneSpec {
-        width: W,
-        height: H,
+        width,
+        height,
         px_per_mm,
         texture: TextureKind::ALL[index as usize % 3],
         texture_seed: index,
@@ -55,10 +57,10 @@ fn scene(subset: Subset, index: u64, dictionary: &str) -> (GrayImage, Vec<lise::
     for k in 0..count {
         let side_px = range(&mut rng, subset.side_px);
         // Markers side by side across the image so they never overlap.
-        let slot = W as f64 / count as f64;
+        let slot = width as f64 / count as f64;
         let reach = side_px * 0.9;
         let cx = slot * k as f64 + range(&mut rng, (reach.min(slot / 2.0), (slot - reach).max(slot / 2.0)));
-        let cy = range(&mut rng, (reach + 10.0, H as f64 - reach - 10.0));
+        let cy = range(&mut rng, (reach + 10.0, height as f64 - reach - 10.0));
         let rotation = range(&mut rng, (0.0, 360.0));
         let centre = Point::new(cx, cy);
         let id = rng.random_range(0..dict.len() as u32);
@@ -195,6 +197,15 @@ fn tilted_markers_are_found_in_printed_corner_order() {
 fn tiny_markers_of_16_to_29_px_are_found() {
     let subset = Subset { side_px: (16.0, 29.0), noise: (0.0, 2.0), blur_px: (0.0, 0.6), ..SHARP };
     let t = run(subset, 30, "ARUCO_ORIGINAL", &aruco());
+    assert!(t.rate() >= 0.8, "{t:?}");
+    assert_eq!(t.false_positives, 0);
+}
+
+#[test]
+fn tiny_markers_in_a_large_photo_are_found_without_a_full_resolution_pass() {
+    // 3600 × 2400 px is above the size searched whole at full resolution.
+    let subset = Subset { size: (3600, 2400), side_px: (16.0, 29.0), markers: 3, noise: (0.0, 2.0), blur_px: (0.0, 0.6), ..SHARP };
+    let t = run(subset, 4, "ARUCO_ORIGINAL", &aruco());
     assert!(t.rate() >= 0.8, "{t:?}");
     assert_eq!(t.false_positives, 0);
 }

@@ -6,12 +6,14 @@
 //! at the level where it appears 12–30 px wide, so one small threshold window
 //! serves every marker size (where OpenCV runs several windows at full
 //! resolution), and the full-resolution level only has to look for the
-//! smallest markers.
+//! smallest markers. On large photos even that is skipped: the half-size
+//! level points out the small dark regions that could be tiny markers, and
+//! full resolution is searched only around them.
 
 use crate::geometry::{self, Point};
 use image::GrayImage;
-use imageproc::contours::{find_contours_with_threshold, BorderType};
-use imageproc::contrast::adaptive_threshold;
+use super::components::{threshold_dark, Component, Components};
+use imageproc::contours::{find_contours, BorderType};
 use imageproc::geometry::approximate_polygon_dp;
 
 /// Smallest side, in pixels of the level it is found on, of an outline that
@@ -30,6 +32,13 @@ const POLYGON_TOLERANCE: f64 = 0.04;
 /// Outlines closer than this (level px) to the image edge are dropped: their
 /// border cells cannot be read.
 const EDGE_MARGIN: f64 = 2.0;
+/// Polygon tolerance for hints, as a share of the outline's length.
+const HINT_POLYGON_TOLERANCE: f64 = 0.1;
+/// Photos above this many pixels are not searched whole at full resolution:
+/// the half-size level's small dark regions say where to look.
+const FULL_SEARCH_MAX_PIXELS: u64 = 6_000_000;
+/// Full-resolution pixels searched around a hinted region on each side.
+const HINT_PADDING: u32 = 6 + THRESHOLD_RADIUS;
 
 /// A quadrilateral that may be a marker, in full-resolution coordinates.
 #[derive(Debug, Clone)]
@@ -48,13 +57,25 @@ struct Level {
     scale: f64,
     /// Accepted side range, in level pixels.
     side_range: (f64, f64),
+    /// Smallest side (level px) of the regions below `side_range` to report
+    /// as hints for a full-resolution search, if any.
+    hint_min_side: Option<f64>,
 }
 
 /// All candidate quadrilaterals for markers with sides of at least
 /// `min_side_px` full-resolution pixels.
 pub(crate) fn find_candidates(img: &GrayImage, min_side_px: f64, threshold_delta: i32) -> Vec<Candidate> {
-    let levels = pyramid(img, min_side_px);
-    let per_level = |(index, level): (usize, &Level)| candidates_on_level(level, index, threshold_delta);
+    let full_search = u64::from(img.width()) * u64::from(img.height()) <= FULL_SEARCH_MAX_PIXELS;
+    let levels = pyramid(img, min_side_px, full_search);
+    let per_level = |(index, level): (usize, &Level)| {
+        let (quads, hints) = scan(&level.image, level.side_range, level.hint_min_side, threshold_delta);
+        let mut found: Vec<Candidate> =
+            quads.into_iter().map(|q| Candidate { corners: q.map(|p| p.scale(level.scale)), level: index }).collect();
+        if !hints.is_empty() {
+            found.extend(search_hints(img, &hints, level.scale, (min_side_px, LEVEL_SIDE_MIN * level.scale), threshold_delta));
+        }
+        found
+    };
     #[cfg(not(target_arch = "wasm32"))]
     {
         use rayon::prelude::*;
@@ -66,9 +87,39 @@ pub(crate) fn find_candidates(img: &GrayImage, min_side_px: f64, threshold_delta
     }
 }
 
+/// Full-resolution search around regions a coarser level found too small for
+/// itself (bounding boxes in that level's pixels, `scale` full-resolution
+/// pixels each), for sides in `side_range` full-resolution pixels.
+fn search_hints(img: &GrayImage, hints: &[Component], scale: f64, side_range: (f64, f64), delta: i32) -> Vec<Candidate> {
+    let k = scale as u32;
+    let mut found = Vec::new();
+    for hint in hints {
+        let x0 = (hint.x0 * k).saturating_sub(HINT_PADDING);
+        let y0 = (hint.y0 * k).saturating_sub(HINT_PADDING);
+        let x1 = (hint.x1 * k + HINT_PADDING).min(img.width());
+        let y1 = (hint.y1 * k + HINT_PADDING).min(img.height());
+        let crop = image::imageops::crop_imm(img, x0, y0, x1 - x0, y1 - y0).to_image();
+        let offset = Point::new(f64::from(x0), f64::from(y0));
+        let (quads, _) = scan(&crop, side_range, None, delta);
+        // A quadrilateral at the crop's edge may be cut by the crop, not the photo.
+        let inside = |q: &[Point; 4]| {
+            q.iter().all(|p| {
+                let at_cut = |v: f64, lo: u32, hi: u32, limit: u32| {
+                    (lo > 0 && v < EDGE_MARGIN + 1.0) || (hi < limit && v > f64::from(hi - lo) - EDGE_MARGIN - 1.0)
+                };
+                !at_cut(p.x, x0, x1, img.width()) && !at_cut(p.y, y0, y1, img.height())
+            })
+        };
+        found.extend(quads.into_iter().filter(inside).map(|q| Candidate { corners: q.map(|p| p.add(offset)), level: 0 }));
+    }
+    found
+}
+
 /// The levels worth searching: full resolution down to the coarsest, skipping
-/// fine levels whose whole side range is below `min_side_px`.
-fn pyramid(img: &GrayImage, min_side_px: f64) -> Vec<Level> {
+/// fine levels whose whole side range is below `min_side_px`. Without a
+/// `full_search`, full resolution is left out and the half-size level hints
+/// at where its smallest markers could be.
+fn pyramid(img: &GrayImage, min_side_px: f64, full_search: bool) -> Vec<Level> {
     let mut levels = Vec::new();
     let mut scale = 1.0;
     let mut current: Option<GrayImage> = None;
@@ -79,9 +130,13 @@ fn pyramid(img: &GrayImage, min_side_px: f64) -> Vec<Level> {
         let lo = if scale == 1.0 { min_side_px.max(4.0) } else { LEVEL_SIDE_MIN.max(min_side_px / scale) };
         let hi = if coarsest { f64::INFINITY } else { LEVEL_SIDE_MAX };
         let next = if coarsest { None } else { Some(halve(image_ref)) };
-        if lo < hi {
+        let searched_here = lo < hi && (full_search || scale > 1.0 || coarsest);
+        // The half-size level of a large photo also reports the smaller
+        // regions that full resolution would have found.
+        let hint_min_side = (!full_search && scale == 2.0 && min_side_px / 2.0 < lo).then_some(min_side_px / 2.0);
+        if searched_here {
             let image = current.take().unwrap_or_else(|| img.clone());
-            levels.push(Level { image, scale, side_range: (lo, hi) });
+            levels.push(Level { image, scale, side_range: (lo, hi), hint_min_side });
         }
         match next {
             Some(n) => {
@@ -98,41 +153,91 @@ fn pyramid(img: &GrayImage, min_side_px: f64) -> Vec<Level> {
 /// dropped, so level coordinates stay an exact multiple of full resolution).
 fn halve(img: &GrayImage) -> GrayImage {
     let (w, h) = (img.width() / 2, img.height() / 2);
-    let src = img.as_raw();
     let sw = img.width() as usize;
     let mut out = vec![0u8; (w * h) as usize];
     for (y, row) in out.chunks_exact_mut(w as usize).enumerate() {
-        let r0 = &src[2 * y * sw..];
-        let r1 = &src[(2 * y + 1) * sw..];
-        for (x, px) in row.iter_mut().enumerate() {
-            let s = u16::from(r0[2 * x]) + u16::from(r0[2 * x + 1]) + u16::from(r1[2 * x]) + u16::from(r1[2 * x + 1]);
+        let r0 = &img.as_raw()[2 * y * sw..2 * y * sw + 2 * w as usize];
+        let r1 = &img.as_raw()[(2 * y + 1) * sw..(2 * y + 1) * sw + 2 * w as usize];
+        for ((px, a), b) in row.iter_mut().zip(r0.chunks_exact(2)).zip(r1.chunks_exact(2)) {
+            let s = u16::from(a[0]) + u16::from(a[1]) + u16::from(b[0]) + u16::from(b[1]);
             *px = ((s + 2) / 4) as u8;
         }
     }
     GrayImage::from_raw(w, h, out).expect("buffer matches dimensions")
 }
 
-fn candidates_on_level(level: &Level, index: usize, threshold_delta: i32) -> Vec<Candidate> {
-    let (lo, hi) = level.side_range;
-    // Bright where a pixel is not clearly darker than its neighbourhood; a
-    // dark marker border is then a hole in the bright region, and the hole's
-    // border runs along the marker's outer edge.
-    let binary = adaptive_threshold(&level.image, THRESHOLD_RADIUS, threshold_delta);
-    let (w, h) = (f64::from(level.image.width()), f64::from(level.image.height()));
-    find_contours_with_threshold::<i32>(&binary, 0)
-        .into_iter()
-        .filter(|c| c.border_type == BorderType::Hole)
-        // An outline's length in 8-connected steps is within [perimeter/√2, perimeter].
-        .filter(|c| (c.points.len() as f64) >= 4.0 * lo * 0.7 && (c.points.len() as f64) <= 4.0 * hi * 1.5)
-        .filter_map(|c| quadrilateral(&c.points, lo, hi, w, h))
-        .map(|quad| Candidate { corners: quad.map(|p| p.scale(level.scale)), level: index })
-        .collect()
+/// Convex quadrilaterals in `image` with sides in `side_range` (its own
+/// pixels), and the dark regions with sides from `hint_min_side` up to the
+/// range, which are too small to outline here.
+fn scan(image: &GrayImage, side_range: (f64, f64), hint_min_side: Option<f64>, delta: i32) -> (Vec<[Point; 4]>, Vec<Component>) {
+    let (lo, hi) = side_range;
+    let (w, h) = (image.width(), image.height());
+    let binary = threshold_dark(image, THRESHOLD_RADIUS, delta);
+    let (components, roots) = Components::label(&binary, w, h);
+    // A square of side s spans s to s·√2 along each axis, whatever its turn;
+    // tilt stretches that by up to about a half.
+    let smallest = hint_min_side.unwrap_or(lo);
+    let selected = components.select(&roots, |x0, y0, x1, y1| {
+        let extent = f64::from((x1 - x0).max(y1 - y0));
+        let inside = x0 > 0 && y0 > 0 && x1 < w && y1 < h;
+        inside && extent >= 0.8 * smallest && extent <= 1.6 * hi
+    });
+    let (mut quads, mut hints) = (Vec::new(), Vec::new());
+    for c in selected {
+        let extent = f64::from(c.width().max(c.height()));
+        if extent >= 0.8 * lo {
+            if let Some(q) = outline_quadrilateral(&components, &c, side_range, f64::from(w), f64::from(h)) {
+                quads.push(q);
+                continue;
+            }
+        }
+        // Up to 1.5 × the smallest side, a region may still be a square
+        // slightly below the range (its extent grows with its turn).
+        if hint_min_side.is_some() && extent < 1.5 * lo && roughly_quadrilateral(&components, &c) {
+            hints.push(c);
+        }
+    }
+    (quads, hints)
+}
+
+/// The component's outer outline as a quadrilateral, if it is one.
+fn outline_quadrilateral(components: &Components, c: &Component, (lo, hi): (f64, f64), w: f64, h: f64) -> Option<[Point; 4]> {
+    let (mask, (ox, oy)) = components.mask(c);
+    let outline = find_contours::<i32>(&mask).into_iter().find(|o| o.border_type == BorderType::Outer)?;
+    // An outline's length in 8-connected steps is within [perimeter/√2, perimeter].
+    let length = outline.points.len() as f64;
+    if length < 4.0 * lo * 0.7 || length > 4.0 * hi * 1.5 {
+        return None;
+    }
+    let quad = quadrilateral(&outline.points, lo, hi)?;
+    let origin = Point::new(f64::from(ox), f64::from(oy));
+    let quad = quad.map(|p| p.add(origin));
+    let near_edge = quad.iter().any(|p| p.x < EDGE_MARGIN || p.y < EDGE_MARGIN || p.x > w - EDGE_MARGIN || p.y > h - EDGE_MARGIN);
+    (!near_edge).then_some(quad)
+}
+
+/// Whether a small region's outline is close to a convex quadrilateral, with
+/// the loose tolerance its few pixels allow: most texture specks are not,
+/// and each hint costs a full-resolution search.
+fn roughly_quadrilateral(components: &Components, c: &Component) -> bool {
+    let (w, h) = (c.width(), c.height());
+    if w.max(h) > 2 * w.min(h) || f64::from(c.area) < 0.3 * f64::from(w * h) {
+        return false;
+    }
+    let (mask, _) = components.mask(c);
+    let Some(outline) = find_contours::<i32>(&mask).into_iter().find(|o| o.border_type == BorderType::Outer) else {
+        return false;
+    };
+    let poly = approximate_closed_outline(&outline.points, HINT_POLYGON_TOLERANCE * outline.points.len() as f64);
+    let outline_poly: Vec<Point> = poly.iter().map(|p| Point::new(f64::from(p.x), f64::from(p.y))).collect();
+    // A few pixels per side may round a corner off into a fifth vertex.
+    (4..=5).contains(&outline_poly.len()) && geometry::signed_area(&outline_poly).abs() > 0.5 * f64::from(c.area)
 }
 
 /// The outline as a convex quadrilateral with sides in range, if it is one.
 type IPoint = imageproc::point::Point<i32>;
 
-fn quadrilateral(points: &[IPoint], lo: f64, hi: f64, w: f64, h: f64) -> Option<[Point; 4]> {
+fn quadrilateral(points: &[IPoint], lo: f64, hi: f64) -> Option<[Point; 4]> {
     let poly = approximate_closed_outline(points, POLYGON_TOLERANCE * points.len() as f64);
     if poly.len() != 4 {
         return None;
@@ -148,12 +253,14 @@ fn quadrilateral(points: &[IPoint], lo: f64, hi: f64, w: f64, h: f64) -> Option<
     let sides: [f64; 4] = std::array::from_fn(|i| quad[i].distance(quad[(i + 1) % 4]));
     let (shortest, longest) = sides.iter().fold((f64::MAX, 0.0f64), |(a, b), &s| (a.min(s), b.max(s)));
     let mean = sides.iter().sum::<f64>() / 4.0;
+    // The outline runs through the centres of the region's edge pixels, half
+    // a pixel inside its true edge: grow the quadrilateral by that.
+    let centre = quad.iter().fold(Point::default(), |a, p| a.add(*p)).scale(0.25);
+    let grow = (mean + 1.0) / mean;
+    let quad = quad.map(|p| centre.add(p.sub(centre).scale(grow)));
+    let mean = mean + 1.0;
     // Tilts up to ~60° still leave the shorter side above a third of the longer.
-    if mean < lo || mean >= hi || shortest < longest / 3.0 {
-        return None;
-    }
-    let near_edge = quad.iter().any(|p| p.x < EDGE_MARGIN || p.y < EDGE_MARGIN || p.x > w - EDGE_MARGIN || p.y > h - EDGE_MARGIN);
-    (!near_edge).then_some(quad)
+    (mean >= lo && mean < hi && shortest >= longest / 3.0).then_some(quad)
 }
 
 /// Douglas–Peucker approximation of a closed outline. The open-curve
@@ -208,12 +315,11 @@ mod tests {
         let found = find_candidates(&img, 8.0, 7);
         assert!(!found.is_empty());
         let c = &found[0];
-        // Hole borders run on the bright pixels just outside the square, whose
-        // centres are half a pixel outside its true edge.
+        // The square spans 40..64 exactly.
         let xs: Vec<f64> = c.corners.iter().map(|p| p.x).collect();
         let min_x = xs.iter().cloned().fold(f64::MAX, f64::min);
         let max_x = xs.iter().cloned().fold(f64::MIN, f64::max);
-        assert!((min_x - 39.5).abs() <= 1.0 && (max_x - 64.5).abs() <= 1.0, "{:?}", c.corners);
+        assert!((min_x - 40.0).abs() <= 0.5 && (max_x - 64.0).abs() <= 0.5, "{:?}", c.corners);
         assert!(geometry::signed_area(&c.corners) > 0.0);
     }
 
@@ -224,6 +330,21 @@ mod tests {
         assert!(found.iter().any(|c| c.level > 0), "{found:?}");
         let c = found.iter().find(|c| c.level > 0).unwrap();
         assert!(c.corners.iter().all(|p| (p.x - 300.0).abs() < 12.0 || (p.x - 700.0).abs() < 12.0));
+    }
+
+    #[test]
+    fn small_squares_in_large_photos_are_found_through_hints() {
+        let mut img = GrayImage::from_pixel(3200, 2000, Luma([210]));
+        for y in 1000..1020 {
+            for x in 1500..1520 {
+                img.put_pixel(x, y, Luma([30]));
+            }
+        }
+        let levels = pyramid(&img, 16.0, false);
+        assert!(levels.iter().all(|l| l.scale > 1.0), "full resolution is not searched whole");
+        let found = find_candidates(&img, 16.0, 7);
+        let c = found.iter().find(|c| c.level == 0).expect("found at full resolution");
+        assert!(c.corners.iter().all(|p| (p.x - 1500.0).abs() < 1.0 || (p.x - 1520.0).abs() < 1.0), "{:?}", c.corners);
     }
 
     #[test]
@@ -243,7 +364,7 @@ mod tests {
     #[test]
     fn pyramid_skips_levels_too_fine_for_the_smallest_marker() {
         let img = GrayImage::new(3200, 2400);
-        let levels = pyramid(&img, 100.0);
+        let levels = pyramid(&img, 100.0, true);
         assert!(levels.iter().all(|l| l.side_range.1 * l.scale >= 100.0));
         assert!(levels.last().unwrap().side_range.1.is_infinite());
     }

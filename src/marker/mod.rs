@@ -9,6 +9,7 @@
 
 mod bits;
 mod candidates;
+mod components;
 pub mod detect;
 pub mod dictionary;
 mod refine;

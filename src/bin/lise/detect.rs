@@ -52,6 +52,8 @@ pub fn detector_config(names: &[String], min_side: f64, refine: bool) -> Result<
 pub fn run(args: Args) -> Result<()> {
     let cfg = detector_config(&args.dictionaries, args.min_side, !args.no_refine)?;
     let mut failures = 0;
+    // Start the worker threads now, so the first image's time is its own.
+    rayon::broadcast(|_| ());
     if !args.json {
         println!("{:<40} {:>11} {:>16} {:>5} {:>7} {:>6}  corners (TL TR BR BL)", "image", "size", "dictionary", "id", "quality", "ms");
     }
