@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Runs every test of LISE: native (unit and integration), wasm in headless
+# Chromium (wasm-bindgen-test), and end-to-end against the built web app.
+# Installs whatever is missing first (scripts/setup.sh), so it works on a
+# fresh machine with only Rust and the package registries.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export PATH="$PWD/node_modules/.bin:$HOME/.cargo/bin:$PATH"
+
+step() { printf '\n== %s ==\n' "$*"; }
+
+step "set-up"
+scripts/setup.sh
+
+step "native tests (cargo test)"
+cargo test --all-targets
+
+step "wasm tests in headless Chromium (wasm-bindgen-test)"
+CHROMEDRIVER=/usr/bin/chromedriver WASM_BINDGEN_TEST_TIMEOUT=300 \
+  cargo test --target wasm32-unknown-unknown --test wasm_detect
+
+step "end-to-end tests of the built app"
+LISE_SKIP_SETUP=1 scripts/e2e.sh
