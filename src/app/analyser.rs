@@ -10,7 +10,7 @@ use std::cell::RefCell;
 use std::rc::Rc;
 use wasm_bindgen::prelude::*;
 use wasm_bindgen::JsCast;
-use web_sys::{Document, ErrorEvent, File, ImageBitmap, MessageEvent, Worker, WorkerOptions, WorkerType};
+use web_sys::{Document, Event, File, ImageBitmap, MessageEvent, Worker, WorkerOptions, WorkerType};
 use yew::Callback;
 
 /// What the analysis reports back to the app, tagged with the job's id.
@@ -41,7 +41,7 @@ struct Running {
     worker: Worker,
     ready: bool,
     _on_message: Closure<dyn FnMut(MessageEvent)>,
-    _on_error: Closure<dyn FnMut(ErrorEvent)>,
+    _on_error: Closure<dyn FnMut(Event)>,
 }
 
 impl PartialEq for Analyser {
@@ -137,10 +137,17 @@ impl Analyser {
             }
         });
         let weak = Rc::downgrade(&self.inner);
-        let on_error = Closure::<dyn FnMut(ErrorEvent)>::new(move |event: ErrorEvent| {
+        // An `ErrorEvent` for an exception in the worker, a plain `Event` when
+        // its script could not even be loaded.
+        let on_error = Closure::<dyn FnMut(Event)>::new(move |event: Event| {
             event.prevent_default();
+            let message = Reflect::get(&event, &"message".into())
+                .ok()
+                .and_then(|m| m.as_string())
+                .filter(|m| !m.is_empty())
+                .unwrap_or_else(|| "its script could not be loaded".into());
             if let Some(inner) = weak.upgrade() {
-                Analyser { inner }.on_worker_error(event.message());
+                Analyser { inner }.on_worker_error(message);
             }
         });
         worker.set_onmessage(Some(on_message.as_ref().unchecked_ref()));

@@ -268,6 +268,56 @@ test('a 20 MP photo is measured while the page stays responsive (longest stall r
   await page.close();
 });
 
+test('a new photo chosen while one is being analysed replaces it', async ({ context, url }) => {
+  const { page, errors } = await openApp(context, url);
+  const big = await fixture('big');
+  const small = await fixture('marker');
+  await upload(page, 'big.jpg', 'image/jpeg', big.bytes);
+  await page.getByTestId('status').filter({ hasText: 'big.jpg' }).waitFor({ timeout: 30_000 });
+  await upload(page, 'small.jpg', 'image/jpeg', small.bytes, 'file-input');
+  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+  await settled(page);
+  await page.waitForTimeout(1500); // a late answer about big.jpg would land by now
+  const size = await page.getByTestId('photo-canvas').getAttribute('data-photo-size');
+  assert(size === `${small.truth.width}x${small.truth.height}`, `shows the second photo (${size})`);
+  assert(near(await scaleValue(page), expectedScale(small.truth).pxPerMm, 0.005), 'scale of the second photo');
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await page.close();
+});
+
+test('without a worker the page does the work itself and still measures', async ({ context, url }) => {
+  await context.route('**/worker.js*', (route) => route.abort());
+  const { page } = await openApp(context, url);
+  const { bytes, truth } = await fixture('marker');
+  await upload(page, 'survey-photo.jpg', 'image/jpeg', bytes);
+  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+  const ranIn = await page.getByTestId('analysis-info').getAttribute('data-ran-in');
+  assert(ranIn === 'page', `ran in "${ranIn}"`);
+  assert(near(await scaleValue(page), expectedScale(truth).pxPerMm, 0.005), 'same scale on the page');
+  // For the record: how long the page stalls on 20 MP without the worker.
+  const big = await fixture('big');
+  await page.evaluate((b64) => {
+    const bin = Uint8Array.from(atob(b64), (c) => c.charCodeAt(0));
+    window.__bigFile = new File([bin], 'big.jpg', { type: 'image/jpeg' });
+  }, big.bytes.toString('base64'));
+  await page.waitForTimeout(500);
+  await page.evaluate(() => window.__stalls.reset());
+  await page.evaluate(() => {
+    const input = document.querySelector('[data-testid="photo-input"]');
+    const dt = new DataTransfer();
+    dt.items.add(window.__bigFile);
+    input.files = dt.files;
+    input.dispatchEvent(new Event('change', { bubbles: true }));
+  });
+  await page.getByTestId('photo-canvas').and(page.locator('[data-photo-size="5472x3648"]')).waitFor({ timeout: 300_000 });
+  await page.waitForTimeout(300);
+  const stalls = await page.evaluate(() => ({ longTask: window.__stalls.longTask, frameGap: window.__stalls.frameGap }));
+  report.bigOnPage = { longestLongTaskMs: stalls.longTask, longestFrameGapMs: stalls.frameGap };
+  console.log(`   20 MP on the page (no worker): longest task ${stalls.longTask.toFixed(0)} ms, longest frame gap ${stalls.frameGap.toFixed(0)} ms`);
+  assert(near(await scaleValue(page), expectedScale(big.truth).pxPerMm, 0.005), '20 MP scale on the page');
+  await page.close();
+});
+
 test('controls are labelled and reachable with the keyboard', async ({ context, url }) => {
   const { page } = await openApp(context, url);
   for (const label of ['Take photo', 'Choose file', 'Marker side (mm)']) {
