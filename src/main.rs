@@ -8,5 +8,7 @@ fn main() {
 
 #[cfg(not(target_arch = "wasm32"))]
 fn main() {
-    eprintln!("lise-web is the browser app: build it with `trunk build` (or run scripts/serve.sh); the command-line tool is `lise`.");
+    eprintln!(
+        "lise-web is the browser app: build it with `trunk build` (or run scripts/serve.sh); the command-line tool is `lise`."
+    );
 }

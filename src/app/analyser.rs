@@ -8,9 +8,11 @@ use super::protocol::{Analysis, Stage};
 use js_sys::Reflect;
 use std::cell::RefCell;
 use std::rc::Rc;
-use wasm_bindgen::prelude::*;
 use wasm_bindgen::JsCast;
-use web_sys::{Document, Event, File, ImageBitmap, MessageEvent, Worker, WorkerOptions, WorkerType};
+use wasm_bindgen::prelude::*;
+use web_sys::{
+    Document, Event, File, ImageBitmap, MessageEvent, Worker, WorkerOptions, WorkerType,
+};
 use yew::Callback;
 
 /// What the analysis reports back to the app, tagged with the job's id.
@@ -53,7 +55,12 @@ impl PartialEq for Analyser {
 impl Analyser {
     pub fn new(on_reply: Callback<Reply>) -> Analyser {
         let analyser = Analyser {
-            inner: Rc::new(RefCell::new(Inner { on_reply, worker: None, no_worker: false, busy: None })),
+            inner: Rc::new(RefCell::new(Inner {
+                on_reply,
+                worker: None,
+                no_worker: false,
+                busy: None,
+            })),
         };
         // Start the worker now, so that its module is compiled before the
         // first photo arrives.
@@ -74,10 +81,10 @@ impl Analyser {
             let msg = js_sys::Object::new();
             let _ = Reflect::set(&msg, &"id".into(), &JsValue::from(id));
             let _ = Reflect::set(&msg, &"file".into(), file.as_ref());
-            if let Some(run) = &inner.worker {
-                if run.worker.post_message(&msg).is_ok() {
-                    return;
-                }
+            if let Some(run) = &inner.worker
+                && run.worker.post_message(&msg).is_ok()
+            {
+                return;
             }
             inner.busy = None;
             inner.no_worker = true;
@@ -110,7 +117,9 @@ impl Analyser {
                 true
             }
             Err(why) => {
-                web_sys::console::warn_1(&format!("lise: analysing on the page, no worker: {why}").into());
+                web_sys::console::warn_1(
+                    &format!("lise: analysing on the page, no worker: {why}").into(),
+                );
                 self.inner.borrow_mut().no_worker = true;
                 false
             }
@@ -152,7 +161,12 @@ impl Analyser {
         });
         worker.set_onmessage(Some(on_message.as_ref().unchecked_ref()));
         worker.set_onerror(Some(on_error.as_ref().unchecked_ref()));
-        Ok(Running { worker, ready: false, _on_message: on_message, _on_error: on_error })
+        Ok(Running {
+            worker,
+            ready: false,
+            _on_message: on_message,
+            _on_error: on_error,
+        })
     }
 
     fn on_message(&self, data: JsValue) {
@@ -177,7 +191,10 @@ impl Analyser {
                 let bitmap = get("bitmap").and_then(|v| v.dyn_into::<ImageBitmap>().ok());
                 match serde_json::from_str::<Analysis>(&text) {
                     Ok(a) => on_reply.emit(Reply::Done(id, a, bitmap)),
-                    Err(e) => on_reply.emit(Reply::Failed(id, format!("the analysis answered nonsense ({e})"))),
+                    Err(e) => on_reply.emit(Reply::Failed(
+                        id,
+                        format!("the analysis answered nonsense ({e})"),
+                    )),
                 }
             }
             "failed" => {
@@ -210,7 +227,10 @@ impl Analyser {
             // gets a fresh worker.
             if let Some((id, _)) = busy {
                 let on_reply = self.inner.borrow().on_reply.clone();
-                on_reply.emit(Reply::Failed(id, format!("the analysis stopped unexpectedly ({message})")));
+                on_reply.emit(Reply::Failed(
+                    id,
+                    format!("the analysis stopped unexpectedly ({message})"),
+                ));
             }
         } else {
             // It never started: do this and every later photo on the page.
@@ -260,13 +280,12 @@ async fn next_frame() {
 /// The URL of the app's wasm binary: Trunk preloads it too; its name is the
 /// module's with `_bg.wasm` for `.js`.
 fn wasm_url(document: &Document, glue: &str) -> String {
-    if let Ok(Some(link)) = document.query_selector("link[rel=preload][href$='_bg.wasm']") {
-        if let Some(href) = link.get_attribute("href") {
-            let base = document.base_uri().ok().flatten().unwrap_or_default();
-            if let Ok(u) = web_sys::Url::new_with_base(&href, &base) {
-                return u.href();
-            }
-        }
+    let base = document.base_uri().ok().flatten().unwrap_or_default();
+    if let Ok(Some(link)) = document.query_selector("link[rel=preload][href$='_bg.wasm']")
+        && let Some(href) = link.get_attribute("href")
+        && let Ok(u) = web_sys::Url::new_with_base(&href, &base)
+    {
+        return u.href();
     }
     format!("{}_bg.wasm", glue.strip_suffix(".js").unwrap_or(glue))
 }
@@ -276,14 +295,21 @@ fn wasm_url(document: &Document, glue: &str) -> String {
 /// it from an inline module script; either names it.
 fn glue_url(document: &Document) -> Option<String> {
     let base = document.base_uri().ok().flatten().unwrap_or_default();
-    let absolute = |href: &str| web_sys::Url::new_with_base(href, &base).ok().map(|u| u.href());
+    let absolute = |href: &str| {
+        web_sys::Url::new_with_base(href, &base)
+            .ok()
+            .map(|u| u.href())
+    };
     let is_glue = |href: &str| {
         let name = href.rsplit('/').next().unwrap_or(href);
         name.starts_with("lise-web") && name.ends_with(".js")
     };
     if let Ok(links) = document.query_selector_all("link[rel=modulepreload]") {
         for i in 0..links.length() {
-            let href = links.item(i).and_then(|n| n.dyn_into::<web_sys::Element>().ok()).and_then(|e| e.get_attribute("href"));
+            let href = links
+                .item(i)
+                .and_then(|n| n.dyn_into::<web_sys::Element>().ok())
+                .and_then(|e| e.get_attribute("href"));
             if let Some(href) = href.filter(|h| is_glue(h)) {
                 return absolute(&href);
             }
@@ -291,7 +317,10 @@ fn glue_url(document: &Document) -> Option<String> {
     }
     if let Ok(scripts) = document.query_selector_all("script[type=module]") {
         for i in 0..scripts.length() {
-            let text = scripts.item(i).and_then(|n| n.text_content()).unwrap_or_default();
+            let text = scripts
+                .item(i)
+                .and_then(|n| n.text_content())
+                .unwrap_or_default();
             for quote in ['\'', '"'] {
                 for piece in text.split(quote) {
                     if is_glue(piece) && !piece.contains(char::is_whitespace) {

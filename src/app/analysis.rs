@@ -3,11 +3,11 @@
 //! itself (when no worker could be started).
 
 use super::protocol::{Analysis, FoundMarker};
+use crate::marker::{DetectorConfig, detect};
 use image::GrayImage;
 use js_sys::{Array, Promise};
-use crate::marker::{detect, DetectorConfig};
-use wasm_bindgen::prelude::*;
 use wasm_bindgen::JsCast;
+use wasm_bindgen::prelude::*;
 use wasm_bindgen_futures::JsFuture;
 use web_sys::{Blob, ImageBitmap, ImageBitmapOptions, ImageData, ResizeQuality};
 
@@ -40,11 +40,20 @@ pub fn decode(bytes: &[u8]) -> Result<GrayImage, String> {
 
 /// Finds every marker of the common dictionaries.
 pub fn find_markers(gray: &GrayImage) -> Vec<FoundMarker> {
-    detect(gray, &DetectorConfig::default()).iter().map(FoundMarker::from).collect()
+    detect(gray, &DetectorConfig::default())
+        .iter()
+        .map(FoundMarker::from)
+        .collect()
 }
 
 /// Puts the timings and results together.
-pub fn analysis(gray: &GrayImage, markers: Vec<FoundMarker>, decode_ms: f64, detect_ms: f64, ran_in: &str) -> Analysis {
+pub fn analysis(
+    gray: &GrayImage,
+    markers: Vec<FoundMarker>,
+    decode_ms: f64,
+    detect_ms: f64,
+    ran_in: &str,
+) -> Analysis {
     Analysis {
         width: gray.width(),
         height: gray.height(),
@@ -63,7 +72,10 @@ pub fn preview_size(w: u32, h: u32) -> (u32, u32) {
         return (w.max(1), h.max(1));
     }
     let k = f64::from(PREVIEW_MAX_SIDE) / f64::from(long);
-    (((f64::from(w) * k).round() as u32).max(1), ((f64::from(h) * k).round() as u32).max(1))
+    (
+        ((f64::from(w) * k).round() as u32).max(1),
+        ((f64::from(h) * k).round() as u32).max(1),
+    )
 }
 
 /// A colour preview of the photo made by the browser's own decoder (which
@@ -76,7 +88,11 @@ pub async fn make_preview(file: &Blob, gray: &GrayImage) -> Option<ImageBitmap> 
         let (fw, fh) = (full.width(), full.height());
         let same_shape = fw > 0
             && fh > 0
-            && ((f64::from(fw) / f64::from(fh)) / (f64::from(gray.width()) / f64::from(gray.height())) - 1.0).abs() < 0.01;
+            && ((f64::from(fw) / f64::from(fh))
+                / (f64::from(gray.width()) / f64::from(gray.height()))
+                - 1.0)
+                .abs()
+                < 0.01;
         if same_shape {
             if (fw, fh) == (pw, ph) {
                 return Some(full);
@@ -107,7 +123,8 @@ async fn gray_preview(gray: &GrayImage, pw: u32, ph: u32) -> Option<ImageBitmap>
     for &v in small.as_raw() {
         rgba.extend_from_slice(&[v, v, v, 255]);
     }
-    let data = ImageData::new_with_u8_clamped_array_and_sh(wasm_bindgen::Clamped(&rgba), pw, ph).ok()?;
+    let data =
+        ImageData::new_with_u8_clamped_array_and_sh(wasm_bindgen::Clamped(&rgba), pw, ph).ok()?;
     await_bitmap(create_image_bitmap(data.as_ref(), None)).await
 }
 

@@ -26,7 +26,9 @@ use wasm_bindgen::JsCast;
 pub fn start() {
     console_error_panic_hook::set_once();
     let global = js_sys::global();
-    if global.dyn_ref::<web_sys::Window>().is_none() && let Some(scope) = global.dyn_ref::<web_sys::DedicatedWorkerGlobalScope>() {
+    if global.dyn_ref::<web_sys::Window>().is_none()
+        && let Some(scope) = global.dyn_ref::<web_sys::DedicatedWorkerGlobalScope>()
+    {
         worker::serve(scope.clone());
         return;
     }

@@ -4,8 +4,8 @@ use super::analysis::preview_size;
 use super::state::PhotoResult;
 use std::f64::consts::TAU;
 use std::rc::Rc;
-use wasm_bindgen::prelude::*;
 use wasm_bindgen::JsCast;
+use wasm_bindgen::prelude::*;
 use web_sys::{CanvasRenderingContext2d, HtmlCanvasElement};
 use yew::prelude::*;
 
@@ -28,30 +28,42 @@ pub fn PhotoView(props: &PhotoViewProps) -> Html {
         // Draw now, and again when the window's size changes (the outlines
         // and labels are sized in screen pixels).
         let canvas_ref = canvas_ref.clone();
-        use_effect_with((props.photo.clone(), props.primary), move |(photo, primary)| {
-            let redraw = {
-                let (photo, primary) = (photo.clone(), *primary);
+        use_effect_with(
+            (props.photo.clone(), props.primary),
+            move |(photo, primary)| {
+                let redraw = {
+                    let (photo, primary) = (photo.clone(), *primary);
+                    move || {
+                        if let Some(canvas) = canvas_ref.cast::<HtmlCanvasElement>() {
+                            draw(&canvas, &photo, primary);
+                        }
+                    }
+                };
+                redraw();
+                let listener = Closure::<dyn Fn()>::new(redraw);
+                let window = web_sys::window();
+                if let Some(w) = &window {
+                    let _ = w.add_event_listener_with_callback(
+                        "resize",
+                        listener.as_ref().unchecked_ref(),
+                    );
+                }
                 move || {
-                    if let Some(canvas) = canvas_ref.cast::<HtmlCanvasElement>() {
-                        draw(&canvas, &photo, primary);
+                    if let Some(w) = &window {
+                        let _ = w.remove_event_listener_with_callback(
+                            "resize",
+                            listener.as_ref().unchecked_ref(),
+                        );
                     }
                 }
-            };
-            redraw();
-            let listener = Closure::<dyn Fn()>::new(redraw);
-            let window = web_sys::window();
-            if let Some(w) = &window {
-                let _ = w.add_event_listener_with_callback("resize", listener.as_ref().unchecked_ref());
-            }
-            move || {
-                if let Some(w) = &window {
-                    let _ = w.remove_event_listener_with_callback("resize", listener.as_ref().unchecked_ref());
-                }
-            }
-        });
+            },
+        );
     }
     let label = match a.markers.len() {
-        0 => format!("Photo {} ({} × {} px), no marker found", props.photo.name, a.width, a.height),
+        0 => format!(
+            "Photo {} ({} × {} px), no marker found",
+            props.photo.name, a.width, a.height
+        ),
         n => format!(
             "Photo {} ({} × {} px) with {} marker{} outlined: {}",
             props.photo.name,
@@ -59,7 +71,11 @@ pub fn PhotoView(props: &PhotoViewProps) -> Html {
             a.height,
             n,
             if n == 1 { "" } else { "s" },
-            a.markers.iter().map(|m| format!("{} #{}", m.dictionary, m.id)).collect::<Vec<_>>().join(", ")
+            a.markers
+                .iter()
+                .map(|m| format!("{} #{}", m.dictionary, m.id))
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
     };
     html! {
@@ -99,7 +115,11 @@ fn draw(canvas: &HtmlCanvasElement, photo: &PhotoResult, primary: Option<usize>)
     // Line widths and text in screen pixels, whatever the photo's size and
     // however much the canvas is shrunk to fit.
     let css_width = f64::from(canvas.client_width());
-    let unit = if css_width > 0.0 { cw / css_width } else { (cw.max(ch) / 800.0).max(1.0) };
+    let unit = if css_width > 0.0 {
+        cw / css_width
+    } else {
+        (cw.max(ch) / 800.0).max(1.0)
+    };
     for (i, m) in a.markers.iter().enumerate() {
         let is_primary = Some(i) == primary;
         let colour = if is_primary { "#ffd400" } else { "#38d9ff" };
@@ -132,8 +152,14 @@ fn draw(canvas: &HtmlCanvasElement, photo: &PhotoResult, primary: Option<usize>)
         let text = format!("{} #{}", m.dictionary, m.id);
         let size = (unit * 14.0).round();
         ctx.set_font(&format!("600 {size}px system-ui, sans-serif"));
-        let top = pts.iter().copied().fold((f64::MAX, f64::MAX), |acc, p| if p.1 < acc.1 { p } else { acc });
-        let tw = ctx.measure_text(&text).map(|t| t.width()).unwrap_or(size * text.len() as f64 * 0.6);
+        let top = pts.iter().copied().fold(
+            (f64::MAX, f64::MAX),
+            |acc, p| if p.1 < acc.1 { p } else { acc },
+        );
+        let tw = ctx
+            .measure_text(&text)
+            .map(|t| t.width())
+            .unwrap_or(size * text.len() as f64 * 0.6);
         let pad = size * 0.3;
         let x = (top.0 - tw / 2.0).clamp(0.0, (cw - tw - 2.0 * pad).max(0.0));
         let mut y = top.1 - size * 1.6;

@@ -24,7 +24,11 @@ pub fn App() -> Html {
             Analyser::new(Callback::from(move |reply: Reply| {
                 dispatcher.dispatch(match reply {
                     Reply::Progress(id, stage) => Action::Progress { id, stage },
-                    Reply::Done(id, analysis, preview) => Action::Done { id, analysis, preview },
+                    Reply::Done(id, analysis, preview) => Action::Done {
+                        id,
+                        analysis,
+                        preview,
+                    },
                     Reply::Failed(id, message) => Action::Failed { id, message },
                 })
             }))
@@ -40,7 +44,11 @@ pub fn App() -> Html {
                 *n += 1;
                 *n
             };
-            dispatcher.dispatch(Action::Started { id, name: file.name(), at_ms: now_ms() });
+            dispatcher.dispatch(Action::Started {
+                id,
+                name: file.name(),
+                at_ms: now_ms(),
+            });
             analyser.submit(id, file);
         })
     };

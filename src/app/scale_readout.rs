@@ -1,6 +1,6 @@
 //! The photo's scale read off the marker(s) found in it.
 
-use super::state::{format_mm, format_sig, PhotoResult};
+use super::state::{PhotoResult, format_mm, format_sig};
 use crate::marker::MarkerScale;
 use std::rc::Rc;
 use yew::prelude::*;

@@ -56,10 +56,24 @@ pub enum Action {
     /// The user typed in the marker-size field.
     MarkerMmInput(String),
     /// A photo was chosen and handed to the analysis with this id.
-    Started { id: u32, name: String, at_ms: f64 },
-    Progress { id: u32, stage: Stage },
-    Done { id: u32, analysis: Analysis, preview: Option<ImageBitmap> },
-    Failed { id: u32, message: String },
+    Started {
+        id: u32,
+        name: String,
+        at_ms: f64,
+    },
+    Progress {
+        id: u32,
+        stage: Stage,
+    },
+    Done {
+        id: u32,
+        analysis: Analysis,
+        preview: Option<ImageBitmap>,
+    },
+    Failed {
+        id: u32,
+        message: String,
+    },
     DismissError,
 }
 
@@ -77,20 +91,33 @@ impl Reducible for AppState {
                 s.marker_mm_text = text;
             }
             Action::Started { id, name, at_ms } => {
-                s.job = Some(Job { id, name, stage: Stage::Reading, started_ms: at_ms });
+                s.job = Some(Job {
+                    id,
+                    name,
+                    stage: Stage::Reading,
+                    started_ms: at_ms,
+                });
             }
             Action::Progress { id, stage } => match s.job.as_mut() {
                 Some(job) if job.id == id => job.stage = stage,
                 _ => return self,
             },
-            Action::Done { id, analysis, preview } => {
+            Action::Done {
+                id,
+                analysis,
+                preview,
+            } => {
                 let Some(job) = s.job.take_if(|j| j.id == id) else {
                     return self;
                 };
                 if let Some(old) = s.photo.as_ref().and_then(|p| p.preview.as_ref()) {
                     old.close();
                 }
-                s.photo = Some(Rc::new(PhotoResult { name: job.name, analysis, preview }));
+                s.photo = Some(Rc::new(PhotoResult {
+                    name: job.name,
+                    analysis,
+                    preview,
+                }));
                 s.error = None;
             }
             Action::Failed { id, message } => {
@@ -109,7 +136,11 @@ impl Reducible for AppState {
 /// A marker side typed by the user, if it is a sensible one. Accepts a comma
 /// as the decimal separator.
 pub fn parse_mm(text: &str) -> Option<f64> {
-    text.trim().replace(',', ".").parse::<f64>().ok().filter(|v| valid_marker_mm(*v))
+    text.trim()
+        .replace(',', ".")
+        .parse::<f64>()
+        .ok()
+        .filter(|v| valid_marker_mm(*v))
 }
 
 pub fn format_mm(mm: f64) -> String {
@@ -124,9 +155,10 @@ impl PhotoResult {
         let markers = &self.analysis.markers;
         (0..markers.len()).max_by(|&a, &b| {
             let (ma, mb) = (&markers[a], &markers[b]);
-            ma.quality
-                .total_cmp(&mb.quality)
-                .then(crate::geometry::perimeter(&ma.corners).total_cmp(&crate::geometry::perimeter(&mb.corners)))
+            ma.quality.total_cmp(&mb.quality).then(
+                crate::geometry::perimeter(&ma.corners)
+                    .total_cmp(&crate::geometry::perimeter(&mb.corners)),
+            )
         })
     }
 }

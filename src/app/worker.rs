@@ -5,8 +5,8 @@
 use super::analysis::{self, now_ms};
 use super::protocol::Stage;
 use js_sys::{Array, Object, Reflect};
-use wasm_bindgen::prelude::*;
 use wasm_bindgen::JsCast;
+use wasm_bindgen::prelude::*;
 use web_sys::{Blob, DedicatedWorkerGlobalScope, MessageEvent};
 
 /// Answers every `{ id, file }` message with progress and then a result.
@@ -14,8 +14,13 @@ pub fn serve(scope: DedicatedWorkerGlobalScope) {
     let reply_scope = scope.clone();
     let handler = Closure::<dyn FnMut(MessageEvent)>::new(move |event: MessageEvent| {
         let data = event.data();
-        let id = Reflect::get(&data, &"id".into()).ok().and_then(|v| v.as_f64()).unwrap_or(0.0) as u32;
-        let file = Reflect::get(&data, &"file".into()).ok().and_then(|v| v.dyn_into::<Blob>().ok());
+        let id = Reflect::get(&data, &"id".into())
+            .ok()
+            .and_then(|v| v.as_f64())
+            .unwrap_or(0.0) as u32;
+        let file = Reflect::get(&data, &"file".into())
+            .ok()
+            .and_then(|v| v.dyn_into::<Blob>().ok());
         let scope = reply_scope.clone();
         wasm_bindgen_futures::spawn_local(async move {
             match file {
@@ -55,7 +60,13 @@ async fn run(scope: &DedicatedWorkerGlobalScope, id: u32, file: &Blob) {
     }
 }
 
-fn post(scope: &DedicatedWorkerGlobalScope, id: u32, kind: &str, text: &str, bitmap: Option<&web_sys::ImageBitmap>) {
+fn post(
+    scope: &DedicatedWorkerGlobalScope,
+    id: u32,
+    kind: &str,
+    text: &str,
+    bitmap: Option<&web_sys::ImageBitmap>,
+) {
     let msg = Object::new();
     let _ = Reflect::set(&msg, &"id".into(), &JsValue::from(id));
     let _ = Reflect::set(&msg, &"kind".into(), &JsValue::from_str(kind));
