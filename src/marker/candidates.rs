@@ -32,6 +32,8 @@ const POLYGON_TOLERANCE: f64 = 0.04;
 /// Outlines closer than this (level px) to the image edge are dropped: their
 /// border cells cannot be read.
 const EDGE_MARGIN: f64 = 2.0;
+/// Share of the smallest marker side searched for that an outline may measure.
+const SIDE_SLACK: f64 = 0.85;
 /// Polygon tolerance for hints, as a share of the outline's length.
 const HINT_POLYGON_TOLERANCE: f64 = 0.1;
 /// Photos above this many pixels are not searched whole at full resolution:
@@ -127,13 +129,16 @@ fn pyramid(img: &GrayImage, min_side_px: f64, full_search: bool) -> Vec<Level> {
         let image_ref = current.as_ref().unwrap_or(img);
         let coarsest = image_ref.width().max(image_ref.height()) <= COARSEST_LEVEL_SIZE
             || image_ref.width().min(image_ref.height()) < 2 * LEVEL_SIDE_MIN as u32;
-        let lo = if scale == 1.0 { min_side_px.max(4.0) } else { LEVEL_SIDE_MIN.max(min_side_px / scale) };
+        // Outlines measure a little short of the true side (rounded corners,
+        // pixel steps): take markers slightly below the smallest asked for.
+        let smallest = SIDE_SLACK * min_side_px;
+        let lo = if scale == 1.0 { smallest.max(4.0) } else { LEVEL_SIDE_MIN.max(smallest / scale) };
         let hi = if coarsest { f64::INFINITY } else { LEVEL_SIDE_MAX };
         let next = if coarsest { None } else { Some(halve(image_ref)) };
         let searched_here = lo < hi && (full_search || scale > 1.0 || coarsest);
         // The half-size level of a large photo also reports the smaller
         // regions that full resolution would have found.
-        let hint_min_side = (!full_search && scale == 2.0 && min_side_px / 2.0 < lo).then_some(min_side_px / 2.0);
+        let hint_min_side = (!full_search && scale == 2.0 && smallest / 2.0 < lo).then_some(smallest / 2.0);
         if searched_here {
             let image = current.take().unwrap_or_else(|| img.clone());
             levels.push(Level { image, scale, side_range: (lo, hi), hint_min_side });

@@ -73,11 +73,17 @@ const MIN_GRID_FIT: f64 = 0.75;
 /// The best dictionary match of a candidate, with its corners refined and
 /// put in the printed marker's order.
 ///
-/// A candidate is read with the grid size that fits its cells best among
-/// the configured sizes and their neighbours: a 5×5 marker read as a 4×4 grid
-/// may well show a valid 4×4 code, but its cells straddle printed edges.
+/// The corners are refined before the cells are read: on small markers a
+/// cell is two or three pixels, and a pixel of corner error misreads them.
+/// A candidate is read with the grid size that fits its cells best among the
+/// configured sizes, and only if no neighbouring size fits clearly better: a
+/// 5×5 marker read as a 4×4 grid may well show a valid 4×4 code, but its cells
+/// straddle printed edges.
 fn decode_candidate(img: &GrayImage, candidate: &Candidate, cfg: &DetectorConfig) -> Option<Detection> {
-    let (n, reading) = best_fitting_grid(img, &candidate.corners, cfg)?;
+    let finest_grid = cfg.dictionaries.iter().map(|d| d.marker_size + 2).max()?;
+    let refined = if cfg.refine_corners { refine_corners(img, &candidate.corners, finest_grid) } else { None };
+    let corners = refined.unwrap_or(candidate.corners);
+    let (n, reading) = best_fitting_grid(img, &corners, cfg)?;
     if reading.border_errors > cfg.max_border_errors {
         return None;
     }
@@ -88,14 +94,17 @@ fn decode_candidate(img: &GrayImage, candidate: &Candidate, cfg: &DetectorConfig
         if best.as_ref().is_some_and(|b| b.corrected_bits <= m.distance) {
             continue;
         }
-        let corners = printed_order(&candidate.corners, m.rotation);
         let quality = quality(reading.contrast_margin, m.distance, dict.max_correction_bits, reading.border_errors);
+        let corners = printed_order(&corners, m.rotation);
         best = Some(Detection { id: m.id, dictionary: dict.name, corners, quality, corrected_bits: m.distance });
     }
     let mut detection = best?;
     if cfg.refine_corners {
+        // Once more with the marker's own cell size, which sets how far the
+        // edges are searched; kept only if the marker still reads the same.
         match refine_corners(img, &detection.corners, n + 2).filter(|fine| reads_as(img, fine, &detection, cfg)) {
             Some(fine) => detection.corners = fine,
+            None if refined.is_some() => {}
             // The cells decoded, so it is a marker; its edges are just too
             // blurred or cluttered to fit. Keep the coarse corners, flagged.
             None => detection.quality *= 0.5,
@@ -104,19 +113,24 @@ fn decode_candidate(img: &GrayImage, candidate: &Candidate, cfg: &DetectorConfig
     Some(detection)
 }
 
-/// The configured marker size whose grid fits the candidate best, if no
-/// unconfigured neighbouring size fits better.
+/// Grid fits within this of the best are taken as equally good: on markers
+/// of a few pixels per cell the fit cannot tell sizes apart more finely.
+const GRID_FIT_TIE: f64 = 0.05;
+
+/// The configured marker size whose grid fits the candidate best, unless an
+/// unconfigured neighbouring size fits clearly better.
 fn best_fitting_grid(img: &GrayImage, corners: &[Point; 4], cfg: &DetectorConfig) -> Option<(usize, super::bits::Reading)> {
     let mut sizes: Vec<usize> = cfg.dictionaries.iter().flat_map(|d| [d.marker_size - 1, d.marker_size, d.marker_size + 1]).collect();
     sizes.sort_unstable();
     sizes.dedup();
-    let (n, reading) = sizes
+    let readings: Vec<(usize, super::bits::Reading)> =
+        sizes.into_iter().filter(|&n| n >= 2).filter_map(|n| read_cells(img, corners, n).map(|r| (n, r))).collect();
+    let best_fit = readings.iter().map(|(_, r)| r.grid_fit).fold(f64::MIN, f64::max);
+    readings
         .into_iter()
-        .filter(|&n| n >= 2)
-        .filter_map(|n| read_cells(img, corners, n).map(|r| (n, r)))
-        .max_by(|a, b| a.1.grid_fit.total_cmp(&b.1.grid_fit))?;
-    let configured = cfg.dictionaries.iter().any(|d| d.marker_size == n);
-    (configured && reading.grid_fit >= MIN_GRID_FIT).then_some((n, reading))
+        .filter(|(n, r)| cfg.dictionaries.iter().any(|d| d.marker_size == *n) && r.grid_fit >= MIN_GRID_FIT)
+        .filter(|(_, r)| r.grid_fit >= best_fit - GRID_FIT_TIE)
+        .max_by(|a, b| a.1.grid_fit.total_cmp(&b.1.grid_fit))
 }
 
 /// Whether the cells inside `corners` (in printed order) still read as the
