@@ -334,8 +334,7 @@ test('controls are labelled and reachable with the keyboard', async ({ context, 
   await page.close();
 });
 
-test('screenshots with a detected marker (phone 390×844, desktop 1280×800)', async ({ browser, url }) => {
-  if (!shots) return;
+if (shots) test('screenshots with a detected marker (phone 390×844, desktop 1280×800)', async ({ browser, url }) => {
   await mkdir(shots, { recursive: true });
   const { bytes } = await fixture('marker');
   for (const [name, viewport, scale] of [['app-phone.png', { width: 390, height: 844 }, 2], ['app-desktop.png', { width: 1280, height: 800 }, 1]]) {

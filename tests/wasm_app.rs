@@ -1,0 +1,174 @@
+//! The web app's own logic in headless Chromium: the state reducer, the scale
+//! readout's choice of marker, and the preview the page draws.
+//!
+//! `CHROMEDRIVER=/usr/bin/chromedriver cargo test --target wasm32-unknown-unknown --test wasm_app`
+
+#![cfg(target_arch = "wasm32")]
+
+use lise::app::analysis::{PREVIEW_MAX_SIDE, make_preview, preview_size};
+use lise::app::protocol::{Analysis, FoundMarker, Stage};
+use lise::app::state::{Action, AppState, PhotoResult, format_sig, parse_mm};
+use lise::geometry::Point;
+use lise::synth::{ImageFormat, SceneSpec, encode, render};
+use std::rc::Rc;
+use wasm_bindgen::JsCast;
+use wasm_bindgen_test::*;
+use yew::Reducible;
+
+wasm_bindgen_test_configure!(run_in_browser);
+
+fn analysis(markers: Vec<FoundMarker>) -> Analysis {
+    Analysis {
+        width: 640,
+        height: 480,
+        markers,
+        decode_ms: 1.0,
+        detect_ms: 2.0,
+        ran_in: "worker".into(),
+    }
+}
+
+fn marker(id: u32, side: f64, quality: f64) -> FoundMarker {
+    FoundMarker {
+        id,
+        dictionary: "ARUCO_ORIGINAL".into(),
+        corners: [
+            Point::new(0.0, 0.0),
+            Point::new(side, 0.0),
+            Point::new(side, side),
+            Point::new(0.0, side),
+        ],
+        quality,
+        corrected_bits: 0,
+    }
+}
+
+#[wasm_bindgen_test]
+fn a_failed_file_keeps_the_earlier_photo_and_stale_answers_are_ignored() {
+    let s = Rc::new(AppState::new(94.0));
+    let s = s.reduce(Action::Started {
+        id: 1,
+        name: "a.jpg".into(),
+        at_ms: 0.0,
+    });
+    let s = s.reduce(Action::Progress {
+        id: 1,
+        stage: Stage::Detecting,
+    });
+    assert_eq!(s.job.as_ref().unwrap().stage, Stage::Detecting);
+    let s = s.reduce(Action::Done {
+        id: 1,
+        analysis: analysis(vec![marker(7, 94.0, 1.0)]),
+        preview: None,
+    });
+    assert!(s.job.is_none());
+    assert_eq!(s.photo.as_ref().unwrap().name, "a.jpg");
+
+    let s = s.reduce(Action::Started {
+        id: 2,
+        name: "notes.txt".into(),
+        at_ms: 0.0,
+    });
+    // An answer for another job changes nothing.
+    let s = s.reduce(Action::Failed {
+        id: 1,
+        message: "late".into(),
+    });
+    assert!(s.error.is_none() && s.job.is_some());
+    let s = s.reduce(Action::Failed {
+        id: 2,
+        message: "not an image.".into(),
+    });
+    let error = s.error.clone().unwrap();
+    assert!(
+        error.contains("notes.txt") && error.contains("not an image") && !error.contains(".."),
+        "{error}"
+    );
+    assert_eq!(
+        s.photo.as_ref().unwrap().name,
+        "a.jpg",
+        "earlier photo kept"
+    );
+
+    let s = s.reduce(Action::Started {
+        id: 3,
+        name: "b.jpg".into(),
+        at_ms: 0.0,
+    });
+    let s = s.reduce(Action::Done {
+        id: 3,
+        analysis: analysis(vec![]),
+        preview: None,
+    });
+    assert!(s.error.is_none(), "a good photo clears the error");
+    assert_eq!(s.photo.as_ref().unwrap().name, "b.jpg");
+}
+
+#[wasm_bindgen_test]
+fn marker_size_entry() {
+    assert_eq!(parse_mm("94"), Some(94.0));
+    assert_eq!(parse_mm(" 47,5 "), Some(47.5));
+    assert_eq!(parse_mm("0"), None);
+    assert_eq!(parse_mm("abc"), None);
+    assert_eq!(parse_mm("5000"), None);
+    let s = Rc::new(AppState::new(94.0));
+    let s = s.reduce(Action::MarkerMmInput("47".into()));
+    assert_eq!(s.marker_mm, 47.0);
+    let s = s.reduce(Action::MarkerMmInput("4x".into()));
+    assert_eq!(
+        s.marker_mm, 47.0,
+        "an invalid entry keeps the last valid size"
+    );
+    assert!(!s.marker_mm_valid());
+    assert_eq!(lise::app::storage::load_marker_mm(), 47.0, "remembered");
+    let _ = s.reduce(Action::MarkerMmInput("94".into()));
+}
+
+#[wasm_bindgen_test]
+fn the_surest_then_largest_marker_gives_the_scale() {
+    let photo = |markers| PhotoResult {
+        name: "p".into(),
+        analysis: analysis(markers),
+        preview: None,
+    };
+    assert_eq!(photo(vec![]).primary_marker(), None);
+    assert_eq!(
+        photo(vec![marker(1, 50.0, 0.8), marker(2, 40.0, 1.0)]).primary_marker(),
+        Some(1)
+    );
+    assert_eq!(
+        photo(vec![marker(1, 50.0, 1.0), marker(2, 80.0, 1.0)]).primary_marker(),
+        Some(1)
+    );
+    assert_eq!(format_sig(2.86051, 5), "2.8605");
+    assert_eq!(format_sig(12.3456, 5), "12.346");
+    assert_eq!(format_sig(0.34958, 3), "0.350");
+}
+
+#[wasm_bindgen_test]
+fn preview_sizes_keep_the_shape() {
+    assert_eq!(preview_size(640, 480), (640, 480));
+    assert_eq!(preview_size(5472, 3648), (PREVIEW_MAX_SIDE, 1365));
+    assert_eq!(preview_size(3648, 5472), (1365, PREVIEW_MAX_SIDE));
+}
+
+#[wasm_bindgen_test]
+async fn the_browser_makes_a_preview_of_the_photo_in_display_size() {
+    let spec = SceneSpec {
+        width: 2400,
+        height: 1600,
+        ..SceneSpec::default()
+    };
+    let image = render(&spec).unwrap().image;
+    for format in [ImageFormat::Jpeg, ImageFormat::Png] {
+        let bytes = encode(&image, format, 90).unwrap();
+        let parts = js_sys::Array::of1(&js_sys::Uint8Array::from(bytes.as_slice()));
+        let blob = web_sys::Blob::new_with_u8_array_sequence(&parts).unwrap();
+        let gray = lise::photo::decode_gray(&bytes).unwrap();
+        let bitmap = make_preview(blob.unchecked_ref(), &gray)
+            .await
+            .expect("a preview");
+        assert_eq!((bitmap.width(), bitmap.height()), (2048, 1365));
+        bitmap.close();
+    }
+}
