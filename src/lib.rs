@@ -6,12 +6,15 @@
 //! this list:
 //! - primitives: [`geometry`], [`photo`];
 //! - domain: [`marker`] (ArUco dictionaries, detection, scale from a marker);
+//!   [`patches`] (sampling texture patches away from the marker and ROIs,
+//!   the rotated area-averaged cut, augmentation, normalisation);
 //! - pipelines: [`synth`] (procedural survey scenes with exact ground truth);
 //! - native only: [`survey`] (labelling a folder of photos by their markers);
 //! - browser only: `app` (the Yew components).
 
 pub mod geometry;
 pub mod marker;
+pub mod patches;
 pub mod photo;
 pub mod synth;
 

@@ -1,0 +1,262 @@
+//! Cutting a patch out of a photo: the rotated warp and the area-averaged
+//! resampling to the network's input side.
+//!
+//! Two steps, streamed one row at a time:
+//! 1. the turned square is read on a fine grid aligned with the patch, with
+//!    `max(⌈size⌉, out)` samples per side (spacing at most one source pixel),
+//!    each a bilinear interpolation of the photo;
+//! 2. that grid is reduced to `out × out` by exact area weights (as OpenCV's
+//!    `INTER_AREA`): each output pixel is the mean of the fine cells under its
+//!    footprint, those cut by its edge counted by the fraction they overlap.
+//!
+//! Why this and not one bilinear read per output pixel: an 850 px patch
+//! shown at 299 px has about 2.8 source pixels under each output pixel; a
+//! single read would keep one of them and alias the fine texture (the very
+//! detail that tells the scale) into false coarse patterns. The effective
+//! filter here is the footprint's box convolved with bilinear's one-pixel
+//! tent, so detail finer than the output grid averages to its mean. The cost
+//! is one bilinear read per source pixel of the patch plus two multiply-adds,
+//! and the memory one fine row plus the output.
+
+use super::Patch;
+use crate::geometry::Point;
+use image::{GrayImage, Luma};
+
+/// The patch cut from `img` and resampled to `out_px × out_px`, rounded to
+/// 8-bit levels. Parts of the square outside the photo repeat its border
+/// pixels (the sampler never places patches there).
+pub fn cut_patch(img: &GrayImage, patch: &Patch, out_px: u32) -> GrayImage {
+    let levels = cut_patch_levels(img, patch, out_px);
+    GrayImage::from_fn(out_px, out_px, |x, y| {
+        let v = levels[y as usize * out_px as usize + x as usize];
+        Luma([v.round().clamp(0.0, 255.0) as u8])
+    })
+}
+
+/// As [`cut_patch`], but the unrounded levels (0–255) in row-major order, for
+/// callers that go straight on to the network without an 8-bit image.
+pub fn cut_patch_levels(img: &GrayImage, patch: &Patch, out_px: u32) -> Vec<f32> {
+    let out = out_px as usize;
+    cut_on_fine_grid(img, patch, out, fine_side(patch.size_px, out))
+}
+
+/// Samples per side of the fine grid: enough that neighbours are at most one
+/// source pixel apart, and never fewer than the output has.
+fn fine_side(size_px: f64, out: usize) -> usize {
+    (size_px.max(0.0).ceil() as usize).max(out).max(1)
+}
+
+/// The two steps of the module doc with a fine grid of `fine × fine` samples.
+fn cut_on_fine_grid(img: &GrayImage, patch: &Patch, out: usize, fine: usize) -> Vec<f32> {
+    let mut acc = vec![0.0f32; out * out];
+    if out == 0 || img.width() == 0 || img.height() == 0 {
+        return acc;
+    }
+    let weights = AreaWeights::new(fine, out);
+    let step = patch.size_px / fine as f64;
+    let (ex, ey) = patch.axes();
+    let first = patch.to_image(step / 2.0, step / 2.0);
+    let (along, down) = (ex.scale(step), ey.scale(step));
+    let mut fine_row = vec![0.0f32; fine];
+    let mut reduced = vec![0.0f32; out];
+    for j in 0..fine {
+        sample_row(img, first.add(down.scale(j as f64)), along, &mut fine_row);
+        reduced.fill(0.0);
+        for (i, &v) in fine_row.iter().enumerate() {
+            weights.add_into(i, v, &mut reduced);
+        }
+        let [(k0, w0), (k1, w1)] = weights.of(j);
+        add_scaled(&mut acc[k0 * out..(k0 + 1) * out], &reduced, w0);
+        if w1 > 0.0 {
+            add_scaled(&mut acc[k1 * out..(k1 + 1) * out], &reduced, w1);
+        }
+    }
+    acc
+}
+
+fn add_scaled(dst: &mut [f32], src: &[f32], w: f32) {
+    for (d, s) in dst.iter_mut().zip(src) {
+        *d += s * w;
+    }
+}
+
+/// Bilinear reads of `img` at `start + i·step` for each `i` of `row`, with
+/// pixel centres at integer + 0.5 and the border extended outward.
+fn sample_row(img: &GrayImage, start: Point, step: Point, row: &mut [f32]) {
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let raw = img.as_raw();
+    let (max_x, max_y) = ((w - 1) as f64, (h - 1) as f64);
+    for (i, out) in row.iter_mut().enumerate() {
+        let fx = (start.x + step.x * i as f64 - 0.5).clamp(0.0, max_x);
+        let fy = (start.y + step.y * i as f64 - 0.5).clamp(0.0, max_y);
+        let (x0, y0) = (fx as usize, fy as usize);
+        let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
+        let (tx, ty) = ((fx - x0 as f64) as f32, (fy - y0 as f64) as f32);
+        let at = |x: usize, y: usize| f32::from(raw[y * w + x]);
+        let top = at(x0, y0) + (at(x1, y0) - at(x0, y0)) * tx;
+        let bottom = at(x0, y1) + (at(x1, y1) - at(x0, y1)) * tx;
+        *out = top + (bottom - top) * ty;
+    }
+}
+
+/// For each fine index, the (at most two) output indices whose footprints
+/// it overlaps and its share of each: overlap length over footprint length,
+/// so the shares reaching one output sum to 1.
+struct AreaWeights {
+    shares: Vec<[(usize, f32); 2]>,
+}
+
+impl AreaWeights {
+    /// Weights from `fine` cells to `out ≤ fine` footprints of `fine / out`
+    /// cells each.
+    fn new(fine: usize, out: usize) -> Self {
+        let ratio = fine as f64 / out as f64;
+        let shares = (0..fine)
+            .map(|i| {
+                let k0 = ((i as f64 / ratio) as usize).min(out - 1);
+                let edge = (k0 + 1) as f64 * ratio;
+                let spill = (i as f64 + 1.0 - edge).max(0.0);
+                if spill > 1e-9 && k0 + 1 < out {
+                    [(k0, ((1.0 - spill) / ratio) as f32), (k0 + 1, (spill / ratio) as f32)]
+                } else {
+                    [(k0, (1.0 / ratio) as f32), (k0, 0.0)]
+                }
+            })
+            .collect();
+        AreaWeights { shares }
+    }
+
+    fn of(&self, i: usize) -> [(usize, f32); 2] {
+        self.shares[i]
+    }
+
+    fn add_into(&self, i: usize, v: f32, dst: &mut [f32]) {
+        let [(k0, w0), (k1, w1)] = self.shares[i];
+        dst[k0] += v * w0;
+        dst[k1] += v * w1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mean_and_sd(v: &[f32]) -> (f64, f64) {
+        let n = v.len() as f64;
+        let mean = v.iter().map(|&x| f64::from(x)).sum::<f64>() / n;
+        let var = v.iter().map(|&x| (f64::from(x) - mean).powi(2)).sum::<f64>() / n;
+        (mean, var.sqrt())
+    }
+
+    #[test]
+    fn area_weights_cover_every_output_once() {
+        for (fine, out) in [(850, 299), (300, 100), (299, 299), (1000, 7)] {
+            let w = AreaWeights::new(fine, out);
+            let mut total = vec![0.0f64; out];
+            for i in 0..fine {
+                for (k, s) in w.of(i) {
+                    total[k] += f64::from(s);
+                }
+            }
+            assert!(total.iter().all(|t| (t - 1.0).abs() < 1e-5), "{fine}→{out}: {total:?}");
+        }
+    }
+
+    #[test]
+    fn a_turned_patch_reads_the_photo_where_its_frame_says() {
+        // Intensity is a linear function of position, so every output pixel
+        // must equal its footprint centre's value, at any angle.
+        let value = |p: Point| (p.x - 0.5) + 1.5 * (p.y - 0.5);
+        let img = GrayImage::from_fn(100, 100, |x, y| Luma([(x as f64 + 1.5 * y as f64) as u8]));
+        let out = 20u32;
+        for k in 0..12 {
+            let patch = Patch { centre: Point::new(50.3, 49.6), angle_rad: k as f64 * 0.27, size_px: 60.0 };
+            let got = cut_patch_levels(&img, &patch, out);
+            let cell = patch.size_px / f64::from(out);
+            for j in 0..out as usize {
+                for i in 0..out as usize {
+                    let p = patch.to_image((i as f64 + 0.5) * cell, (j as f64 + 0.5) * cell);
+                    let want = value(p);
+                    let have = f64::from(got[j * out as usize + i]);
+                    assert!((have - want).abs() < 0.35, "angle {}: pixel ({i},{j}) {have} vs {want}", patch.angle_rad);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_quarter_turn_moves_the_photo_s_top_edge_to_the_patch_s_left() {
+        // Bright top half: with the patch turned a quarter clockwise, its own
+        // x axis points down the photo, so the bright part lands on its left.
+        let img = GrayImage::from_fn(64, 64, |_, y| Luma([if y < 32 { 200 } else { 10 }]));
+        let patch = Patch { centre: Point::new(32.0, 32.0), angle_rad: std::f64::consts::FRAC_PI_2, size_px: 40.0 };
+        let cut = cut_patch(&img, &patch, 10);
+        for y in 0..10 {
+            assert_eq!(cut.get_pixel(0, y).0[0], 200);
+            assert_eq!(cut.get_pixel(9, y).0[0], 10);
+        }
+    }
+
+    #[test]
+    fn fine_stripes_average_to_their_mean_instead_of_aliasing() {
+        // One-pixel stripes, far finer than the output grid of an 850 → 299 cut.
+        let img = GrayImage::from_fn(1200, 1200, |x, _| Luma([if x % 2 == 0 { 0 } else { 255 }]));
+        let patch = Patch { centre: Point::new(600.0, 600.0), angle_rad: 0.3, size_px: 850.0 };
+        let (mean, sd) = mean_and_sd(&cut_patch_levels(&img, &patch, 299));
+        assert!((mean - 127.5).abs() < 2.0 && sd < 12.0, "area-averaged: mean {mean:.1}, sd {sd:.1}");
+        // One read per output pixel instead keeps stripes of false contrast.
+        let (_, sd_point) = mean_and_sd(&cut_on_fine_grid(&img, &patch, 299, 299));
+        assert!(sd_point > 40.0, "point-sampled sd {sd_point:.1}");
+        // Three-pixel stripes are also averaged away when shown at 2.8 px per pixel.
+        let img = GrayImage::from_fn(1200, 1200, |x, y| Luma([if (x + y) % 3 == 0 { 255 } else { 0 }]));
+        let (mean, sd) = mean_and_sd(&cut_patch_levels(&img, &patch, 299));
+        assert!((mean - 85.0).abs() < 2.0 && sd < 15.0, "mean {mean:.1}, sd {sd:.1}");
+    }
+
+    #[test]
+    fn upscaling_a_small_patch_reads_each_output_pixel_once() {
+        let img = GrayImage::from_fn(50, 50, |x, y| Luma([(x * 5) as u8 ^ (y * 3) as u8]));
+        let patch = Patch { centre: Point::new(25.0, 25.0), angle_rad: 0.0, size_px: 10.0 };
+        let cut = cut_patch(&img, &patch, 40);
+        assert_eq!(cut.dimensions(), (40, 40));
+        // Output pixel (2, 2) has its centre at source (20.625, 20.625).
+        let want = crate::photo::sample_bilinear(&img, 20.625, 20.625);
+        assert!((f32::from(cut.get_pixel(2, 2).0[0]) - want).abs() <= 0.5);
+    }
+
+    #[test]
+    fn a_constant_photo_cuts_to_the_same_constant_even_past_its_border() {
+        let img = GrayImage::from_pixel(300, 200, Luma([77]));
+        let patch = Patch { centre: Point::new(10.0, 10.0), angle_rad: 1.0, size_px: 150.0 };
+        assert!(cut_patch(&img, &patch, 51).pixels().all(|p| p.0[0] == 77));
+    }
+
+    /// `cargo test --release --lib patches::cut::tests::time_a_thesis_sized_cut -- --ignored --nocapture`
+    #[test]
+    #[ignore = "timing, run by hand in release mode"]
+    fn time_a_thesis_sized_cut() {
+        let (w, h) = (5472u32, 3648u32);
+        let mut state = 0x1234_5678u32;
+        let img = GrayImage::from_fn(w, h, |_, _| {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            Luma([(state >> 24) as u8])
+        });
+        let patches: Vec<Patch> = (0..50)
+            .map(|k| Patch {
+                centre: Point::new(700.0 + (k as f64 * 97.0) % 4000.0, 700.0 + (k as f64 * 61.0) % 2200.0),
+                angle_rad: k as f64 * 0.0628,
+                size_px: 850.0,
+            })
+            .collect();
+        let _ = cut_patch(&img, &patches[0], 299);
+        let start = std::time::Instant::now();
+        let mut checksum = 0u64;
+        for p in &patches {
+            checksum += cut_patch(&img, p, 299).as_raw().iter().map(|&v| u64::from(v)).sum::<u64>();
+        }
+        let per = start.elapsed().as_secs_f64() * 1000.0 / patches.len() as f64;
+        println!("850 → 299 px cut: {per:.2} ms per patch ({} patches, checksum {checksum})", patches.len());
+    }
+}
