@@ -34,8 +34,13 @@ const POLYGON_TOLERANCE: f64 = 0.04;
 const EDGE_MARGIN: f64 = 2.0;
 /// Share of the smallest marker side searched for that an outline may measure.
 const SIDE_SLACK: f64 = 0.85;
+/// Regions up to this extent (px) are mostly dark inside after thresholding:
+/// about twice the threshold window.
+const FILLED_EXTENT_MAX: f64 = 4.0 * THRESHOLD_RADIUS as f64;
+/// Grey levels between a hinted region's mean and the brightest pixel around it.
+const HINT_MIN_CONTRAST: f64 = 60.0;
 /// Polygon tolerance for hints, as a share of the outline's length.
-const HINT_POLYGON_TOLERANCE: f64 = 0.1;
+const HINT_POLYGON_TOLERANCE: f64 = 0.08;
 /// Photos above this many pixels are not searched whole at full resolution:
 /// the half-size level's small dark regions say where to look.
 const FULL_SEARCH_MAX_PIXELS: u64 = 6_000_000;
@@ -100,7 +105,7 @@ fn search_hints(img: &GrayImage, hints: &[Component], scale: f64, side_range: (f
         let y0 = (hint.y0 * k).saturating_sub(HINT_PADDING);
         let x1 = (hint.x1 * k + HINT_PADDING).min(img.width());
         let y1 = (hint.y1 * k + HINT_PADDING).min(img.height());
-        let crop = image::imageops::crop_imm(img, x0, y0, x1 - x0, y1 - y0).to_image();
+        let crop = crop(img, x0, y0, x1 - x0, y1 - y0);
         let offset = Point::new(f64::from(x0), f64::from(y0));
         let (quads, _) = scan(&crop, side_range, None, delta);
         // A quadrilateral at the crop's edge may be cut by the crop, not the photo.
@@ -115,6 +120,17 @@ fn search_hints(img: &GrayImage, hints: &[Component], scale: f64, side_range: (f
         found.extend(quads.into_iter().filter(inside).map(|q| Candidate { corners: q.map(|p| p.add(offset)), level: 0 }));
     }
     found
+}
+
+/// A copy of the `w × h` region at (`x0`, `y0`), row by row.
+fn crop(img: &GrayImage, x0: u32, y0: u32, w: u32, h: u32) -> GrayImage {
+    let stride = img.width() as usize;
+    let mut pixels = Vec::with_capacity((w * h) as usize);
+    for y in y0..y0 + h {
+        let start = y as usize * stride + x0 as usize;
+        pixels.extend_from_slice(&img.as_raw()[start..start + w as usize]);
+    }
+    GrayImage::from_raw(w, h, pixels).expect("buffer matches dimensions")
 }
 
 /// The levels worth searching: full resolution down to the coarsest, skipping
@@ -190,15 +206,20 @@ fn scan(image: &GrayImage, side_range: (f64, f64), hint_min_side: Option<f64>, d
     let (mut quads, mut hints) = (Vec::new(), Vec::new());
     for c in selected {
         let extent = f64::from(c.width().max(c.height()));
+        // Most texture regions fail this cheap test; only the rest are traced.
+        if !roughly_quadrilateral(&components, &c, extent) {
+            continue;
+        }
         if extent >= 0.8 * lo {
             if let Some(q) = outline_quadrilateral(&components, &c, side_range, f64::from(w), f64::from(h)) {
                 quads.push(q);
                 continue;
             }
         }
-        // Up to 1.5 × the smallest side, a region may still be a square
-        // slightly below the range (its extent grows with its turn).
-        if hint_min_side.is_some() && extent < 1.5 * lo && roughly_quadrilateral(&components, &c) {
+        // Up to twice the smallest side, a region may still be a square
+        // slightly below the range (its extent grows with its turn, by up to
+        // √2), or one whose outline is too coarse here to fit.
+        if hint_min_side.is_some() && extent < 2.0 * lo && printed_contrast(image, &components, &c) {
             hints.push(c);
         }
     }
@@ -224,19 +245,46 @@ fn outline_quadrilateral(components: &Components, c: &Component, (lo, hi): (f64,
 /// Whether a small region's outline is close to a convex quadrilateral, with
 /// the loose tolerance its few pixels allow: most texture specks are not,
 /// and each hint costs a full-resolution search.
-fn roughly_quadrilateral(components: &Components, c: &Component) -> bool {
+fn roughly_quadrilateral(components: &Components, c: &Component, extent: f64) -> bool {
     let (w, h) = (c.width(), c.height());
-    if w.max(h) > 2 * w.min(h) || f64::from(c.area) < 0.3 * f64::from(w * h) {
+    // Regions much wider than the threshold window are dark only along their
+    // edges (a ring), so their fill says nothing.
+    let check_fill = extent <= FILLED_EXTENT_MAX;
+    if w.max(h) > 2 * w.min(h) || (check_fill && f64::from(c.area) < 0.3 * f64::from(w * h)) {
         return false;
     }
-    let (mask, _) = components.mask(c);
-    let Some(outline) = find_contours::<i32>(&mask).into_iter().find(|o| o.border_type == BorderType::Outer) else {
-        return false;
-    };
-    let poly = approximate_closed_outline(&outline.points, HINT_POLYGON_TOLERANCE * outline.points.len() as f64);
-    let outline_poly: Vec<Point> = poly.iter().map(|p| Point::new(f64::from(p.x), f64::from(p.y))).collect();
-    // A few pixels per side may round a corner off into a fifth vertex.
-    (4..=5).contains(&outline_poly.len()) && geometry::signed_area(&outline_poly).abs() > 0.5 * f64::from(c.area)
+    // The region's left ends top to bottom, then its right ends bottom to top:
+    // the outline of a convex region, without tracing it pixel by pixel.
+    let extents = components.row_extents(c);
+    let mut outline: Vec<IPoint> = extents.iter().map(|&(y, x0, _)| IPoint::new(x0 as i32, y as i32)).collect();
+    outline.extend(extents.iter().rev().map(|&(y, _, x1)| IPoint::new(x1 as i32, y as i32)));
+    let tolerance = HINT_POLYGON_TOLERANCE * 2.0 * f64::from(w + h);
+    let poly: Vec<Point> = approximate_closed_outline(&outline, tolerance)
+        .iter()
+        .map(|p| Point::new(f64::from(p.x) + 0.5, f64::from(p.y) + 0.5))
+        .collect();
+    let hull_area = geometry::signed_area(&poly).abs() + 0.5 * f64::from(w + h);
+    // A few pixels per side may round a corner off into a fifth vertex; a
+    // region filling well under half its outline is no square.
+    (4..=5).contains(&poly.len()) && (!check_fill || f64::from(c.area) >= 0.5 * hull_area)
+}
+
+/// Whether a small dark region is as much darker than the brightest pixels
+/// just around it as black print is than its white margin: most dark specks
+/// of a surface sit in a mid-grey matrix.
+fn printed_contrast(image: &GrayImage, components: &Components, c: &Component) -> bool {
+    let dark_mean = components.mean_intensity(image, c);
+    let (w, h) = (image.width(), image.height());
+    let (x0, y0) = (c.x0.saturating_sub(2), c.y0.saturating_sub(2));
+    let (x1, y1) = ((c.x1 + 2).min(w), (c.y1 + 2).min(h));
+    let on_ring = |x: u32, y: u32| x < c.x0 || x >= c.x1 || y < c.y0 || y >= c.y1;
+    let brightest = (y0..y1)
+        .flat_map(|y| (x0..x1).map(move |x| (x, y)))
+        .filter(|&(x, y)| on_ring(x, y))
+        .map(|(x, y)| image.get_pixel(x, y).0[0])
+        .max()
+        .unwrap_or(0);
+    f64::from(brightest) - dark_mean >= HINT_MIN_CONTRAST
 }
 
 /// The outline as a convex quadrilateral with sides in range, if it is one.

@@ -50,9 +50,11 @@ pub(crate) fn threshold_dark(img: &GrayImage, radius: u32, delta: i32) -> Vec<u8
         }
         // Away from the left and right edges the window is whole: no clipping.
         let count = rows * (2 * r + 1) as i32;
-        let windows = prefix[2 * r + 1..].iter().zip(&prefix[..]);
-        for ((o, &p), (&hi, &lo)) in out_row[interior.clone()].iter_mut().zip(&row[interior]).zip(windows) {
-            *o = u8::from((i32::from(p) + delta) * count < (hi - lo) as i32);
+        let n = interior.len();
+        let (outs, pixels) = (&mut out_row[interior.clone()], &row[interior]);
+        let (highs, lows) = (&prefix[2 * r + 1..2 * r + 1 + n], &prefix[..n]);
+        for i in 0..n {
+            outs[i] = u8::from((i32::from(pixels[i]) + delta) * count < (highs[i] - lows[i]) as i32);
         }
     }
     out
@@ -162,6 +164,35 @@ impl Components {
         kept
     }
 
+    /// Each row of the component with its leftmost dark pixel and the
+    /// column after its rightmost one, top to bottom.
+    pub fn row_extents(&self, c: &Component) -> Vec<(u32, u32, u32)> {
+        let mut rows: Vec<(u32, u32, u32)> = (c.y0..c.y1).map(|y| (y, u32::MAX, 0)).collect();
+        for &i in &c.runs {
+            let run = self.runs[i as usize];
+            let row = &mut rows[(run.y - c.y0) as usize];
+            row.1 = row.1.min(run.x0);
+            row.2 = row.2.max(run.x1);
+        }
+        rows.retain(|r| r.1 != u32::MAX);
+        rows
+    }
+
+    /// Mean grey level of the component's pixels in `image`.
+    pub fn mean_intensity(&self, image: &GrayImage, c: &Component) -> f64 {
+        let w = self.width as usize;
+        let sum: u64 = c
+            .runs
+            .iter()
+            .map(|&i| {
+                let run = self.runs[i as usize];
+                let start = run.y as usize * w;
+                image.as_raw()[start + run.x0 as usize..start + run.x1 as usize].iter().map(|&p| u64::from(p)).sum::<u64>()
+            })
+            .sum();
+        sum as f64 / f64::from(c.area.max(1))
+    }
+
     /// The component alone, as a binary image of its bounding box grown by
     /// one pixel on each side (255 = the component), and that image's origin.
     pub fn mask(&self, c: &Component) -> (GrayImage, (u32, u32)) {
@@ -252,6 +283,7 @@ mod tests {
         found.sort_by_key(|c| (c.y0, c.x0));
         let boxes: Vec<(u32, u32, u32, u32, u32)> = found.iter().map(|c| (c.x0, c.y0, c.x1, c.y1, c.area)).collect();
         assert_eq!(boxes, [(0, 0, 2, 2, 3), (3, 0, 5, 2, 3), (2, 2, 4, 4, 3), (0, 3, 1, 4, 1)]);
+        assert_eq!(c.row_extents(&found[2]), [(2, 2, 3), (3, 2, 4)]);
         let (mask, origin) = c.mask(&found[2]);
         assert_eq!(origin, (1, 1));
         assert_eq!(mask.get_pixel(1, 1).0[0], 255);

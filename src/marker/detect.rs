@@ -75,34 +75,37 @@ const MIN_GRID_FIT: f64 = 0.75;
 ///
 /// The corners are refined before the cells are read: on small markers a
 /// cell is two or three pixels, and a pixel of corner error misreads them.
-/// A candidate is read with the grid size that fits its cells best among the
-/// configured sizes, and only if no neighbouring size fits clearly better: a
-/// 5×5 marker read as a 4×4 grid may well show a valid 4×4 code, but its cells
-/// straddle printed edges.
+/// The candidate is then read at each configured grid size that fits its
+/// cells about as well as the neighbouring sizes (see [`plausible_grids`]),
+/// and the closest dictionary match wins.
 fn decode_candidate(img: &GrayImage, candidate: &Candidate, cfg: &DetectorConfig) -> Option<Detection> {
     let finest_grid = cfg.dictionaries.iter().map(|d| d.marker_size + 2).max()?;
-    let refined = if cfg.refine_corners { refine_corners(img, &candidate.corners, finest_grid) } else { None };
+    // A corner found on pyramid level k is off by up to about 2^k pixels.
+    let initial_error = f64::from(1u32 << candidate.level.min(8));
+    let refined = if cfg.refine_corners { refine_corners(img, &candidate.corners, finest_grid, initial_error) } else { None };
     let corners = refined.unwrap_or(candidate.corners);
-    let (n, reading) = best_fitting_grid(img, &corners, cfg)?;
-    if reading.border_errors > cfg.max_border_errors {
-        return None;
-    }
-    let mut best: Option<Detection> = None;
-    for dict in cfg.dictionaries.iter().filter(|d| d.marker_size == n) {
-        let allowed = (ERROR_CORRECTION_RATE * f64::from(dict.max_correction_bits)).floor() as u32;
-        let Some(m) = dict.identify_within(reading.bits, allowed) else { continue };
-        if best.as_ref().is_some_and(|b| b.corrected_bits <= m.distance) {
+    let mut best: Option<(Detection, usize, f64)> = None;
+    for (n, reading) in plausible_grids(img, &corners, cfg) {
+        if reading.border_errors > cfg.max_border_errors {
             continue;
         }
-        let quality = quality(reading.contrast_margin, m.distance, dict.max_correction_bits, reading.border_errors);
-        let corners = printed_order(&corners, m.rotation);
-        best = Some(Detection { id: m.id, dictionary: dict.name, corners, quality, corrected_bits: m.distance });
+        for dict in cfg.dictionaries.iter().filter(|d| d.marker_size == n) {
+            let allowed = (ERROR_CORRECTION_RATE * f64::from(dict.max_correction_bits)).floor() as u32;
+            let Some(m) = dict.identify_within(reading.bits, allowed) else { continue };
+            let better = best.as_ref().is_none_or(|(b, _, fit)| (m.distance, -reading.grid_fit) < (b.corrected_bits, -fit));
+            if better {
+                let quality = quality(reading.contrast_margin, m.distance, dict.max_correction_bits, reading.border_errors);
+                let corners = printed_order(&corners, m.rotation);
+                let detection = Detection { id: m.id, dictionary: dict.name, corners, quality, corrected_bits: m.distance };
+                best = Some((detection, n, reading.grid_fit));
+            }
+        }
     }
-    let mut detection = best?;
+    let (mut detection, n, _) = best?;
     if cfg.refine_corners {
         // Once more with the marker's own cell size, which sets how far the
         // edges are searched; kept only if the marker still reads the same.
-        match refine_corners(img, &detection.corners, n + 2).filter(|fine| reads_as(img, fine, &detection, cfg)) {
+        match refine_corners(img, &detection.corners, n + 2, 1.0).filter(|fine| reads_as(img, fine, &detection, cfg)) {
             Some(fine) => detection.corners = fine,
             None if refined.is_some() => {}
             // The cells decoded, so it is a marker; its edges are just too
@@ -113,24 +116,28 @@ fn decode_candidate(img: &GrayImage, candidate: &Candidate, cfg: &DetectorConfig
     Some(detection)
 }
 
-/// Grid fits within this of the best are taken as equally good: on markers
-/// of a few pixels per cell the fit cannot tell sizes apart more finely.
+/// Grid fits within this of a neighbouring size's are taken as equally good:
+/// a finer grid always fits a little better, and on markers of a few pixels
+/// per cell the fit cannot tell sizes apart more finely.
 const GRID_FIT_TIE: f64 = 0.05;
 
-/// The configured marker size whose grid fits the candidate best, unless an
-/// unconfigured neighbouring size fits clearly better.
-fn best_fitting_grid(img: &GrayImage, corners: &[Point; 4], cfg: &DetectorConfig) -> Option<(usize, super::bits::Reading)> {
-    let mut sizes: Vec<usize> = cfg.dictionaries.iter().flat_map(|d| [d.marker_size - 1, d.marker_size, d.marker_size + 1]).collect();
+/// The configured marker sizes worth reading the candidate at: those whose
+/// grid fits its cells at least `MIN_GRID_FIT` and not clearly worse than the
+/// next smaller or larger grid. A 5×5 marker read as a 4×4 grid may well show
+/// a valid 4×4 code, but the 4×4 cells straddle printed edges and the 5×5 grid
+/// fits clearly better.
+fn plausible_grids(img: &GrayImage, corners: &[Point; 4], cfg: &DetectorConfig) -> Vec<(usize, super::bits::Reading)> {
+    let mut sizes: Vec<usize> = cfg.dictionaries.iter().map(|d| d.marker_size).collect();
     sizes.sort_unstable();
     sizes.dedup();
-    let readings: Vec<(usize, super::bits::Reading)> =
-        sizes.into_iter().filter(|&n| n >= 2).filter_map(|n| read_cells(img, corners, n).map(|r| (n, r))).collect();
-    let best_fit = readings.iter().map(|(_, r)| r.grid_fit).fold(f64::MIN, f64::max);
-    readings
+    let fit = |n: usize| if n < 2 { 0.0 } else { read_cells(img, corners, n).map_or(0.0, |r| r.grid_fit) };
+    sizes
         .into_iter()
-        .filter(|(n, r)| cfg.dictionaries.iter().any(|d| d.marker_size == *n) && r.grid_fit >= MIN_GRID_FIT)
-        .filter(|(_, r)| r.grid_fit >= best_fit - GRID_FIT_TIE)
-        .max_by(|a, b| a.1.grid_fit.total_cmp(&b.1.grid_fit))
+        .filter_map(|n| read_cells(img, corners, n).map(|r| (n, r)))
+        .filter(|(n, r)| {
+            r.grid_fit >= MIN_GRID_FIT && r.grid_fit >= fit(n - 1) - GRID_FIT_TIE && r.grid_fit >= fit(n + 1) - GRID_FIT_TIE
+        })
+        .collect()
 }
 
 /// Whether the cells inside `corners` (in printed order) still read as the

@@ -17,15 +17,18 @@ const PROFILE_STEP: f64 = 0.25;
 const CORNER_EXCLUSION: f64 = 0.12;
 
 /// Refined corners (same order as given), or `None` when an edge cannot be
-/// located or the fit moves a corner further than `max_shift` pixels.
-pub(crate) fn refine_corners(img: &GrayImage, corners: &[Point; 4], n_cells: usize) -> Option<[Point; 4]> {
+/// located or the fit moves a corner further than about a cell.
+/// `initial_error` is how far off, in pixels, the given corners may be.
+pub(crate) fn refine_corners(img: &GrayImage, corners: &[Point; 4], n_cells: usize, initial_error: f64) -> Option<[Point; 4]> {
     let side = crate::marker::scale::side_lengths(corners).iter().sum::<f64>() / 4.0;
     let cell = side / n_cells as f64;
-    let max_shift = cell.max(1.5);
+    let max_shift = cell.max(1.5).max(1.5 * initial_error);
     let mut current = *corners;
     // Wide searches first (a coarse corner may be off by most of a cell, and
     // one bad corner tilts two sides), then a narrow one around the last fit.
-    let wide = (0.6 * cell).max(2.0);
+    // Never wider than 1.2 cells: two cells in, a black bit next to a white
+    // one makes an edge as strong as the marker's own.
+    let wide = (0.6 * cell).max(2.0).max((1.5 * initial_error).min(1.2 * cell));
     for reach in [wide, wide, (0.25 * cell).clamp(1.5, 4.0)] {
         let lines: Vec<(Point, Point)> = (0..4)
             .map(|i| fit_edge(img, current[i], current[(i + 1) % 4], reach))
@@ -152,7 +155,7 @@ mod tests {
     #[test]
     fn corners_land_on_the_true_edges() {
         let rough = [Point::new(21.0, 16.5), Point::new(69.0, 15.0), Point::new(71.0, 66.0), Point::new(19.5, 64.8)];
-        let fine = refine_corners(&square(), &rough, 7).unwrap();
+        let fine = refine_corners(&square(), &rough, 7, 1.0).unwrap();
         let truth = [Point::new(20.3, 15.6), Point::new(70.3, 15.6), Point::new(70.3, 65.6), Point::new(20.3, 65.6)];
         for (f, t) in fine.iter().zip(&truth) {
             assert!(f.distance(*t) < 0.05, "{f:?} vs {t:?}");
@@ -163,6 +166,6 @@ mod tests {
     fn a_flat_image_has_no_edges() {
         let flat = GrayImage::from_pixel(100, 90, Luma([100]));
         let rough = [Point::new(20.0, 15.0), Point::new(70.0, 15.0), Point::new(70.0, 65.0), Point::new(20.0, 65.0)];
-        assert!(refine_corners(&flat, &rough, 7).is_none());
+        assert!(refine_corners(&flat, &rough, 7, 1.0).is_none());
     }
 }
