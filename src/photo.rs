@@ -30,8 +30,12 @@ pub fn decode_gray(bytes: &[u8]) -> Result<GrayImage, PhotoError> {
     let reader = ImageReader::new(Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|e| PhotoError::UnknownFormat(e.to_string()))?;
-    if reader.format().is_none() {
-        return Err(PhotoError::UnknownFormat("the file's first bytes match no known image format".into()));
+    match reader.format() {
+        None => return Err(PhotoError::UnknownFormat("the file's first bytes match no known image format".into())),
+        // The JPEG decoder fills a cut-off file's missing rows with grey
+        // rather than failing: check the file's structure first.
+        Some(image::ImageFormat::Jpeg) => check_jpeg_complete(bytes)?,
+        Some(_) => {}
     }
     let mut decoder = reader.into_decoder().map_err(classify)?;
     let (width, height) = decoder.dimensions();
@@ -48,6 +52,49 @@ pub fn decode_gray(bytes: &[u8]) -> Result<GrayImage, PhotoError> {
     let mut img = DynamicImage::from_decoder(decoder).map_err(classify)?;
     img.apply_orientation(orientation);
     Ok(to_gray(img))
+}
+
+/// Walks a JPEG's segments from the start-of-image marker to the
+/// end-of-image marker, through every scan's entropy-coded data, and fails if
+/// the file ends first (a truncated upload or copy).
+fn check_jpeg_complete(bytes: &[u8]) -> Result<(), PhotoError> {
+    let truncated = || PhotoError::Corrupt("the JPEG file ends before its end-of-image marker (truncated)".into());
+    let mut i = 2; // after SOI (FF D8), which format detection has seen
+    loop {
+        // Markers may be preceded by any number of FF fill bytes.
+        while bytes.get(i) == Some(&0xFF) && bytes.get(i + 1) == Some(&0xFF) {
+            i += 1;
+        }
+        let (Some(&0xFF), Some(&marker)) = (bytes.get(i), bytes.get(i + 1)) else { return Err(truncated()) };
+        i += 2;
+        match marker {
+            0xD9 => return Ok(()),
+            // Standalone markers: no length field.
+            0x01 | 0xD0..=0xD7 => continue,
+            _ => {}
+        }
+        let length = match (bytes.get(i), bytes.get(i + 1)) {
+            (Some(&hi), Some(&lo)) => usize::from(hi) << 8 | usize::from(lo),
+            _ => return Err(truncated()),
+        };
+        if length < 2 || i + length > bytes.len() {
+            return Err(truncated());
+        }
+        i += length;
+        if marker == 0xDA {
+            // Entropy-coded data runs to the next marker that is neither a
+            // stuffed zero (FF 00) nor a restart marker (FF D0–D7).
+            loop {
+                match bytes.get(i..i + 2) {
+                    None => return Err(truncated()),
+                    Some([0xFF, next]) if *next == 0x00 || (0xD0..=0xD7).contains(next) => i += 2,
+                    Some([0xFF, 0xFF]) => i += 1,
+                    Some([0xFF, _]) => break,
+                    Some(_) => i += 1,
+                }
+            }
+        }
+    }
 }
 
 /// Luminance (Rec. 601 weights, as `image` uses) of any decoded image.
@@ -119,6 +166,28 @@ mod tests {
         let bytes = png_bytes(&img);
         let err = decode_gray(&bytes[..bytes.len() / 2]).unwrap_err();
         assert!(matches!(err, PhotoError::Corrupt(_)), "{err}");
+    }
+
+    fn jpeg_bytes(img: &GrayImage) -> Vec<u8> {
+        let mut out = Vec::new();
+        image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, 90).encode_image(img).unwrap();
+        out
+    }
+
+    #[test]
+    fn a_truncated_jpeg_is_refused_and_a_whole_one_decodes() {
+        let img = GrayImage::from_fn(256, 192, |x, y| Luma([((x * 7) ^ (y * 3)) as u8]));
+        let bytes = jpeg_bytes(&img);
+        let back = decode_gray(&bytes).unwrap();
+        assert_eq!(back.dimensions(), (256, 192));
+        for cut in [bytes.len() - 2, bytes.len() / 2, 200] {
+            let err = decode_gray(&bytes[..cut]).unwrap_err();
+            assert!(err.to_string().contains("truncated"), "cut at {cut}: {err}");
+        }
+        // Bytes after the end-of-image marker (some cameras append data) are fine.
+        let mut trailing = bytes.clone();
+        trailing.extend_from_slice(b"trailer");
+        assert!(decode_gray(&trailing).is_ok());
     }
 
     #[test]
