@@ -10,9 +10,9 @@
 //! level points out the small dark regions that could be tiny markers, and
 //! full resolution is searched only around them.
 
+use super::components::{threshold_dark, Component, Components};
 use crate::geometry::{self, Point};
 use image::GrayImage;
-use super::components::{threshold_dark, Component, Components};
 use imageproc::contours::{find_contours, BorderType};
 use imageproc::geometry::approximate_polygon_dp;
 
@@ -39,7 +39,7 @@ const SIDE_SLACK: f64 = 0.85;
 const FILLED_EXTENT_MAX: f64 = 4.0 * THRESHOLD_RADIUS as f64;
 /// Grey levels between a hinted region's mean and the brightest pixel around it.
 const HINT_MIN_CONTRAST: f64 = 60.0;
-/// Polygon tolerance for hints, as a share of the outline's length.
+/// Polygon tolerance for hints, as a share of the region's box perimeter.
 const HINT_POLYGON_TOLERANCE: f64 = 0.08;
 /// Photos above this many pixels are not searched whole at full resolution:
 /// the half-size level's small dark regions say where to look.
@@ -52,8 +52,8 @@ const HINT_PADDING: u32 = 6 + THRESHOLD_RADIUS;
 pub(crate) struct Candidate {
     /// Corners clockwise on screen, starting anywhere.
     pub corners: [Point; 4],
-    /// Pyramid level it was found on (0 = full resolution).
-    #[allow(dead_code)] // kept for debugging output
+    /// Pyramid level it was found on (0 = full resolution): its corners may
+    /// be off by about 2^level pixels.
     pub level: usize,
 }
 
