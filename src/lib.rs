@@ -14,6 +14,7 @@
 
 pub mod geometry;
 pub mod marker;
+mod parallel;
 pub mod patches;
 pub mod photo;
 pub mod synth;

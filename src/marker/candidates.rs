@@ -74,7 +74,8 @@ struct Level {
 pub(crate) fn find_candidates(img: &GrayImage, min_side_px: f64, threshold_delta: i32) -> Vec<Candidate> {
     let full_search = u64::from(img.width()) * u64::from(img.height()) <= FULL_SEARCH_MAX_PIXELS;
     let levels = pyramid(img, min_side_px, full_search);
-    let per_level = |(index, level): (usize, &Level)| {
+    let indexed: Vec<(usize, &Level)> = levels.iter().enumerate().collect();
+    crate::parallel::flat_map(&indexed, |&(index, level)| {
         let (quads, hints) = scan(&level.image, level.side_range, level.hint_min_side, threshold_delta);
         let mut found: Vec<Candidate> =
             quads.into_iter().map(|q| Candidate { corners: q.map(|p| p.scale(level.scale)), level: index }).collect();
@@ -82,16 +83,7 @@ pub(crate) fn find_candidates(img: &GrayImage, min_side_px: f64, threshold_delta
             found.extend(search_hints(img, &hints, level.scale, (min_side_px, LEVEL_SIDE_MIN * level.scale), threshold_delta));
         }
         found
-    };
-    #[cfg(not(target_arch = "wasm32"))]
-    {
-        use rayon::prelude::*;
-        levels.par_iter().enumerate().flat_map_iter(per_level).collect()
-    }
-    #[cfg(target_arch = "wasm32")]
-    {
-        levels.iter().enumerate().flat_map(per_level).collect()
-    }
+    })
 }
 
 /// Full-resolution search around regions a coarser level found too small for
@@ -99,8 +91,7 @@ pub(crate) fn find_candidates(img: &GrayImage, min_side_px: f64, threshold_delta
 /// pixels each), for sides in `side_range` full-resolution pixels.
 fn search_hints(img: &GrayImage, hints: &[Component], scale: f64, side_range: (f64, f64), delta: i32) -> Vec<Candidate> {
     let k = scale as u32;
-    let mut found = Vec::new();
-    for hint in hints {
+    crate::parallel::flat_map(hints, |hint| {
         let x0 = (hint.x0 * k).saturating_sub(HINT_PADDING);
         let y0 = (hint.y0 * k).saturating_sub(HINT_PADDING);
         let x1 = (hint.x1 * k + HINT_PADDING).min(img.width());
@@ -117,9 +108,8 @@ fn search_hints(img: &GrayImage, hints: &[Component], scale: f64, side_range: (f
                 !at_cut(p.x, x0, x1, img.width()) && !at_cut(p.y, y0, y1, img.height())
             })
         };
-        found.extend(quads.into_iter().filter(inside).map(|q| Candidate { corners: q.map(|p| p.add(offset)), level: 0 }));
-    }
-    found
+        quads.into_iter().filter(inside).map(|q| Candidate { corners: q.map(|p| p.add(offset)), level: 0 }).collect()
+    })
 }
 
 /// A copy of the `w × h` region at (`x0`, `y0`), row by row.
@@ -203,24 +193,29 @@ fn scan(image: &GrayImage, side_range: (f64, f64), hint_min_side: Option<f64>, d
         let inside = x0 > 0 && y0 > 0 && x1 < w && y1 < h;
         inside && extent >= 0.8 * smallest && extent <= 1.6 * hi
     });
-    let (mut quads, mut hints) = (Vec::new(), Vec::new());
-    for c in selected {
+    // Each region is a quadrilateral here, a hint for full resolution, or neither.
+    let classified = crate::parallel::filter_map(&selected, |c| {
         let extent = f64::from(c.width().max(c.height()));
         // Most texture regions fail this cheap test; only the rest are traced.
-        if !roughly_quadrilateral(&components, &c, extent) {
-            continue;
+        if !roughly_quadrilateral(&components, c, extent) {
+            return None;
         }
         if extent >= 0.8 * lo {
-            if let Some(q) = outline_quadrilateral(&components, &c, side_range, f64::from(w), f64::from(h)) {
-                quads.push(q);
-                continue;
+            if let Some(q) = outline_quadrilateral(&components, c, side_range, f64::from(w), f64::from(h)) {
+                return Some(Ok(q));
             }
         }
         // Up to twice the smallest side, a region may still be a square
         // slightly below the range (its extent grows with its turn, by up to
         // √2), or one whose outline is too coarse here to fit.
-        if hint_min_side.is_some() && extent < 2.0 * lo && printed_contrast(image, &components, &c) {
-            hints.push(c);
+        let hint = hint_min_side.is_some() && extent < 2.0 * lo && printed_contrast(image, &components, c);
+        hint.then(|| Err(c.clone()))
+    });
+    let (mut quads, mut hints) = (Vec::new(), Vec::new());
+    for item in classified {
+        match item {
+            Ok(q) => quads.push(q),
+            Err(c) => hints.push(c),
         }
     }
     (quads, hints)

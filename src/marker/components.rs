@@ -14,32 +14,57 @@ use image::GrayImage;
 /// Returns one byte per pixel, row-major: 1 for dark, 0 otherwise.
 pub(crate) fn threshold_dark(img: &GrayImage, radius: u32, delta: i32) -> Vec<u8> {
     let (w, h) = (img.width() as usize, img.height() as usize);
-    let r = radius as usize;
-    let src = img.as_raw();
     let mut out = vec![0u8; w * h];
-    // column[x] = sum of column x over the rows of the current window.
+    if w == 0 || h == 0 {
+        return out;
+    }
+    // Bands of rows are independent (each starts its own window sums), so
+    // native builds threshold them in parallel.
+    let band_rows = 64;
+    let band = |(index, band_out): (usize, &mut [u8])| {
+        let y0 = index * band_rows;
+        threshold_rows(img, radius as usize, delta, y0..y0 + band_out.len() / w, band_out);
+    };
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        use rayon::prelude::*;
+        out.par_chunks_mut(band_rows * w).enumerate().for_each(band);
+    }
+    #[cfg(target_arch = "wasm32")]
+    out.chunks_mut(band_rows * w).enumerate().for_each(band);
+    out
+}
+
+/// [`threshold_dark`] for the rows `rows` of `img`, into `out` (those rows only).
+fn threshold_rows(img: &GrayImage, r: usize, delta: i32, rows: std::ops::Range<usize>, out: &mut [u8]) {
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let src = img.as_raw();
+    // column[x] = sum of column x over the rows of the current window. Each
+    // step adds row y + r and drops row y - r - 1 (when there is one), so
+    // before the first row y0 it holds rows y0 - r - 1 (or 0) to y0 + r - 1.
     let mut column = vec![0u32; w];
-    for row in src.chunks_exact(w).take(r.min(h)) {
+    let first = if rows.start > r { rows.start - r - 1 } else { 0 };
+    for row in src.chunks_exact(w).take((rows.start + r).min(h)).skip(first) {
         add_row(&mut column, row);
     }
     let mut prefix = vec![0u32; w + 1];
-    for y in 0..h {
+    for y in rows.clone() {
         if y + r < h {
             add_row(&mut column, &src[(y + r) * w..(y + r + 1) * w]);
         }
         if y > r {
             sub_row(&mut column, &src[(y - r - 1) * w..(y - r) * w]);
         }
-        let rows = ((y + r).min(h - 1) + 1 - y.saturating_sub(r)) as i32;
+        let window_rows = ((y + r).min(h - 1) + 1 - y.saturating_sub(r)) as i32;
         let mut running = 0u32;
         for (p, &c) in prefix[1..].iter_mut().zip(&column) {
             running += c;
             *p = running;
         }
         let row = &src[y * w..(y + 1) * w];
-        let out_row = &mut out[y * w..(y + 1) * w];
+        let out_row = &mut out[(y - rows.start) * w..(y - rows.start + 1) * w];
         let dark = |x: usize, x0: usize, x1: usize| {
-            let count = rows * (x1 - x0) as i32;
+            let count = window_rows * (x1 - x0) as i32;
             let sum = (prefix[x1] - prefix[x0]) as i32;
             // p < sum / count - delta, without the division.
             u8::from((i32::from(row[x]) + delta) * count < sum)
@@ -49,7 +74,7 @@ pub(crate) fn threshold_dark(img: &GrayImage, radius: u32, delta: i32) -> Vec<u8
             out_row[x] = dark(x, x.saturating_sub(r), (x + r).min(w - 1) + 1);
         }
         // Away from the left and right edges the window is whole: no clipping.
-        let count = rows * (2 * r + 1) as i32;
+        let count = window_rows * (2 * r + 1) as i32;
         let n = interior.len();
         let (outs, pixels) = (&mut out_row[interior.clone()], &row[interior]);
         let (highs, lows) = (&prefix[2 * r + 1..2 * r + 1 + n], &prefix[..n]);
@@ -57,7 +82,6 @@ pub(crate) fn threshold_dark(img: &GrayImage, radius: u32, delta: i32) -> Vec<u8
             outs[i] = u8::from((i32::from(pixels[i]) + delta) * count < (highs[i] - lows[i]) as i32);
         }
     }
-    out
 }
 
 fn add_row(column: &mut [u32], row: &[u8]) {
@@ -250,13 +274,14 @@ mod tests {
 
     #[test]
     fn threshold_marks_pixels_darker_than_their_clipped_neighbourhood_mean() {
-        let img = GrayImage::from_fn(53, 37, |x, y| Luma([((x * 37 + y * 91) % 251) as u8]));
+        // Taller than one band of rows, so band edges are checked too.
+        let img = GrayImage::from_fn(53, 150, |x, y| Luma([((x * 37 + y * 91 + x * y) % 251) as u8]));
         let (radius, delta) = (4i64, 7i64);
         let ours = threshold_dark(&img, radius as u32, delta as i32);
-        for y in 0..37i64 {
+        for y in 0..150i64 {
             for x in 0..53i64 {
                 let (mut sum, mut count) = (0i64, 0i64);
-                for yy in (y - radius).max(0)..=(y + radius).min(36) {
+                for yy in (y - radius).max(0)..=(y + radius).min(149) {
                     for xx in (x - radius).max(0)..=(x + radius).min(52) {
                         sum += i64::from(img.get_pixel(xx as u32, yy as u32).0[0]);
                         count += 1;

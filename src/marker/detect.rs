@@ -52,14 +52,7 @@ pub fn detect(img: &GrayImage, cfg: &DetectorConfig) -> Vec<Detection> {
         return Vec::new();
     }
     let candidates = find_candidates(img, cfg.min_marker_side_px, cfg.threshold_delta);
-    let decode = |c: &Candidate| decode_candidate(img, c, cfg);
-    #[cfg(not(target_arch = "wasm32"))]
-    let found: Vec<Detection> = {
-        use rayon::prelude::*;
-        candidates.par_iter().filter_map(decode).collect()
-    };
-    #[cfg(target_arch = "wasm32")]
-    let found: Vec<Detection> = candidates.iter().filter_map(decode).collect();
+    let found = crate::parallel::filter_map(&candidates, |c| decode_candidate(img, c, cfg));
     merge_duplicates(found)
 }
 

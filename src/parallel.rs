@@ -1,0 +1,42 @@
+//! Data parallelism that degrades to a plain loop: rayon's thread pool in
+//! native builds, one thread in the browser (wasm32 has no threads here).
+
+/// `items.iter().filter_map(f)`, in parallel where threads exist; the
+/// results keep the items' order.
+pub(crate) fn filter_map<T: Sync, U: Send>(items: &[T], f: impl Fn(&T) -> Option<U> + Sync + Send) -> Vec<U> {
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        use rayon::prelude::*;
+        items.par_iter().filter_map(f).collect()
+    }
+    #[cfg(target_arch = "wasm32")]
+    {
+        items.iter().filter_map(f).collect()
+    }
+}
+
+/// `items.iter().flat_map(f)`, in parallel where threads exist; the results
+/// keep the items' order.
+pub(crate) fn flat_map<T: Sync, U: Send>(items: &[T], f: impl Fn(&T) -> Vec<U> + Sync + Send) -> Vec<U> {
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        use rayon::prelude::*;
+        items.par_iter().flat_map_iter(f).collect()
+    }
+    #[cfg(target_arch = "wasm32")]
+    {
+        items.iter().flat_map(f).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn results_keep_the_items_order() {
+        let items: Vec<u32> = (0..1000).collect();
+        let odd_squares = super::filter_map(&items, |&i| (i % 2 == 1).then_some(i * i));
+        assert_eq!(odd_squares, items.iter().filter(|&&i| i % 2 == 1).map(|i| i * i).collect::<Vec<_>>());
+        let pairs = super::flat_map(&items[..3], |&i| vec![i, i]);
+        assert_eq!(pairs, [0, 0, 1, 1, 2, 2]);
+    }
+}
