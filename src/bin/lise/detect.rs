@@ -54,8 +54,9 @@ pub fn run(args: Args) -> Result<()> {
     let mut failures = 0;
     // Start the worker threads now, so the first image's time is its own.
     rayon::broadcast(|_| ());
+    let path_width = args.images.iter().map(|p| p.display().to_string().chars().count()).max().unwrap_or(5).max(5);
     if !args.json {
-        println!("{:<40} {:>11} {:>16} {:>5} {:>7} {:>6}  corners (TL TR BR BL)", "image", "size", "dictionary", "id", "quality", "ms");
+        println!("{:<path_width$} {:>11} {:>16} {:>5} {:>7} {:>6}  corners (TL TR BR BL)", "image", "size", "dictionary", "id", "quality", "ms");
     }
     for path in &args.images {
         let gray = match std::fs::read(path)
@@ -85,11 +86,11 @@ pub fn run(args: Args) -> Result<()> {
         } else {
             let size = format!("{}×{}", gray.width(), gray.height());
             if found.is_empty() {
-                println!("{:<40} {:>11} {:>16} {:>5} {:>7} {:>6.1}", path.display(), size, "-", "-", "-", ms);
+                println!("{:<path_width$} {:>11} {:>16} {:>5} {:>7} {:>6.1}", path.display(), size, "-", "-", "-", ms);
             }
             for d in &found {
                 let corners: Vec<String> = d.corners.iter().map(|p| format!("({:.2},{:.2})", p.x, p.y)).collect();
-                println!("{:<40} {:>11} {:>16} {:>5} {:>7.2} {:>6.1}  {}", path.display(), size, d.dictionary, d.id, d.quality, ms, corners.join(" "));
+                println!("{:<path_width$} {:>11} {:>16} {:>5} {:>7.2} {:>6.1}  {}", path.display(), size, d.dictionary, d.id, d.quality, ms, corners.join(" "));
             }
         }
     }
