@@ -10,6 +10,8 @@
 //!   the rotated area-averaged cut, augmentation, normalisation);
 //! - pipelines: [`synth`] (procedural survey scenes with exact ground truth);
 //! - native only: [`survey`] (labelling a folder of photos by their markers);
+//!   [`dataset`] (labels → a balanced, scene-split patch manifest, and
+//!   cutting its patches);
 //! - browser only: `app` (the Yew components).
 
 pub mod geometry;
@@ -19,6 +21,8 @@ pub mod patches;
 pub mod photo;
 pub mod synth;
 
+#[cfg(not(target_arch = "wasm32"))]
+pub mod dataset;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod survey;
 

@@ -277,14 +277,24 @@ mod tests {
         assert!((farther - 3.2).abs() < 1e-12);
         let same_spot = Patch { centre: Point::new(1000.0 * farther / label, 1000.0), ..base };
         let reference = cut_patch(&photo(farther), &same_spot, out);
-        let diff = zoomed.as_raw().iter().zip(reference.as_raw()).map(|(&a, &b)| (f64::from(a) - f64::from(b)).abs()).sum::<f64>()
+        let diff = zoomed
+            .as_raw()
+            .iter()
+            .zip(reference.as_raw())
+            .map(|(&a, &b)| (f64::from(a) - f64::from(b)).abs())
+            .sum::<f64>()
             / (out * out) as f64;
         assert!(diff < 3.0, "mean difference {diff:.2} levels");
         // Multiplying instead would show bars at a visibly different pitch.
         let wrong = label * k;
         let wrong_spot = Patch { centre: Point::new(1000.0 * wrong / label, 1000.0), ..base };
         let mismatch = cut_patch(&photo(wrong), &wrong_spot, out);
-        let wrong_diff = zoomed.as_raw().iter().zip(mismatch.as_raw()).map(|(&a, &b)| (f64::from(a) - f64::from(b)).abs()).sum::<f64>()
+        let wrong_diff = zoomed
+            .as_raw()
+            .iter()
+            .zip(mismatch.as_raw())
+            .map(|(&a, &b)| (f64::from(a) - f64::from(b)).abs())
+            .sum::<f64>()
             / (out * out) as f64;
         assert!(wrong_diff > 30.0, "mean difference {wrong_diff:.2} levels");
     }

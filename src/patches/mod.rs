@@ -21,10 +21,10 @@ pub mod cut;
 pub mod region;
 pub mod sample;
 
-pub use augment::{normalise, AugmentConfig, Augmentation};
+pub use augment::{AugmentConfig, Augmentation, normalise};
 pub use cut::cut_patch;
 pub use region::{grow_outward, polygons_touch};
-pub use sample::{largest_free_square, sample_patches, sample_patches_partial, PatchSampler, Sampled};
+pub use sample::{PatchSampler, Sampled, largest_free_square, sample_patches, sample_patches_partial};
 
 use crate::geometry::Point;
 use serde::{Deserialize, Serialize};
@@ -49,7 +49,10 @@ impl PatchSpec {
     /// Refuses sizes no patch can have.
     pub fn validate(&self) -> Result<(), PatchError> {
         if !(self.size_px.is_finite() && self.size_px >= 1.0) {
-            return Err(PatchError::BadSize(format!("a patch side must be at least 1 source px, not {}", self.size_px)));
+            return Err(PatchError::BadSize(format!(
+                "a patch side must be at least 1 source px, not {}",
+                self.size_px
+            )));
         }
         if self.out_px == 0 {
             return Err(PatchError::BadSize("the network input side (out_px) must be at least 1 px".into()));

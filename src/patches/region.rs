@@ -175,7 +175,8 @@ mod tests {
 
     #[test]
     fn grown_polygon_holds_every_point_within_the_margin_and_little_more() {
-        let marker = vec![Point::new(100.0, 100.0), Point::new(200.0, 110.0), Point::new(190.0, 210.0), Point::new(95.0, 200.0)];
+        let marker =
+            vec![Point::new(100.0, 100.0), Point::new(200.0, 110.0), Point::new(190.0, 210.0), Point::new(95.0, 200.0)];
         let margin = 25.0;
         let grown = grow_outward(&marker, margin);
         assert!(geometry::is_convex(&grown));

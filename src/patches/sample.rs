@@ -7,7 +7,7 @@
 //! of kept patches are uniform except for what the exclusions remove, and
 //! the image border never costs a try.
 
-use super::region::{distance_to_polygon, inside_image, polygons_touch, Bounds};
+use super::region::{Bounds, distance_to_polygon, inside_image, polygons_touch};
 use super::{Patch, PatchError, PatchSpec};
 use crate::geometry::Point;
 use rand::{RngExt, SeedableRng};
@@ -90,7 +90,7 @@ impl<'a> PatchSampler<'a> {
 /// reproducible streams), or `None` when the range is empty.
 fn uniform_between(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> Option<f64> {
     let t: f64 = rng.random();
-    (hi >= lo).then(|| lo + t * (hi - lo))
+    (hi >= lo).then_some(lo + t * (hi - lo))
 }
 
 /// As many as possible of `count` patches (up to `max_tries` candidates in
@@ -160,11 +160,7 @@ pub fn largest_free_square(width: u32, height: u32, exclusions: &[Vec<Point>]) -
         .map(|p| (clearance(p), p))
         .collect();
     coarse.sort_by(|a, b| b.0.total_cmp(&a.0));
-    let best = coarse
-        .iter()
-        .take(8)
-        .map(|&(r, p)| refine_clearance(&clearance, p, r, dx.max(dy)))
-        .fold(0.0, f64::max);
+    let best = coarse.iter().take(8).map(|&(r, p)| refine_clearance(&clearance, p, r, dx.max(dy))).fold(0.0, f64::max);
     best * std::f64::consts::SQRT_2
 }
 
@@ -172,7 +168,8 @@ pub fn largest_free_square(width: u32, height: u32, exclusions: &[Vec<Point>]) -
 /// whenever no neighbour improves.
 fn refine_clearance(clearance: &impl Fn(Point) -> f64, mut p: Point, mut best: f64, mut step: f64) -> f64 {
     for _ in 0..REFINE_STEPS {
-        let moves = [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)];
+        let moves =
+            [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)];
         let better = moves
             .iter()
             .map(|&(mx, my)| p.add(Point::new(mx * step, my * step)))
@@ -208,7 +205,12 @@ mod tests {
         for seed in 0..200u64 {
             // A different photo, marker and margin for each seed.
             let (w, h) = (900 + (seed % 7) as u32 * 60, 700 + (seed % 5) as u32 * 50);
-            let marker = marker_at(200.0 + (seed % 11) as f64 * 50.0, 150.0 + (seed % 3) as f64 * 150.0, 120.0, seed as f64 * 0.37);
+            let marker = marker_at(
+                200.0 + (seed % 11) as f64 * 50.0,
+                150.0 + (seed % 3) as f64 * 150.0,
+                120.0,
+                seed as f64 * 0.37,
+            );
             let margin = 10.0 + (seed % 4) as f64 * 15.0;
             let exclusion = vec![grow_outward(&marker, margin)];
             let got = sample_patches_partial(w, h, &spec, &exclusion, 20, seed, 20_000).unwrap();
@@ -222,7 +224,10 @@ mod tests {
                 for i in 0..=30 {
                     for j in 0..=30 {
                         let q = p.to_image(i as f64 * p.size_px / 30.0, j as f64 * p.size_px / 30.0);
-                        assert!(distance_to_polygon(&marker, q) >= margin - 1e-9, "seed {seed}: {q:?} within the margin");
+                        assert!(
+                            distance_to_polygon(&marker, q) >= margin - 1e-9,
+                            "seed {seed}: {q:?} within the margin"
+                        );
                     }
                 }
             }
@@ -268,7 +273,12 @@ mod tests {
     fn partial_sampling_returns_what_fits() {
         // Room on the left only: a 400 × 260 strip.
         let spec = PatchSpec { size_px: 200.0, out_px: 64 };
-        let block = vec![vec![Point::new(400.0, 0.0), Point::new(1000.0, 0.0), Point::new(1000.0, 260.0), Point::new(400.0, 260.0)]];
+        let block = vec![vec![
+            Point::new(400.0, 0.0),
+            Point::new(1000.0, 0.0),
+            Point::new(1000.0, 260.0),
+            Point::new(400.0, 260.0),
+        ]];
         let got = sample_patches_partial(1000, 260, &spec, &block, 10, 3, 5_000).unwrap();
         assert_eq!(got.patches.len(), 10);
         assert!(got.patches.iter().all(|p| p.corners().iter().all(|c| c.x < 400.0)));
@@ -284,7 +294,12 @@ mod tests {
         let s = largest_free_square(1000, 400, &[]);
         assert!((s - 400.0 / std::f64::consts::SQRT_2).abs() < 0.5, "{s}");
         // A marker filling the right part leaves a 300 × 400 free strip on the left.
-        let wall = vec![vec![Point::new(300.0, 0.0), Point::new(1000.0, 0.0), Point::new(1000.0, 400.0), Point::new(300.0, 400.0)]];
+        let wall = vec![vec![
+            Point::new(300.0, 0.0),
+            Point::new(1000.0, 0.0),
+            Point::new(1000.0, 400.0),
+            Point::new(300.0, 400.0),
+        ]];
         let s = largest_free_square(1000, 400, &wall);
         assert!((s - 300.0 / std::f64::consts::SQRT_2).abs() < 0.5, "{s}");
         // And that square, at any angle, really fits there.
