@@ -35,8 +35,10 @@ use crate::photo::PhotoError;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
-/// Everything that decides a dataset; recorded in its manifest.
+/// Everything that decides a dataset; recorded in its manifest. Settings
+/// missing from a JSON config take their defaults.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct DatasetConfig {
     /// Seeds the split, the shares and every patch.
     pub seed: u64,
@@ -58,7 +60,8 @@ pub struct DatasetConfig {
     /// Zoom augmentation range for training patches: a square of `k · P`
     /// source px with the label divided by `k` (see
     /// [`patches::augment`](crate::patches::augment)). A trainer reading this
-    /// manifest must not zoom again. `None` switches it off.
+    /// manifest must not zoom again. `None` switches it off. Balancing is by
+    /// the photos' scales, so zoom spreads each bin's labels by up to these factors.
     pub zoom: Option<[f64; 2]>,
     /// Candidates drawn per patch before its photo counts as full.
     pub max_tries_per_patch: usize,
@@ -172,4 +175,32 @@ pub enum DatasetError {
     PhotoChanged { path: PathBuf, reason: String },
     #[error("cannot write the patch image {}: {source}", path.display())]
     Encode { path: PathBuf, source: image::ImageError },
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_partial_json_config_takes_the_defaults() {
+        let cfg: DatasetConfig =
+            serde_json::from_str(r#"{"seed": 9, "patch_size": {"rule": "fixed", "px": 850}}"#).unwrap();
+        assert_eq!(cfg.seed, 9);
+        assert_eq!(cfg.patch_size, PatchSizeRule::Fixed { px: 850.0 });
+        assert_eq!(cfg.out_px, 299);
+        assert_eq!(cfg.bins, 10);
+        assert!(cfg.validate().is_ok());
+    }
+
+    #[test]
+    fn bad_settings_are_refused_by_name() {
+        let bad = |cfg: DatasetConfig| cfg.validate().unwrap_err().to_string();
+        let d = DatasetConfig::default;
+        assert!(bad(DatasetConfig { test_fraction: 1.0, ..d() }).contains("test_fraction"));
+        assert!(bad(DatasetConfig { zoom: Some([1.3, 1.1]), ..d() }).contains("zoom range"));
+        assert!(bad(DatasetConfig { bins: 0, ..d() }).contains("bin"));
+        assert!(bad(DatasetConfig { marker_margin: -1.0, ..d() }).contains("marker margin"));
+        assert_eq!(d().max_zoom(), 1.25);
+        assert_eq!(DatasetConfig { zoom: None, ..d() }.max_zoom(), 1.0);
+    }
 }

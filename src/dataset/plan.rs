@@ -12,8 +12,7 @@ use super::patch_size::PhotoRoom;
 use super::split::{Split, split_scenes};
 use super::{DatasetConfig, DatasetError};
 use crate::geometry::Point;
-use crate::marker::scale::side_lengths;
-use crate::patches::{AugmentConfig, Patch, PatchSampler, grow_outward, mix_seed};
+use crate::patches::{AugmentConfig, Patch, PatchSampler, grow_marker, mix_seed};
 use crate::survey::LabelStatus;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -177,9 +176,7 @@ fn status_summary(labels: &[LabelRow]) -> String {
 
 /// The photo's marker grown by `margin` of its mean side.
 fn grown_marker(row: &LabelRow, margin: f64) -> Vec<Point> {
-    let corners = row.corners.unwrap_or_default();
-    let mean_side = side_lengths(&corners).iter().sum::<f64>() / 4.0;
-    grow_outward(&corners, margin * mean_side)
+    grow_marker(&row.corners.unwrap_or_default(), margin)
 }
 
 /// FNV-1a of the path, so a photo's seed follows its name, not its place in the list.
@@ -306,6 +303,7 @@ fn fill_bin(placers: &mut [Placer], members: &[usize], total: usize, seed: u64) 
 mod tests {
     use super::*;
     use crate::dataset::PatchSizeRule;
+    use crate::marker::scale::side_lengths;
     use crate::patches::region::{distance_to_polygon, inside_image};
 
     fn marker(x: f64, y: f64, side: f64) -> [Point; 4] {

@@ -23,7 +23,7 @@ pub mod sample;
 
 pub use augment::{AugmentConfig, Augmentation, normalise};
 pub use cut::cut_patch;
-pub use region::{grow_outward, polygons_touch};
+pub use region::{grow_marker, grow_outward, polygons_touch};
 pub use sample::{PatchSampler, Sampled, largest_free_square, sample_patches, sample_patches_partial};
 
 use crate::geometry::Point;

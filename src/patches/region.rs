@@ -92,6 +92,14 @@ pub fn grow_outward(poly: &[Point], margin: f64) -> Vec<Point> {
     convex_hull(&spread)
 }
 
+/// A marker's outline grown by `margin_sides` times its mean side length:
+/// a margin that covers the same share of the printed sheet (quiet zone,
+/// paper) however near or far the photo was taken.
+pub fn grow_marker(corners: &[Point], margin_sides: f64) -> Vec<Point> {
+    let mean_side = if corners.is_empty() { 0.0 } else { geometry::perimeter(corners) / corners.len() as f64 };
+    grow_outward(corners, margin_sides * mean_side)
+}
+
 /// Whether every point lies in the image `[0, width] × [0, height]`. For a
 /// convex shape such as a patch's square, its corners decide.
 pub fn inside_image(points: &[Point], width: f64, height: f64) -> bool {
@@ -195,6 +203,13 @@ mod tests {
             let d = distance_to_polygon(&marker, *v);
             assert!(d >= margin - 1e-9 && d <= margin * 1.021, "vertex at {d}");
         }
+    }
+
+    #[test]
+    fn a_marker_grows_by_a_share_of_its_side() {
+        let grown = grow_marker(&square(0.0, 0.0, 100.0), 0.5);
+        assert!(geometry::contains(&grown, Point::new(-49.0, 50.0)));
+        assert!(!geometry::contains(&grown, Point::new(-52.0, 50.0)));
     }
 
     #[test]
