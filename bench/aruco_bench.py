@@ -102,6 +102,11 @@ SUBSETS = [
            ["--size", "1224x816", "--format", "png", "--markers", "1", "--px-per-mm", "1:3"], speed=True),
     Subset("20MP", "5184×3456, 1 marker of 94 mm at 2–8 px/mm, default effects", 5, 2,
            ["--size", "5184x3456", "--format", "png", "--markers", "1", "--px-per-mm", "2:8"], speed=True),
+    # OpenCV's default minimum marker perimeter is 3 % of the longer image
+    # side (a 39 px side at 5184 px), so it is not expected to find these.
+    Subset("20MP-tiny", "5184×3456, 2 markers with sides 16–29 px, tilt ≤ 10°", 5, 2,
+           ["--size", "5184x3456", "--format", "png"] + CALM + SHARP + FRONTAL
+           + ["--markers", "2", "--marker-side-px", "16:29", "--px-per-mm", "2:8"]),
 ]
 IMAGES_PER_SCENE = 5
 
