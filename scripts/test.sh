@@ -13,11 +13,11 @@ step "set-up"
 scripts/setup.sh
 
 step "native tests (cargo test)"
-cargo test --all-targets
+cargo test
 
 step "wasm tests in headless Chromium (wasm-bindgen-test)"
 CHROMEDRIVER=/usr/bin/chromedriver WASM_BINDGEN_TEST_TIMEOUT=300 \
-  cargo test --target wasm32-unknown-unknown --test wasm_detect
+  cargo test --target wasm32-unknown-unknown --test wasm_detect --test wasm_app
 
 step "end-to-end tests of the built app"
 LISE_SKIP_SETUP=1 scripts/e2e.sh

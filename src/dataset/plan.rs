@@ -530,30 +530,6 @@ mod tests {
         assert!(m.patch_size_px > 100.0 && m.patch_size_px < 1200.0, "{}", m.patch_size_note);
     }
 
-    /// Equal JSON, numbers within a relative 1e-12.
-    fn assert_json_close(a: &serde_json::Value, b: &serde_json::Value, at: &str) {
-        use serde_json::Value;
-        match (a, b) {
-            (Value::Number(x), Value::Number(y)) if x.is_f64() || y.is_f64() => {
-                let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
-                assert!((x - y).abs() <= 1e-12 * x.abs().max(y.abs()), "{at}: {x} vs {y}");
-            }
-            (Value::Array(x), Value::Array(y)) => {
-                assert_eq!(x.len(), y.len(), "{at}");
-                for (i, (u, v)) in x.iter().zip(y).enumerate() {
-                    assert_json_close(u, v, &format!("{at}[{i}]"));
-                }
-            }
-            (Value::Object(x), Value::Object(y)) => {
-                assert_eq!(x.keys().collect::<Vec<_>>(), y.keys().collect::<Vec<_>>(), "{at}");
-                for (k, u) in x {
-                    assert_json_close(u, &y[k], &format!("{at}.{k}"));
-                }
-            }
-            _ => assert_eq!(a, b, "{at}"),
-        }
-    }
-
     #[test]
     fn the_manifest_round_trips_through_its_file() {
         let rows = survey(5, 2);
@@ -562,10 +538,9 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("manifest.json");
         m.write(&path).unwrap();
-        // serde_json reads floats back to within an ulp (exactly only with its
-        // `float_roundtrip` feature), which is far below any use of them.
+        // Exact, floats included (serde_json's `float_roundtrip`).
         let back = Manifest::read(&path).unwrap();
-        assert_json_close(&serde_json::to_value(&back).unwrap(), &serde_json::to_value(&m).unwrap(), "manifest");
+        assert_eq!(serde_json::to_value(&back).unwrap(), serde_json::to_value(&m).unwrap());
         assert_eq!(back.patches.len(), m.patches.len());
         assert_eq!(back.scenes, m.scenes);
         assert_eq!(back.config, m.config);
