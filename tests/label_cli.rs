@@ -109,3 +109,34 @@ fn bad_arguments_get_clear_errors() {
     assert!(!run.status.success());
     assert!(String::from_utf8_lossy(&run.stderr).contains("cannot read survey folder /no/such/survey"));
 }
+
+#[test]
+fn patches_cuts_a_labelled_survey_into_a_balanced_split_dataset() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("survey");
+    synth(&root, &["--scenes", "5", "--images-per-scene", "2", "--seed", "6"]);
+    let labels = dir.path().join("labels.csv");
+    let run = lise(&["label", root.to_str().unwrap(), "--marker-mm", "94", "--out", labels.to_str().unwrap()]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let out = dir.path().join("ds");
+    let run = lise(&[
+        "patches", "--labels", labels.to_str().unwrap(), "--out", out.to_str().unwrap(), "--out-px", "64",
+        "--train-per-bin", "6", "--validation-per-bin", "2", "--test-per-photo", "3",
+    ]);
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(stdout.contains("patches cut from 10 photos"), "{stdout}");
+    let manifest: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
+    let patches = manifest["patches"].as_array().unwrap();
+    let scene_of_split = |split: &str| -> std::collections::BTreeSet<String> {
+        patches.iter().filter(|p| p["split"] == split).map(|p| p["scene"].as_str().unwrap().to_owned()).collect()
+    };
+    let (train, validation, test) = (scene_of_split("train"), scene_of_split("validation"), scene_of_split("test"));
+    assert!(!train.is_empty() && !validation.is_empty() && !test.is_empty());
+    assert!(train.is_disjoint(&validation) && train.is_disjoint(&test) && validation.is_disjoint(&test));
+    for (i, p) in patches.iter().enumerate() {
+        let file = out.join(p["split"].as_str().unwrap()).join(format!("{i:06}.png"));
+        let img = image::open(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+        assert_eq!((img.width(), img.height()), (64, 64));
+    }
+}

@@ -9,12 +9,15 @@ mod detect;
 #[path = "lise/label.rs"]
 mod label;
 #[cfg(not(target_arch = "wasm32"))]
+#[path = "lise/patches.rs"]
+mod patches;
+#[cfg(not(target_arch = "wasm32"))]
 #[path = "lise/synth.rs"]
 mod synth;
 
 #[cfg(not(target_arch = "wasm32"))]
 mod cli {
-    use super::{detect, label, synth};
+    use super::{detect, label, patches, synth};
     use clap::{Parser, Subcommand};
 
     /// Scale estimation and measurement for visual inspection.
@@ -31,6 +34,8 @@ mod cli {
         Detect(detect::Args),
         /// Label a photo survey (one folder per scene) with each photo's scale from its marker.
         Label(label::Args),
+        /// Cut a labelled survey into a patch dataset: balanced by scale, split by scene.
+        Patches(patches::Args),
         /// Generate synthetic survey scenes with exact ground truth.
         Synth(synth::Args),
     }
@@ -39,6 +44,7 @@ mod cli {
         match Cli::parse().command {
             Command::Detect(args) => detect::run(args),
             Command::Label(args) => label::run(args),
+            Command::Patches(args) => patches::run(args),
             Command::Synth(args) => synth::run(args),
         }
     }

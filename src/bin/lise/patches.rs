@@ -1,0 +1,90 @@
+//! `lise patches`: a labelled survey to a patch dataset — the manifest of
+//! every patch (balanced by scale, split by scene) and, unless asked not to,
+//! the patch images themselves.
+
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use lise::dataset::cut::write_patch_images;
+use lise::dataset::{plan_dataset, read_labels, DatasetConfig, PatchSizeRule};
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The labels CSV written by `lise label`.
+    #[arg(long, default_value = "labels.csv")]
+    pub labels: PathBuf,
+    /// Output folder: `manifest.json`, and the patches as `<split>/<index>.png`.
+    #[arg(long, default_value = "patches")]
+    pub out: PathBuf,
+    /// Folder that relative photo paths in the labels are taken from
+    /// (default: the current folder, where `lise label` ran).
+    #[arg(long, value_name = "DIR")]
+    pub photos_from: Option<PathBuf>,
+    /// Seed of the split, the shares and every patch.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Patch side in source pixels; default: the largest that fits beside
+    /// the marker in the closest photo (the method's rule), with headroom.
+    #[arg(long, value_name = "PX")]
+    pub patch_px: Option<f64>,
+    /// Side of the cut patches, the network input, in pixels.
+    #[arg(long, default_value_t = 299, value_name = "PX")]
+    pub out_px: u32,
+    /// Training patches per scale bin (every bin gets exactly this many).
+    #[arg(long, default_value_t = 400, value_name = "N")]
+    pub train_per_bin: usize,
+    /// Validation patches per scale bin.
+    #[arg(long, default_value_t = 100, value_name = "N")]
+    pub validation_per_bin: usize,
+    /// Test patches per held-out photo.
+    #[arg(long, default_value_t = 50, value_name = "N")]
+    pub test_per_photo: usize,
+    /// No zoom augmentation of training patches.
+    #[arg(long)]
+    pub no_zoom: bool,
+    /// Write the manifest only (the patches can be cut from it later).
+    #[arg(long)]
+    pub manifest_only: bool,
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let labels = read_labels(&args.labels)?;
+    let defaults = DatasetConfig::default();
+    let cfg = DatasetConfig {
+        seed: args.seed,
+        patch_size: match args.patch_px {
+            Some(px) => PatchSizeRule::Fixed { px },
+            None => defaults.patch_size,
+        },
+        out_px: args.out_px,
+        train_patches_per_bin: args.train_per_bin,
+        validation_patches_per_bin: args.validation_per_bin,
+        test_patches_per_photo: args.test_per_photo,
+        zoom: if args.no_zoom { None } else { defaults.zoom },
+        ..defaults
+    };
+    let mut manifest = plan_dataset(&labels, &cfg).with_context(|| format!("planning patches from {}", args.labels.display()))?;
+    manifest.labels_file = Some(args.labels.display().to_string());
+    for skipped in &manifest.skipped {
+        eprintln!("lise: {} not used ({}): {}", skipped.path, skipped.status, skipped.reason);
+    }
+    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    let manifest_path = args.out.join("manifest.json");
+    manifest.write(&manifest_path)?;
+    println!("{}", manifest.patch_size_note);
+    println!("{}", manifest.balance);
+    println!("{} patches from {} photos planned; manifest written to {}", manifest.patches.len(), manifest.photos.len(), manifest_path.display());
+    if args.manifest_only {
+        return Ok(());
+    }
+    if manifest.patches.is_empty() {
+        bail!("no patches to cut");
+    }
+    let bar = ProgressBar::new(manifest.patches.len() as u64).with_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} patches  {elapsed} (eta {eta})").expect("valid template"),
+    );
+    let summary = write_patch_images(&manifest, args.photos_from.as_deref(), &args.out, &|n| bar.inc(n as u64))?;
+    bar.finish_and_clear();
+    println!("{} patches cut from {} photos into {}", summary.patches, summary.photos, args.out.display());
+    Ok(())
+}
