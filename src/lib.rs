@@ -8,6 +8,8 @@
 //! - domain: [`marker`] (ArUco dictionaries, detection, scale from a marker);
 //!   [`patches`] (sampling texture patches away from the marker and ROIs,
 //!   the rotated area-averaged cut, augmentation, normalisation);
+//!   [`measure`] (ROI geometry to physical lengths, areas and crack widths
+//!   with the range the scale allows, IAEA width grades, the results table);
 //! - pipelines: [`synth`] (procedural survey scenes with exact ground truth);
 //! - native only: [`survey`] (labelling a folder of photos by their markers);
 //!   [`dataset`] (labels → a balanced, scene-split patch manifest, and
@@ -16,6 +18,7 @@
 
 pub mod geometry;
 pub mod marker;
+pub mod measure;
 mod parallel;
 pub mod patches;
 pub mod photo;
