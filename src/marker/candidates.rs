@@ -80,7 +80,10 @@ pub(crate) fn find_candidates(img: &GrayImage, min_side_px: f64, threshold_delta
         let mut found: Vec<Candidate> =
             quads.into_iter().map(|q| Candidate { corners: q.map(|p| p.scale(level.scale)), level: index }).collect();
         if !hints.is_empty() {
-            found.extend(search_hints(img, &hints, level.scale, (min_side_px, LEVEL_SIDE_MIN * level.scale), threshold_delta));
+            // The same lower bound as a whole full-resolution search, and up
+            // to the level's own range so the two overlap.
+            let sides = ((SIDE_SLACK * min_side_px).max(4.0), LEVEL_SIDE_MAX.min(LEVEL_SIDE_MIN * level.scale * 1.5));
+            found.extend(search_hints(img, &hints, level.scale, sides, threshold_delta));
         }
         found
     })

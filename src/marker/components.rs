@@ -58,14 +58,14 @@ fn threshold_rows(img: &GrayImage, r: usize, delta: i32, rows: std::ops::Range<u
         let window_rows = ((y + r).min(h - 1) + 1 - y.saturating_sub(r)) as i32;
         let mut running = 0u32;
         for (p, &c) in prefix[1..].iter_mut().zip(&column) {
-            running += c;
+            running = running.wrapping_add(c);
             *p = running;
         }
         let row = &src[y * w..(y + 1) * w];
         let out_row = &mut out[(y - rows.start) * w..(y - rows.start + 1) * w];
         let dark = |x: usize, x0: usize, x1: usize| {
             let count = window_rows * (x1 - x0) as i32;
-            let sum = (prefix[x1] - prefix[x0]) as i32;
+            let sum = prefix[x1].wrapping_sub(prefix[x0]) as i32;
             // p < sum / count - delta, without the division.
             u8::from((i32::from(row[x]) + delta) * count < sum)
         };
@@ -74,12 +74,15 @@ fn threshold_rows(img: &GrayImage, r: usize, delta: i32, rows: std::ops::Range<u
             out_row[x] = dark(x, x.saturating_sub(r), (x + r).min(w - 1) + 1);
         }
         // Away from the left and right edges the window is whole: no clipping.
-        let count = window_rows * (2 * r + 1) as i32;
         let n = interior.len();
+        if n == 0 {
+            continue;
+        }
+        let count = window_rows * (2 * r + 1) as i32;
         let (outs, pixels) = (&mut out_row[interior.clone()], &row[interior]);
         let (highs, lows) = (&prefix[2 * r + 1..2 * r + 1 + n], &prefix[..n]);
         for i in 0..n {
-            outs[i] = u8::from((i32::from(pixels[i]) + delta) * count < (highs[i] - lows[i]) as i32);
+            outs[i] = u8::from((i32::from(pixels[i]) + delta) * count < highs[i].wrapping_sub(lows[i]) as i32);
         }
     }
 }
@@ -91,6 +94,9 @@ fn add_row(column: &mut [u32], row: &[u8]) {
 fn sub_row(column: &mut [u32], row: &[u8]) {
     column.iter_mut().zip(row).for_each(|(c, &p)| *c -= u32::from(p));
 }
+// Column sums stay below (2r + 1) · 255. Prefix sums along a row may pass
+// 2³² on rows over about 1.1 M px: they wrap on purpose, and differences
+// of two of them (a window's sum, far below 2³²) are still exact.
 
 /// A horizontal stretch `x0..x1` of dark pixels in row `y`.
 #[derive(Debug, Clone, Copy)]
@@ -290,6 +296,16 @@ mod tests {
                 let p = i64::from(img.get_pixel(x as u32, y as u32).0[0]);
                 let dark = (p as f64) < sum as f64 / count as f64 - delta as f64;
                 assert_eq!(ours[(y * 53 + x) as usize], u8::from(dark), "at ({x}, {y})");
+            }
+        }
+    }
+
+    #[test]
+    fn images_narrower_or_shorter_than_the_window_are_thresholded() {
+        for w in 1..=16u32 {
+            for h in [1u32, 3, 200] {
+                let img = GrayImage::from_fn(w, h, |x, y| Luma([((x * 53 + y * 29) % 256) as u8]));
+                assert_eq!(threshold_dark(&img, 7, 7).len(), (w * h) as usize);
             }
         }
     }

@@ -190,6 +190,15 @@ mod tests {
     use super::*;
 
     #[test]
+    fn odd_image_shapes_give_no_detections_and_no_panic() {
+        let cfg = DetectorConfig::default();
+        for (w, h) in [(1, 1), (8, 8), (10, 10), (13, 200), (24, 1000), (27, 900), (50, 3000), (3000, 9), (8, 1000)] {
+            let img = GrayImage::from_fn(w, h, |x, y| image::Luma([((x * 31 + y * 17) % 256) as u8]));
+            assert!(detect(&img, &cfg).is_empty(), "{w}×{h}");
+        }
+    }
+
+    #[test]
     fn printed_order_rotates_the_corner_list() {
         let c = [Point::new(0.0, 0.0), Point::new(1.0, 0.0), Point::new(1.0, 1.0), Point::new(0.0, 1.0)];
         assert_eq!(printed_order(&c, 0), c);
