@@ -49,9 +49,11 @@ pub fn decode_gray(bytes: &[u8]) -> Result<GrayImage, PhotoError> {
     limits.max_alloc = Some(MAX_PIXELS * 4 + (64 << 20));
     decoder.set_limits(limits).map_err(classify)?;
     let orientation = decoder.orientation().unwrap_or(image::metadata::Orientation::NoTransforms);
-    let mut img = DynamicImage::from_decoder(decoder).map_err(classify)?;
-    img.apply_orientation(orientation);
-    Ok(to_gray(img))
+    let img = DynamicImage::from_decoder(decoder).map_err(classify)?;
+    // Turned after the conversion, so the turn copies one plane, not three.
+    let mut gray = DynamicImage::ImageLuma8(to_gray(img));
+    gray.apply_orientation(orientation);
+    Ok(to_gray(gray))
 }
 
 /// Walks a JPEG's segments from the start-of-image marker to the
@@ -61,7 +63,11 @@ fn check_jpeg_complete(bytes: &[u8]) -> Result<(), PhotoError> {
     let truncated = || PhotoError::Corrupt("the JPEG file ends before its end-of-image marker (truncated)".into());
     let mut i = 2; // after SOI (FF D8), which format detection has seen
     loop {
-        // Markers may be preceded by any number of FF fill bytes.
+        // Decoders skip stray bytes between segments (with a warning), and a
+        // marker may be preceded by any number of FF fill bytes.
+        while bytes.get(i).is_some_and(|&b| b != 0xFF) {
+            i += 1;
+        }
         while bytes.get(i) == Some(&0xFF) && bytes.get(i + 1) == Some(&0xFF) {
             i += 1;
         }
@@ -184,6 +190,11 @@ mod tests {
             let err = decode_gray(&bytes[..cut]).unwrap_err();
             assert!(err.to_string().contains("truncated"), "cut at {cut}: {err}");
         }
+        // Stray bytes between segments are skipped, as decoders do.
+        let mut stray = bytes.clone();
+        let app0_end = 4 + usize::from(bytes[4]) * 256 + usize::from(bytes[5]);
+        stray.splice(app0_end..app0_end, [0u8, 0u8]);
+        assert!(decode_gray(&stray).is_ok());
         // Bytes after the end-of-image marker (some cameras append data) are fine.
         let mut trailing = bytes.clone();
         trailing.extend_from_slice(b"trailer");
