@@ -20,12 +20,14 @@ pub struct SurveyPhoto {
     pub scene: String,
 }
 
-/// The photos of a survey, sorted by scene and name, and the image files
-/// found outside any scene folder.
+/// The photos of a survey, sorted by scene and name, the image files found
+/// outside any scene folder, and the scene folders that could not be read
+/// (with the reason).
 #[derive(Debug, Default)]
 pub struct Survey {
     pub photos: Vec<SurveyPhoto>,
     pub outside_scenes: Vec<PathBuf>,
+    pub unreadable_scenes: Vec<(PathBuf, String)>,
 }
 
 /// Whether a file name has a photo extension (`jpg`, `jpeg`, `png`, any case).
@@ -35,13 +37,21 @@ pub fn is_photo(path: &Path) -> bool {
         .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "jpg" | "jpeg" | "png"))
 }
 
-/// Lists a survey folder. Fails only when the root itself cannot be read.
+/// Lists a survey folder. Fails only when the root itself cannot be read;
+/// a scene folder that cannot be read is reported in the survey.
 pub fn list_survey(root: &Path) -> std::io::Result<Survey> {
     let mut survey = Survey::default();
     for entry in sorted_entries(root)? {
         if entry.is_dir() {
             let scene = entry.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-            for file in sorted_entries(&entry)? {
+            let files = match sorted_entries(&entry) {
+                Ok(files) => files,
+                Err(e) => {
+                    survey.unreadable_scenes.push((entry, e.to_string()));
+                    continue;
+                }
+            };
+            for file in files {
                 if file.is_file() && is_photo(&file) {
                     survey.photos.push(SurveyPhoto { path: file, scene: scene.clone() });
                 }

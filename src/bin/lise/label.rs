@@ -24,6 +24,9 @@ pub struct Args {
     pub min_side: f64,
 }
 
+/// Photos decoded at the same time.
+const PHOTOS_AT_ONCE: usize = 4;
+
 pub fn run(args: Args) -> Result<()> {
     if !(args.marker_mm.is_finite() && args.marker_mm > 0.0) {
         bail!("--marker-mm must be a positive length in mm, got {}", args.marker_mm);
@@ -33,15 +36,22 @@ pub fn run(args: Args) -> Result<()> {
     for stray in &survey.outside_scenes {
         eprintln!("lise: skipped {}: photos must sit in a scene folder (<root>/<scene>/<photo>)", stray.display());
     }
+    for (scene, reason) in &survey.unreadable_scenes {
+        eprintln!("lise: skipped scene folder {}: cannot be read ({reason})", scene.display());
+    }
     if survey.photos.is_empty() {
         bail!("no photos (jpg, jpeg, png) in scene folders under {}", args.root.display());
     }
     let bar = ProgressBar::new(survey.photos.len() as u64).with_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} photos  {elapsed} (eta {eta})  {msg}").expect("valid template"),
     );
+    // Each photo being labelled holds its decoded copy and pyramid (~150 MB
+    // at 20 MP): at most PHOTOS_AT_ONCE at a time, each detected in parallel.
+    let photos_at_once = rayon::current_num_threads().min(PHOTOS_AT_ONCE);
     let labels: Vec<Label> = survey
         .photos
         .par_iter()
+        .with_min_len(survey.photos.len().div_ceil(photos_at_once).max(1))
         .map(|p| {
             let label = label_photo(p, args.marker_mm, &cfg);
             bar.inc(1);
