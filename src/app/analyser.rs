@@ -37,6 +37,9 @@ struct Inner {
     /// The job the worker holds, kept to redo it on the page if the worker
     /// turns out not to start.
     busy: Option<(u32, File)>,
+    /// The newest job run on the page: an older one still running stops at
+    /// its next step, so two photos are never held at once.
+    page_job: u32,
 }
 
 struct Running {
@@ -60,6 +63,7 @@ impl Analyser {
                 worker: None,
                 no_worker: false,
                 busy: None,
+                page_job: 0,
             })),
         };
         // Start the worker now, so that its module is compiled before the
@@ -245,6 +249,9 @@ impl Analyser {
     /// that the progress shows and input is handled.
     fn run_on_page(&self, id: u32, file: File) {
         let on_reply = self.inner.borrow().on_reply.clone();
+        self.inner.borrow_mut().page_job = id;
+        let inner = self.inner.clone();
+        let superseded = move || inner.borrow().page_job != id;
         wasm_bindgen_futures::spawn_local(async move {
             on_reply.emit(Reply::Progress(id, Stage::Reading));
             let bytes = match analysis::read_bytes(&file).await {
@@ -253,6 +260,9 @@ impl Analyser {
             };
             on_reply.emit(Reply::Progress(id, Stage::Decoding));
             next_frame().await;
+            if superseded() {
+                return;
+            }
             let t0 = now_ms();
             let decoded = analysis::decode(&bytes);
             drop(bytes);
@@ -263,10 +273,19 @@ impl Analyser {
             let t1 = now_ms();
             on_reply.emit(Reply::Progress(id, Stage::Detecting));
             next_frame().await;
+            if superseded() {
+                return;
+            }
             let markers = analysis::find_markers(&gray);
             let t2 = now_ms();
             let result = analysis::analysis(&gray, markers, t1 - t0, t2 - t1, "page");
             let preview = analysis::make_preview(&file, &gray).await;
+            if superseded() {
+                if let Some(bitmap) = preview {
+                    bitmap.close();
+                }
+                return;
+            }
             on_reply.emit(Reply::Done(id, result, preview));
         });
     }

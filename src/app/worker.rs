@@ -74,11 +74,22 @@ fn post(
     let sent = match bitmap {
         Some(b) => {
             let _ = Reflect::set(&msg, &"bitmap".into(), b.as_ref());
-            scope.post_message_with_transfer(&msg, &Array::of1(b.as_ref()))
+            scope.post_message_with_transfer(&msg, &Array::of1(b.as_ref())).or_else(|e| {
+                // The result matters more than the preview: send it without.
+                web_sys::console::error_2(&"lise worker: preview not sent".into(), &e);
+                let _ = Reflect::delete_property(&msg, &"bitmap".into());
+                scope.post_message(&msg)
+            })
         }
         None => scope.post_message(&msg),
     };
     if let Err(e) = sent {
         web_sys::console::error_2(&"lise worker: reply not sent".into(), &e);
+        // Without some reply the page would wait for ever.
+        let failed = Object::new();
+        let _ = Reflect::set(&failed, &"id".into(), &JsValue::from(id));
+        let _ = Reflect::set(&failed, &"kind".into(), &JsValue::from_str("failed"));
+        let _ = Reflect::set(&failed, &"text".into(), &JsValue::from_str("the analysis could not send its result back to the page"));
+        let _ = scope.post_message(&failed);
     }
 }
