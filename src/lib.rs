@@ -11,11 +11,14 @@
 //!   [`measure`] (ROI geometry to physical lengths, areas and crack widths
 //!   with the range the scale allows, IAEA width grades, the results table);
 //! - pipelines: [`synth`] (procedural survey scenes with exact ground truth);
+//!   [`estimate`] (a photo's scale from its background patches: exclusions,
+//!   batched prediction through any backend, median and spread);
 //! - native only: [`survey`] (labelling a folder of photos by their markers);
 //!   [`dataset`] (labels → a balanced, scene-split patch manifest, and
 //!   cutting its patches);
 //! - browser only: `app` (the Yew components).
 
+pub mod estimate;
 pub mod geometry;
 pub mod marker;
 pub mod measure;
