@@ -139,26 +139,21 @@ impl Components {
     /// Labels the dark pixels of `binary` (`width × height`, 1 = dark).
     pub fn label(binary: &[u8], width: u32, height: u32) -> (Components, Vec<u32>) {
         let w = width as usize;
-        let mut runs: Vec<Run> = Vec::new();
-        let mut parent: Vec<u32> = Vec::new();
-        let mut previous = 0..0;
-        for (y, row) in binary.chunks_exact(w).enumerate() {
-            let start = runs.len();
-            let mut x = 0;
-            while let Some(start) = row[x..].iter().position(|&v| v != 0) {
-                let x0 = x + start;
-                let x1 = row[x0..].iter().position(|&v| v == 0).map_or(w, |len| x0 + len);
-                let index = runs.len() as u32;
-                runs.push(Run { y: y as u32, x0: x0 as u32, x1: x1 as u32 });
-                parent.push(index);
-                if x1 == w {
-                    break;
-                }
-                x = x1;
-            }
-            let current = start..runs.len();
-            join_overlapping(&runs, &mut parent, previous.clone(), current.clone());
-            previous = current;
+        // Bands of rows are labelled in parallel, then joined where the last
+        // row of one band touches the first row of the next.
+        let bands: Vec<(usize, &[u8])> =
+            if w == 0 { Vec::new() } else { binary.chunks(LABEL_BAND_ROWS * w).enumerate().collect() };
+        let labelled = crate::parallel::filter_map(&bands, |&(k, rows)| Some(label_band(rows, w, k * LABEL_BAND_ROWS)));
+        let total = labelled.iter().map(|b| b.runs.len()).sum();
+        let (mut runs, mut parent) = (Vec::with_capacity(total), Vec::with_capacity(total));
+        let mut last_row_above = 0..0;
+        for band in labelled {
+            let offset = runs.len();
+            runs.extend_from_slice(&band.runs);
+            parent.extend(band.parent.iter().map(|&p| p + offset as u32));
+            let first_row = band.first_row.start + offset..band.first_row.end + offset;
+            join_overlapping(&runs, &mut parent, last_row_above, first_row);
+            last_row_above = band.last_row.start + offset..band.last_row.end + offset;
         }
         for i in 0..parent.len() {
             parent[i] = find(&mut parent, i as u32);
@@ -237,6 +232,49 @@ impl Components {
         }
         (mask, (ox, oy))
     }
+}
+
+/// Rows per band labelled on its own before the bands are joined.
+const LABEL_BAND_ROWS: usize = 128;
+
+/// One band's runs, their union-find parents (indices local to the band), and
+/// the runs of its first and last rows.
+struct Band {
+    runs: Vec<Run>,
+    parent: Vec<u32>,
+    first_row: std::ops::Range<usize>,
+    last_row: std::ops::Range<usize>,
+}
+
+/// Labels the rows of one band (`rows`, whole rows of width `w`, the first
+/// being image row `y0`).
+fn label_band(rows: &[u8], w: usize, y0: usize) -> Band {
+    let mut runs: Vec<Run> = Vec::new();
+    let mut parent: Vec<u32> = Vec::new();
+    let (mut first_row, mut previous) = (0..0, 0..0);
+    for (dy, row) in rows.chunks_exact(w).enumerate() {
+        let start = runs.len();
+        let mut x = 0;
+        while let Some(start) = row[x..].iter().position(|&v| v != 0) {
+            let x0 = x + start;
+            let x1 = row[x0..].iter().position(|&v| v == 0).map_or(w, |len| x0 + len);
+            let index = runs.len() as u32;
+            runs.push(Run { y: (y0 + dy) as u32, x0: x0 as u32, x1: x1 as u32 });
+            parent.push(index);
+            if x1 == w {
+                break;
+            }
+            x = x1;
+        }
+        let current = start..runs.len();
+        if dy == 0 {
+            first_row = current.clone();
+        } else {
+            join_overlapping(&runs, &mut parent, previous.clone(), current.clone());
+        }
+        previous = current;
+    }
+    Band { runs, parent, first_row, last_row: previous }
 }
 
 /// Joins runs of consecutive rows that share at least one column.
@@ -330,6 +368,29 @@ mod tests {
         assert_eq!(mask.get_pixel(1, 1).0[0], 255);
         assert_eq!(mask.get_pixel(2, 2).0[0], 255);
         assert_eq!(mask.get_pixel(2, 1).0[0], 0);
+    }
+
+    #[test]
+    fn regions_spanning_several_bands_are_one_region() {
+        // A 3-px-wide stripe down 300 rows (three bands), and a U whose arms
+        // meet only in the last band.
+        let (w, h) = (20u32, 300u32);
+        let mut binary = vec![0u8; (w * h) as usize];
+        for y in 0..h as usize {
+            for x in 1..4 {
+                binary[y * w as usize + x] = 1;
+            }
+            binary[y * w as usize + 10] = 1;
+            binary[y * w as usize + 15] = 1;
+        }
+        for x in 10..=15 {
+            binary[299 * w as usize + x] = 1;
+        }
+        let (c, roots) = Components::label(&binary, w, h);
+        let mut found = c.select(&roots, |_, _, _, _| true);
+        found.sort_by_key(|c| c.x0);
+        let boxes: Vec<(u32, u32, u32, u32, u32)> = found.iter().map(|c| (c.x0, c.y0, c.x1, c.y1, c.area)).collect();
+        assert_eq!(boxes, [(1, 0, 4, 300, 900), (10, 0, 16, 300, 604)]);
     }
 
     #[test]
