@@ -169,14 +169,24 @@ fn halve(img: &GrayImage) -> GrayImage {
     let (w, h) = (img.width() / 2, img.height() / 2);
     let sw = img.width() as usize;
     let mut out = vec![0u8; (w * h) as usize];
-    for (y, row) in out.chunks_exact_mut(w as usize).enumerate() {
+    if w == 0 || h == 0 {
+        return GrayImage::from_raw(w, h, out).expect("buffer matches dimensions");
+    }
+    let halve_row = |(y, row): (usize, &mut [u8])| {
         let r0 = &img.as_raw()[2 * y * sw..2 * y * sw + 2 * w as usize];
         let r1 = &img.as_raw()[(2 * y + 1) * sw..(2 * y + 1) * sw + 2 * w as usize];
         for ((px, a), b) in row.iter_mut().zip(r0.chunks_exact(2)).zip(r1.chunks_exact(2)) {
             let s = u16::from(a[0]) + u16::from(a[1]) + u16::from(b[0]) + u16::from(b[1]);
             *px = ((s + 2) / 4) as u8;
         }
+    };
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        use rayon::prelude::*;
+        out.par_chunks_exact_mut(w as usize).enumerate().for_each(halve_row);
     }
+    #[cfg(target_arch = "wasm32")]
+    out.chunks_exact_mut(w as usize).enumerate().for_each(halve_row);
     GrayImage::from_raw(w, h, out).expect("buffer matches dimensions")
 }
 
