@@ -155,10 +155,10 @@ impl Components {
             join_overlapping(&runs, &mut parent, last_row_above, first_row);
             last_row_above = band.last_row.start + offset..band.last_row.end + offset;
         }
-        // Every run's root, looked up in parallel without path compression.
-        let indices: Vec<u32> = (0..parent.len() as u32).collect();
-        let roots = crate::parallel::filter_map(&indices, |&i| Some(root_of(&parent, i)));
-        (Components { runs, width, height }, roots)
+        for i in 0..parent.len() {
+            parent[i] = find(&mut parent, i as u32);
+        }
+        (Components { runs, width, height }, parent)
     }
 
     /// The components, by the roots `label` returned, keeping those `keep`
@@ -291,14 +291,6 @@ fn join_overlapping(runs: &[Run], parent: &mut [u32], above: std::ops::Range<usi
             k += 1;
         }
     }
-}
-
-/// The root of `i`'s tree, leaving the parents as they are.
-fn root_of(parent: &[u32], mut i: u32) -> u32 {
-    while parent[i as usize] != i {
-        i = parent[i as usize];
-    }
-    i
 }
 
 fn find(parent: &mut [u32], mut i: u32) -> u32 {
