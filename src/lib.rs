@@ -4,24 +4,28 @@
 //! The library is shared by both faces of the crate, the web app (wasm32) and
 //! the native command-line binary. Layers, each using only those above it in
 //! this list:
-//! - primitives: [`geometry`], [`photo`];
+//! - primitives: [`geometry`], [`photo`], [`model`] (MobileNetV2 with the
+//!   scale-regression head, device-agnostic);
 //! - domain: [`marker`] (ArUco dictionaries, detection, scale from a marker);
 //!   [`patches`] (sampling texture patches away from the marker and ROIs,
 //!   the rotated area-averaged cut, augmentation, normalisation);
 //!   [`measure`] (ROI geometry to physical lengths, areas and crack widths
 //!   with the range the scale allows, IAEA width grades, the results table);
+//!   [`model_file`] (weights plus metadata in one checked file);
 //! - pipelines: [`synth`] (procedural survey scenes with exact ground truth);
 //!   [`estimate`] (a photo's scale from its background patches: exclusions,
 //!   batched prediction through any backend, median and spread);
 //! - native only: [`survey`] (labelling a folder of photos by their markers);
 //!   [`dataset`] (labels → a balanced, scene-split patch manifest, and
-//!   cutting its patches);
+//!   cutting its patches); [`train`] (the resumable training loop);
 //! - browser only: `app` (the Yew components).
 
 pub mod estimate;
 pub mod geometry;
 pub mod marker;
 pub mod measure;
+pub mod model;
+pub mod model_file;
 mod parallel;
 pub mod patches;
 pub mod photo;
@@ -30,7 +34,13 @@ pub mod synth;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod dataset;
 #[cfg(not(target_arch = "wasm32"))]
+pub mod evaluate;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod fsutil;
+#[cfg(not(target_arch = "wasm32"))]
 pub mod survey;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod train;
 
 #[cfg(target_arch = "wasm32")]
 pub mod app;

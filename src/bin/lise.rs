@@ -1,10 +1,17 @@
 //! `lise`, the engineer's command-line face: label photo surveys by their
-//! markers, generate synthetic scenes, and (later) train and export the scale
-//! estimator. Each subcommand lives in its own file under `src/bin/lise/`.
+//! markers, generate synthetic scenes, cut patch datasets, train and
+//! evaluate the scale estimator, and estimate photos' scales with it. Each
+//! subcommand lives in its own file under `src/bin/lise/`.
 
 #[cfg(not(target_arch = "wasm32"))]
 #[path = "lise/detect.rs"]
 mod detect;
+#[cfg(not(target_arch = "wasm32"))]
+#[path = "lise/estimate.rs"]
+mod estimate;
+#[cfg(not(target_arch = "wasm32"))]
+#[path = "lise/evaluate.rs"]
+mod evaluate;
 #[cfg(not(target_arch = "wasm32"))]
 #[path = "lise/label.rs"]
 mod label;
@@ -14,10 +21,13 @@ mod patches;
 #[cfg(not(target_arch = "wasm32"))]
 #[path = "lise/synth.rs"]
 mod synth;
+#[cfg(not(target_arch = "wasm32"))]
+#[path = "lise/train.rs"]
+mod train;
 
 #[cfg(not(target_arch = "wasm32"))]
 mod cli {
-    use super::{detect, label, patches, synth};
+    use super::{detect, estimate, evaluate, label, patches, synth, train};
     use clap::{Parser, Subcommand};
 
     /// Scale estimation and measurement for visual inspection.
@@ -38,6 +48,12 @@ mod cli {
         Patches(patches::Args),
         /// Generate synthetic survey scenes with exact ground truth.
         Synth(synth::Args),
+        /// Train the scale estimator on a patch dataset (resumable).
+        Train(train::Args),
+        /// Accuracy of a model on the held-out scenes: the thesis's table and plots.
+        Evaluate(evaluate::Args),
+        /// Estimate each photo's scale (px/mm) from its texture with a model.
+        Estimate(estimate::Args),
     }
 
     pub fn main() -> anyhow::Result<()> {
@@ -46,6 +62,9 @@ mod cli {
             Command::Label(args) => label::run(args),
             Command::Patches(args) => patches::run(args),
             Command::Synth(args) => synth::run(args),
+            Command::Train(args) => train::run(args),
+            Command::Evaluate(args) => evaluate::run(args),
+            Command::Estimate(args) => estimate::run(args),
         }
     }
 }

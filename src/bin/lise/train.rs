@@ -1,0 +1,155 @@
+//! `lise train`: the scale estimator from a patch dataset, with a progress
+//! bar, per-epoch metrics and checkpoints, and `--resume` after a stop.
+
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use lise::evaluate::EpochMetrics;
+use lise::model::{Backend, ScaleNetConfig};
+use lise::train::{Start, TrainConfig, TrainObserver, train};
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Run folder: `run.json`, `metrics.csv`, `checkpoint/`, `best.lise`.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// The dataset folder written by `lise patches` (its `manifest.json` and patches).
+    #[arg(long, default_value = "patches")]
+    pub patches: PathBuf,
+    /// Continue the interrupted run in `--out` with its saved settings (only
+    /// `--epochs` may change).
+    #[arg(long)]
+    pub resume: bool,
+    /// Epochs to train in all.
+    #[arg(long)]
+    pub epochs: Option<usize>,
+    /// MobileNetV2 width multiplier.
+    #[arg(long, default_value_t = 1.0)]
+    pub width: f64,
+    /// Width of the head's dense layer.
+    #[arg(long, default_value_t = 1280)]
+    pub head_width: usize,
+    #[arg(long, default_value_t = 32)]
+    pub batch_size: usize,
+    /// Starting learning rate of SGD.
+    #[arg(long, default_value_t = 1e-3)]
+    pub lr: f64,
+    /// Time-based learning-rate decay per step: lr / (1 + decay · step).
+    #[arg(long, default_value_t = 1e-3)]
+    pub lr_decay: f64,
+    #[arg(long, default_value_t = 0.9)]
+    pub momentum: f64,
+    /// L2 weight penalty.
+    #[arg(long, default_value_t = 0.0)]
+    pub weight_decay: f64,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Switch off the brightness ×[0.8, 1.2] augmentation.
+    #[arg(long)]
+    pub no_brightness: bool,
+    /// Switch off the ±50 level intensity shift.
+    #[arg(long)]
+    pub no_shift: bool,
+    /// Switch off horizontal and vertical flips.
+    #[arg(long)]
+    pub no_flips: bool,
+    /// Store the best model's weights as 16-bit floats (half the file).
+    #[arg(long)]
+    pub half: bool,
+    /// What the photos show, recorded in the model file.
+    #[arg(long, default_value = "a labelled survey")]
+    pub trained_on: String,
+    /// Backend: cpu, or wgpu / vulkan / cuda in builds with that feature.
+    #[arg(long, default_value = "cpu")]
+    pub backend: Backend,
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let device = args.backend.device().map_err(anyhow::Error::msg)?;
+    let network = ScaleNetConfig::new().with_width(args.width).with_head_width(args.head_width);
+    let cfg = config(&args, network)?;
+    let start = if args.resume { Start::Resume { epochs: args.epochs } } else { Start::New };
+    let mut bar = Bars::new();
+    let summary = train(&cfg, &args.out, start, &device, &mut bar)
+        .with_context(|| format!("training in {}", args.out.display()))?;
+    bar.finish();
+    println!(
+        "best: epoch {} with validation MAPE {:.2} % → {}",
+        summary.best_epoch,
+        summary.best_validation_mape,
+        summary.best_model.display()
+    );
+    Ok(())
+}
+
+/// The run's settings; the input size comes from the dataset's manifest.
+fn config(args: &Args, network: ScaleNetConfig) -> Result<TrainConfig> {
+    let manifest_path = args.patches.join("manifest.json");
+    let manifest = lise::dataset::Manifest::read(&manifest_path)?;
+    let network = network.with_input_px(manifest.out_px as usize);
+    let mut cfg = TrainConfig::new(manifest_path, args.patches.clone(), network);
+    cfg.epochs = args.epochs.unwrap_or(cfg.epochs);
+    cfg.batch_size = args.batch_size;
+    cfg.learning_rate = args.lr;
+    cfg.lr_decay = args.lr_decay;
+    cfg.momentum = args.momentum;
+    cfg.weight_decay = args.weight_decay;
+    cfg.seed = args.seed;
+    cfg.half_precision = args.half;
+    cfg.trained_on = args.trained_on.clone();
+    if args.no_brightness {
+        cfg.augment.brightness = None;
+    }
+    if args.no_shift {
+        cfg.augment.shift = None;
+    }
+    if args.no_flips {
+        cfg.augment.flip_horizontal = false;
+        cfg.augment.flip_vertical = false;
+    }
+    Ok(cfg)
+}
+
+/// One bar per epoch with the running train MAPE, and a line per finished epoch.
+struct Bars {
+    bar: ProgressBar,
+}
+
+impl Bars {
+    fn new() -> Self {
+        Bars { bar: ProgressBar::hidden() }
+    }
+
+    fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+impl TrainObserver for Bars {
+    fn epoch_started(&mut self, epoch: usize, steps: usize) {
+        self.bar = ProgressBar::new(steps as u64).with_style(
+            ProgressStyle::with_template("epoch {prefix:>3} [{bar:30}] {pos}/{len} batches {msg} ({elapsed}, eta {eta})")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        self.bar.set_prefix(epoch.to_string());
+    }
+
+    fn step_done(&mut self, step: usize, train_mape: f64) {
+        self.bar.set_position(step as u64);
+        self.bar.set_message(format!("train MAPE {train_mape:.2} %"));
+    }
+
+    fn validating(&mut self) {
+        self.bar.set_message("validating…");
+    }
+
+    fn epoch_done(&mut self, m: &EpochMetrics, best: bool) {
+        self.bar.finish_and_clear();
+        let mark = if best { "  best so far" } else { "" };
+        eprintln!(
+            "epoch {:>3}: train MAPE {:6.2} %, validation MAPE {:6.2} %, lr {:.2e}, {:.0} s{mark}",
+            m.epoch, m.train_mape, m.validation_mape, m.learning_rate, m.seconds
+        );
+    }
+}

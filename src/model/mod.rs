@@ -1,0 +1,187 @@
+//! The scale estimator: MobileNetV2 of the thesis's Table 5.2 on a
+//! one-channel patch, with its regression head (global average pool,
+//! Dense 1280, Dense 1 with a non-negative output).
+//!
+//! The output is kept non-negative by a softplus rather than the thesis's
+//! ReLU: a ReLU output that goes negative for a whole batch passes no
+//! gradient back, and the run is stuck at 100 % MAPE (seen on small runs).
+//! Softplus is ReLU's smooth twin (the same beyond a few px/mm) and never
+//! stops learning.
+//!
+//! The model code knows no device: the same `ScaleNet` trains on an autodiff
+//! device natively and runs inference on the CPU or WebGPU in the browser.
+//! [`ScaleNet::fuse_batch_norm`] folds every batch norm into its convolution
+//! for inference, which removes a pass over every activation.
+
+mod block;
+pub mod device;
+pub mod predictor;
+
+pub use block::{ConvUnit, InvertedResidual};
+pub use device::Backend;
+pub use predictor::NetPredictor;
+
+use burn::config::Config;
+use burn::module::Module;
+use burn::nn::pool::{AdaptiveAvgPool2d, AdaptiveAvgPool2dConfig};
+use burn::nn::{Linear, LinearConfig};
+use burn::tensor::activation::{relu, softplus};
+use burn::tensor::{Device, Tensor};
+
+/// The bottleneck stages of MobileNetV2 (Table 5.2): expansion `t`, output
+/// channels `c`, repeats `n`, stride of the first repeat `s`.
+pub const STAGES: [(usize, usize, usize, usize); 7] =
+    [(1, 16, 1, 1), (6, 24, 2, 2), (6, 32, 3, 2), (6, 64, 4, 2), (6, 96, 3, 1), (6, 160, 3, 2), (6, 320, 1, 1)];
+
+/// The network's shape: what a model file records so that it can be rebuilt.
+#[derive(Config, Debug, PartialEq)]
+pub struct ScaleNetConfig {
+    /// Width multiplier α of MobileNetV2: every layer's channels scale by it
+    /// (rounded to multiples of 8), except the last 1×1 convolution, which
+    /// keeps 1280 channels for α ≤ 1 as in the original.
+    #[config(default = 1.0)]
+    pub width: f64,
+    /// Side of the square network input, px.
+    #[config(default = 299)]
+    pub input_px: usize,
+    /// Width of the dense layer of the head.
+    #[config(default = 1280)]
+    pub head_width: usize,
+    /// Channels of the input (1: grayscale patches).
+    #[config(default = 1)]
+    pub in_channels: usize,
+}
+
+impl ScaleNetConfig {
+    /// Channels after the first convolution.
+    pub fn stem_channels(&self) -> usize {
+        make_divisible(32.0 * self.width)
+    }
+
+    /// Channels of the last 1×1 convolution, before pooling.
+    pub fn last_channels(&self) -> usize {
+        if self.width > 1.0 { make_divisible(1280.0 * self.width) } else { 1280 }
+    }
+
+    /// Why a configuration cannot be built, if it cannot.
+    pub fn check(&self) -> Result<(), String> {
+        if !(self.width.is_finite() && (0.1..=2.0).contains(&self.width)) {
+            return Err(format!("width multiplier {} is outside 0.1–2", self.width));
+        }
+        if !(32..=1024).contains(&self.input_px) {
+            return Err(format!("input size {} px is outside 32–1024", self.input_px));
+        }
+        if !(1..=8192).contains(&self.head_width) {
+            return Err(format!("head width {} is outside 1–8192", self.head_width));
+        }
+        if !(1..=4).contains(&self.in_channels) {
+            return Err(format!("{} input channels: 1–4 expected", self.in_channels));
+        }
+        Ok(())
+    }
+
+    /// A freshly initialised network on `device`.
+    pub fn init(&self, device: &Device) -> ScaleNet {
+        let stem_out = self.stem_channels();
+        let stem = ConvUnit::standard(self.in_channels, stem_out, 3, 2, true, device);
+        let mut blocks = Vec::new();
+        let mut channels = stem_out;
+        for (t, c, n, s) in STAGES {
+            let out = make_divisible(c as f64 * self.width);
+            for repeat in 0..n {
+                let stride = if repeat == 0 { s } else { 1 };
+                blocks.push(InvertedResidual::new(channels, out, t, stride, device));
+                channels = out;
+            }
+        }
+        let last = ConvUnit::standard(channels, self.last_channels(), 1, 1, true, device);
+        ScaleNet {
+            stem,
+            blocks,
+            last,
+            pool: AdaptiveAvgPool2dConfig::new([1, 1]).init(),
+            dense: LinearConfig::new(self.last_channels(), self.head_width).init(device),
+            output: LinearConfig::new(self.head_width, 1).init(device),
+        }
+    }
+}
+
+/// Rounds a channel count to a multiple of 8, never by more than 10 % down
+/// (MobileNetV2's rule, so widths match other implementations).
+pub fn make_divisible(v: f64) -> usize {
+    let rounded = (((v + 4.0) / 8.0).floor() as usize * 8).max(8);
+    if (rounded as f64) < 0.9 * v { rounded + 8 } else { rounded }
+}
+
+/// The `x` with `softplus(x) = y`, for `y` > 0.
+fn inverse_softplus(y: f64) -> f64 {
+    let y = y.max(1e-6);
+    if y > 20.0 { y } else { y.exp_m1().ln() }
+}
+
+/// MobileNetV2 with the scale-regression head.
+#[derive(Module, Debug)]
+pub struct ScaleNet {
+    stem: ConvUnit,
+    blocks: Vec<InvertedResidual>,
+    last: ConvUnit,
+    pool: AdaptiveAvgPool2d,
+    dense: Linear,
+    output: Linear,
+}
+
+impl ScaleNet {
+    /// Patches `[batch, channels, px, px]`, normalised to [−1, 1] →
+    /// scales `[batch, 1]` in px/mm, never negative.
+    pub fn forward(&self, patches: Tensor<4>) -> Tensor<2> {
+        let mut x = self.stem.forward(patches);
+        for block in &self.blocks {
+            x = block.forward(x);
+        }
+        let x = self.last.forward(x);
+        let [batch, channels, _, _] = x.dims();
+        let x = self.pool.forward(x).reshape([batch, channels]);
+        let x = relu(self.dense.forward(x));
+        softplus(self.output.forward(x), 1.0)
+    }
+
+    /// Starts the output near `scale` px/mm (the mean training label), so
+    /// the first epochs learn the texture rather than the offset.
+    pub fn with_output_bias(mut self, scale: f64) -> Self {
+        let device = self.output.weight.device();
+        let bias = Tensor::<1>::from_floats([inverse_softplus(scale) as f32], &device);
+        self.output.bias = Some(burn::module::Param::from_tensor(bias));
+        self
+    }
+
+    /// The same function with every batch norm folded into the convolution
+    /// before it (inference only: the running statistics become constants).
+    pub fn fuse_batch_norm(self) -> Self {
+        ScaleNet {
+            stem: self.stem.fuse_batch_norm(),
+            blocks: self.blocks.into_iter().map(InvertedResidual::fuse_batch_norm).collect(),
+            last: self.last.fuse_batch_norm(),
+            ..self
+        }
+    }
+
+    /// Whether the batch norms have been folded away.
+    pub fn is_fused(&self) -> bool {
+        self.stem.is_fused()
+    }
+
+    /// Trainable parameters only (batch-norm running statistics excluded,
+    /// so the figure compares with other frameworks').
+    pub fn trainable_params(&self) -> usize {
+        self.num_params() - self.running_statistics()
+    }
+
+    fn running_statistics(&self) -> usize {
+        self.stem.running_statistics()
+            + self.blocks.iter().map(InvertedResidual::running_statistics).sum::<usize>()
+            + self.last.running_statistics()
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,353 @@
+//! Training the scale estimator (native only): the method's loop — MAPE
+//! loss, SGD with momentum and time-based learning-rate decay, batch 32 —
+//! with a checkpoint after every epoch, exact resumption after a kill, and
+//! the best model by validation MAPE kept as a model file.
+//!
+//! A run lives in one folder:
+//! - `run.json`: the settings, so `--resume` continues the same run;
+//! - `metrics.csv`: one row per finished epoch;
+//! - `checkpoint/`: weights and optimiser state of the last finished epoch,
+//!   and `state.json`, written last and atomically, which names them; a kill
+//!   at any moment leaves the previous epoch's checkpoint whole;
+//! - `best.lise`: the model file of the epoch with the lowest validation MAPE.
+//!
+//! Every random choice after initialisation (epoch order, augmentation) is a
+//! function of the run's seed, the epoch and the patch, so a resumed run
+//! sees the batches the uninterrupted one would have.
+
+pub mod checkpoint;
+pub mod data;
+
+pub use data::PatchSet;
+
+use crate::dataset::{Manifest, Split};
+use crate::evaluate::{EpochMetrics, PatchPrediction};
+use crate::model::{ScaleNet, ScaleNetConfig};
+use crate::model_file::{self, ModelMeta};
+use crate::patches::AugmentConfig;
+use burn::module::Module;
+use burn::optim::momentum::MomentumConfig;
+use burn::optim::{GradientsParams, ModuleOptimizer, SgdConfig, decay::WeightDecayConfig};
+use burn::tensor::{Device, Tensor};
+use checkpoint::{Checkpoint, RunState};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Everything that decides a run; saved as `run.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainConfig {
+    /// The patch manifest written by `lise patches`, and the folder of its PNG patches.
+    pub manifest: PathBuf,
+    pub patches: PathBuf,
+    pub network: ScaleNetConfig,
+    pub epochs: usize,
+    pub batch_size: usize,
+    /// Starting learning rate.
+    pub learning_rate: f64,
+    /// Time-based decay per step: `lr / (1 + decay · step)` (the "decay" of
+    /// the method's SGD).
+    pub lr_decay: f64,
+    pub momentum: f64,
+    /// L2 penalty on the weights (0: none).
+    pub weight_decay: f64,
+    /// Seeds initialisation, epoch order and augmentation.
+    pub seed: u64,
+    /// Per-epoch augmentation of training patches. Zoom is not redrawn here:
+    /// the manifest's training patches were cut zoomed, with matching labels.
+    pub augment: AugmentConfig,
+    /// Store the best model's weights as 16-bit floats.
+    pub half_precision: bool,
+    /// What the data is, for the model file ("synthetic concrete, asphalt, masonry").
+    pub trained_on: String,
+}
+
+impl TrainConfig {
+    /// The method's settings for `manifest` and its `patches` folder.
+    pub fn new(manifest: PathBuf, patches: PathBuf, network: ScaleNetConfig) -> Self {
+        TrainConfig {
+            manifest,
+            patches,
+            network,
+            epochs: 30,
+            batch_size: 32,
+            learning_rate: 1e-3,
+            lr_decay: 1e-3,
+            momentum: 0.9,
+            weight_decay: 0.0,
+            seed: 1,
+            augment: AugmentConfig { zoom: None, ..AugmentConfig::default() },
+            half_precision: false,
+            trained_on: "a labelled survey".into(),
+        }
+    }
+
+    pub fn validate(&self) -> Result<(), TrainError> {
+        let bad = |m: String| Err(TrainError::Config(m));
+        self.network.check().map_err(TrainError::Config)?;
+        if self.epochs == 0 || self.batch_size == 0 {
+            return bad("epochs and batch size must be at least 1".into());
+        }
+        if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
+            return bad(format!("learning rate {} must be positive", self.learning_rate));
+        }
+        if !(self.lr_decay >= 0.0 && self.weight_decay >= 0.0 && (0.0..1.0).contains(&self.momentum)) {
+            return bad("decays must be ≥ 0 and momentum in [0, 1)".into());
+        }
+        if self.augment.zoom.is_some() {
+            return bad("zoom is cut into the manifest's patches; the trainer must not zoom again".into());
+        }
+        Ok(())
+    }
+
+    /// The learning rate at optimiser step `step` (counted from 0 over the run).
+    pub fn learning_rate_at(&self, step: u64) -> f64 {
+        self.learning_rate / (1.0 + self.lr_decay * step as f64)
+    }
+
+    fn optimizer(&self) -> ModuleOptimizer {
+        // Dampening 0, as in the method's (and PyTorch's) SGD.
+        let momentum = MomentumConfig { momentum: self.momentum, dampening: 0.0, nesterov: false };
+        let mut sgd = SgdConfig::new().with_momentum((self.momentum > 0.0).then_some(momentum));
+        if self.weight_decay > 0.0 {
+            sgd = sgd.with_weight_decay(Some(WeightDecayConfig { penalty: self.weight_decay as f32 }));
+        }
+        sgd.init()
+    }
+}
+
+/// Why a run could not go on.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    #[error("training settings: {0}")]
+    Config(String),
+    #[error(transparent)]
+    Dataset(#[from] crate::dataset::DatasetError),
+    #[error("{path}: {reason}")]
+    Patch { path: PathBuf, reason: String },
+    #[error("the manifest has no {0} patches")]
+    EmptySplit(Split),
+    #[error("{path}: {reason}")]
+    Run { path: PathBuf, reason: String },
+    #[error(transparent)]
+    Model(#[from] model_file::ModelFileError),
+    #[error("{path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("training diverged at epoch {epoch}: the loss is {loss}")]
+    Diverged { epoch: usize, loss: f64 },
+}
+
+/// What a run reports as it goes, for a progress display.
+pub trait TrainObserver {
+    /// A new epoch of `steps` batches starts (epochs count from 1).
+    fn epoch_started(&mut self, _epoch: usize, _steps: usize) {}
+    /// A batch is done; `train_mape` is the epoch's running mean so far.
+    fn step_done(&mut self, _step: usize, _train_mape: f64) {}
+    /// Validation of the epoch is running.
+    fn validating(&mut self) {}
+    /// The epoch is done and checkpointed.
+    fn epoch_done(&mut self, _metrics: &EpochMetrics, _best: bool) {}
+}
+
+/// An observer that shows nothing.
+pub struct Quiet;
+impl TrainObserver for Quiet {}
+
+/// The outcome of a run.
+#[derive(Debug, Clone)]
+pub struct TrainSummary {
+    pub metrics: Vec<EpochMetrics>,
+    pub best_epoch: usize,
+    pub best_validation_mape: f64,
+    pub best_model: PathBuf,
+    /// Epochs this call trained (fewer than all when it resumed).
+    pub epochs_run: usize,
+}
+
+/// Mean absolute percentage error, the method's loss: `100 · |ŷ − y| / y`.
+pub fn mape_loss(predicted: Tensor<2>, target: Tensor<2>) -> Tensor<1> {
+    predicted.sub(target.clone()).abs().div(target).mean().mul_scalar(100.0)
+}
+
+/// How a call starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Start {
+    /// A new run in an empty (or missing) folder.
+    New,
+    /// Continue the run in the folder with its saved settings, optionally
+    /// to a different number of epochs.
+    Resume { epochs: Option<usize> },
+}
+
+/// Trains a new run in `run_dir` with `cfg`, or resumes the one there.
+pub fn train(
+    cfg: &TrainConfig,
+    run_dir: &Path,
+    start: Start,
+    device: &Device,
+    observer: &mut dyn TrainObserver,
+) -> Result<TrainSummary, TrainError> {
+    let run_file = run_dir.join("run.json");
+    let resume = matches!(start, Start::Resume { .. });
+    let cfg = match start {
+        Start::New => cfg.clone(),
+        Start::Resume { epochs } => {
+            let saved = checkpoint::read_run_config(&run_file)?;
+            TrainConfig { epochs: epochs.unwrap_or(saved.epochs), ..saved }
+        }
+    };
+    cfg.validate()?;
+    let manifest = Manifest::read(&cfg.manifest)?;
+    if manifest.out_px as usize != cfg.network.input_px {
+        return Err(TrainError::Config(format!(
+            "the manifest's patches are {} px but the network reads {} px",
+            manifest.out_px, cfg.network.input_px
+        )));
+    }
+    let train_set = PatchSet::load(&manifest, &cfg.patches, Split::Train)?;
+    let validation_set = PatchSet::load(&manifest, &cfg.patches, Split::Validation)?;
+    if train_set.is_empty() {
+        return Err(TrainError::EmptySplit(Split::Train));
+    }
+    if validation_set.is_empty() {
+        return Err(TrainError::EmptySplit(Split::Validation));
+    }
+
+    let autodiff = device.clone().autodiff();
+    let ckpt = Checkpoint::new(run_dir.join("checkpoint"));
+    let (mut net, mut optim, mut state) = if resume {
+        let state = ckpt.read_state()?;
+        let (net, optim) = ckpt.load(&state, &cfg, &autodiff)?;
+        (net, optim, state)
+    } else {
+        checkpoint::start_run(run_dir, &run_file, &cfg)?;
+        autodiff.seed(cfg.seed);
+        let net = cfg.network.init(&autodiff).with_output_bias(train_set.mean_label());
+        (net, cfg.optimizer(), RunState::default())
+    };
+
+    let meta_base = ModelMeta {
+        epochs: 0,
+        half_precision: cfg.half_precision,
+        ..ModelMeta::new(cfg.network.clone(), manifest.patch_size_px, train_set.label_range(), &cfg.trained_on)
+    };
+    let first_epoch = state.epochs_done + 1;
+    for epoch in first_epoch..=cfg.epochs {
+        let started = Instant::now();
+        let train_mape;
+        (net, train_mape) = train_epoch(net, &mut optim, &train_set, &cfg, epoch, &mut state.steps, &autodiff, observer);
+        if !train_mape.is_finite() {
+            return Err(TrainError::Diverged { epoch, loss: train_mape });
+        }
+        observer.validating();
+        let validation_mape = mean_mape(&net.valid(), &validation_set, device);
+        let metrics = EpochMetrics {
+            epoch,
+            train_mape,
+            validation_mape,
+            learning_rate: cfg.learning_rate_at(state.steps),
+            seconds: started.elapsed().as_secs_f64(),
+        };
+        let best = state.best.is_none_or(|(_, b)| validation_mape < b);
+        if best {
+            state.best = Some((epoch, validation_mape));
+            let meta = ModelMeta { epochs: epoch, validation_mape: Some(validation_mape), ..meta_base.clone() };
+            model_file::write(&run_dir.join("best.lise"), &net.valid(), &meta)?;
+        }
+        state.epochs_done = epoch;
+        state.metrics.push(metrics.clone());
+        ckpt.save(&net, &optim, &state)?;
+        checkpoint::write_metrics(&run_dir.join("metrics.csv"), &state.metrics)?;
+        observer.epoch_done(&metrics, best);
+    }
+    let (best_epoch, best_validation_mape) = state.best.unwrap_or((0, f64::NAN));
+    Ok(TrainSummary {
+        metrics: state.metrics.clone(),
+        best_epoch,
+        best_validation_mape,
+        best_model: run_dir.join("best.lise"),
+        epochs_run: cfg.epochs.saturating_sub(first_epoch - 1),
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn train_epoch(
+    mut net: ScaleNet,
+    optim: &mut ModuleOptimizer,
+    set: &PatchSet,
+    cfg: &TrainConfig,
+    epoch: usize,
+    steps: &mut u64,
+    device: &Device,
+    observer: &mut dyn TrainObserver,
+) -> (ScaleNet, f64) {
+    let order = set.epoch_order(cfg.seed, epoch);
+    let batches: Vec<&[usize]> = order.chunks(cfg.batch_size).collect();
+    observer.epoch_started(epoch, batches.len());
+    let (mut sum, mut seen) = (0.0, 0usize);
+    for (i, members) in batches.into_iter().enumerate() {
+        let (x, y) = set.batch(members, &cfg.augment, cfg.seed, epoch, device);
+        let loss = mape_loss(net.forward(x), y);
+        let value = f64::from(loss.clone().into_scalar::<f32>());
+        let grads = GradientsParams::from_grads(loss.backward(), &net);
+        net = optim.step(cfg.learning_rate_at(*steps), net, grads);
+        *steps += 1;
+        sum += value * members.len() as f64;
+        seen += members.len();
+        observer.step_done(i + 1, sum / seen as f64);
+    }
+    (net, sum / seen.max(1) as f64)
+}
+
+/// MAPE of `net` over a whole set, unaugmented, in batches.
+pub fn mean_mape(net: &ScaleNet, set: &PatchSet, device: &Device) -> f64 {
+    let predicted = predict(net, set, device);
+    let sum: f64 =
+        predicted.iter().zip(&set.labels).map(|(p, &y)| (p - f64::from(y)).abs() / f64::from(y) * 100.0).sum();
+    sum / set.len().max(1) as f64
+}
+
+/// The network's scale for every patch of `set`, in set order.
+pub fn predict(net: &ScaleNet, set: &PatchSet, device: &Device) -> Vec<f64> {
+    let all: Vec<usize> = (0..set.len()).collect();
+    let mut out = Vec::with_capacity(set.len());
+    for members in all.chunks(64) {
+        let (x, _) = set.batch(members, &AugmentConfig::NONE, 0, 0, device);
+        let values = net.forward(x).into_data().try_to_vec::<f32>().unwrap_or_default();
+        out.extend(values.into_iter().map(f64::from));
+    }
+    out
+}
+
+/// Every patch of `split` with the network's scale for it, for the accuracy
+/// report: the truth is the photo's scale (held-out patches are not zoomed).
+pub fn predict_split(
+    net: &ScaleNet,
+    manifest: &Manifest,
+    patches_dir: &Path,
+    split: Split,
+    device: &Device,
+) -> Result<Vec<PatchPrediction>, TrainError> {
+    let set = PatchSet::load(manifest, patches_dir, split)?;
+    if set.is_empty() {
+        return Err(TrainError::EmptySplit(split));
+    }
+    let predicted = predict(net, &set, device);
+    Ok(set
+        .indices
+        .iter()
+        .zip(predicted)
+        .map(|(&i, p)| {
+            let entry = &manifest.patches[i];
+            PatchPrediction {
+                photo: entry.photo.clone(),
+                scene: entry.scene.clone(),
+                true_px_per_mm: entry.label_px_per_mm,
+                predicted_px_per_mm: p,
+            }
+        })
+        .collect())
+}
+
+#[cfg(test)]
+mod tests;

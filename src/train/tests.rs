@@ -1,0 +1,130 @@
+use super::checkpoint::{Checkpoint, RunState};
+use super::*;
+use burn::tensor::{Distribution, TensorData, Tolerance};
+use image::{GrayImage, Luma};
+
+fn tiny_network() -> ScaleNetConfig {
+    ScaleNetConfig::new().with_width(0.35).with_input_px(32).with_head_width(16)
+}
+
+/// Fine textures (period 2 px) labelled 8 px/mm, coarse ones (period 8 px) 2 px/mm.
+fn striped_set(n: usize) -> PatchSet {
+    let mut images = Vec::new();
+    let mut labels = Vec::new();
+    for i in 0..n {
+        let (period, label) = if i % 2 == 0 { (2, 8.0) } else { (8, 2.0) };
+        images.push(GrayImage::from_fn(32, 32, |x, y| Luma([if ((x + y + i as u32) / period) % 2 == 0 { 60 } else { 190 }])));
+        labels.push(label);
+    }
+    PatchSet { images, labels, indices: (0..n).collect(), side: 32 }
+}
+
+fn config() -> TrainConfig {
+    TrainConfig { learning_rate: 5e-4, ..TrainConfig::new("m.json".into(), "p".into(), tiny_network()) }
+}
+
+#[test]
+fn mape_is_the_mean_relative_error_in_percent() {
+    let device = Device::flex();
+    let predicted = Tensor::<2>::from_data(TensorData::new(vec![11.0f32, 4.5], [2, 1]), &device);
+    let target = Tensor::<2>::from_data(TensorData::new(vec![10.0f32, 5.0], [2, 1]), &device);
+    let loss = mape_loss(predicted, target).into_scalar::<f32>();
+    assert!((loss - 10.0).abs() < 1e-4, "{loss}");
+}
+
+#[test]
+fn learning_rate_decays_with_steps() {
+    let cfg = TrainConfig { learning_rate: 0.01, lr_decay: 0.01, ..config() };
+    assert_eq!(cfg.learning_rate_at(0), 0.01);
+    assert!((cfg.learning_rate_at(100) - 0.005).abs() < 1e-12);
+}
+
+#[test]
+fn zoom_in_the_trainer_is_refused() {
+    let cfg = TrainConfig { augment: AugmentConfig::default(), ..config() };
+    assert!(cfg.validate().unwrap_err().to_string().contains("zoom"));
+}
+
+#[test]
+fn sgd_steps_reduce_the_loss_on_a_tiny_network() {
+    let device = Device::flex().autodiff();
+    device.seed(3);
+    let set = striped_set(16);
+    let cfg = config();
+    let mut net = cfg.network.init(&device).with_output_bias(set.mean_label());
+    let mut optim = cfg.optimizer();
+    let members: Vec<usize> = (0..16).collect();
+    let (x, y) = set.batch(&members, &AugmentConfig::NONE, 0, 0, &device);
+    let first = mape_loss(net.forward(x.clone()), y.clone()).into_scalar::<f32>();
+    for step in 0..25 {
+        let loss = mape_loss(net.forward(x.clone()), y.clone());
+        let grads = GradientsParams::from_grads(loss.backward(), &net);
+        net = optim.step(cfg.learning_rate_at(step), net, grads);
+    }
+    let last = mape_loss(net.forward(x), y).into_scalar::<f32>();
+    assert!(last < 0.5 * first, "loss {first} → {last}");
+}
+
+#[test]
+fn batches_repeat_per_epoch_and_differ_between_epochs() {
+    let set = striped_set(8);
+    let device = Device::flex();
+    let augment = TrainConfig::new("m".into(), "p".into(), tiny_network()).augment;
+    let a = set.batch(&[0, 1, 2], &augment, 7, 1, &device).0.into_data();
+    let b = set.batch(&[0, 1, 2], &augment, 7, 1, &device).0.into_data();
+    let c = set.batch(&[0, 1, 2], &augment, 7, 2, &device).0.into_data();
+    assert_eq!(a, b);
+    assert_ne!(a, c);
+    assert_eq!(set.epoch_order(7, 3), set.epoch_order(7, 3));
+    assert_ne!(set.epoch_order(7, 3), set.epoch_order(7, 4));
+}
+
+#[test]
+fn a_checkpoint_continues_exactly_where_it_stopped() {
+    let device = Device::flex().autodiff();
+    let set = striped_set(8);
+    let cfg = config();
+    let members: Vec<usize> = (0..8).collect();
+    let (x, y) = set.batch(&members, &AugmentConfig::NONE, 0, 0, &device);
+    let step = |net: ScaleNet, optim: &mut ModuleOptimizer| {
+        let loss = mape_loss(net.forward(x.clone()), y.clone());
+        let grads = GradientsParams::from_grads(loss.backward(), &net);
+        optim.step(0.01, net, grads)
+    };
+
+    let mut optim = cfg.optimizer();
+    let net = step(cfg.network.init(&device), &mut optim);
+    let dir = tempfile::tempdir().unwrap();
+    let ckpt = Checkpoint::new(dir.path().join("checkpoint"));
+    let state = RunState { epochs_done: 1, steps: 1, ..RunState::default() };
+    ckpt.save(&net, &optim, &state).unwrap();
+
+    // Straight on, and from the checkpoint: the momentum must have been kept.
+    let straight = step(net, &mut optim);
+    let read = ckpt.read_state().unwrap();
+    assert_eq!(read, state);
+    let (restored, mut restored_optim) = ckpt.load(&read, &cfg, &device).unwrap();
+    let resumed = step(restored, &mut restored_optim);
+
+    let probe = Tensor::<4>::random([2, 1, 32, 32], Distribution::Uniform(-1.0, 1.0), &Device::flex());
+    let want = straight.valid().forward(probe.clone()).into_data();
+    resumed.valid().forward(probe).into_data().assert_approx_eq::<f32>(&want, Tolerance::relative(1e-5));
+}
+
+#[test]
+fn a_later_checkpoint_replaces_the_earlier_files() {
+    let device = Device::flex().autodiff();
+    let cfg = config();
+    let net = cfg.network.init(&device);
+    let optim = cfg.optimizer();
+    let dir = tempfile::tempdir().unwrap();
+    let ckpt = Checkpoint::new(dir.path().to_path_buf());
+    for epoch in 1..=3 {
+        ckpt.save(&net, &optim, &RunState { epochs_done: epoch, ..RunState::default() }).unwrap();
+    }
+    let mut names: Vec<String> =
+        std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+    names.sort();
+    assert_eq!(names, ["model-0003.bpk", "optim-0003.bpk", "state.json"]);
+}
+

@@ -1,0 +1,147 @@
+//! The engineer's pipeline end to end on a tiny synthetic survey: `lise
+//! synth` → `label` → `patches` → `train` (killed with SIGKILL mid-run and
+//! resumed) → `evaluate` → `estimate`, with the model required to beat a
+//! no-skill constant clearly, and the resumed run to match an uninterrupted one.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+fn lise(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lise")).args(args).output().expect("lise runs")
+}
+
+fn ok(out: Output, what: &str) -> String {
+    assert!(out.status.success(), "{what} failed:\n{}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// A survey of concrete at 2–8 px/mm (a 4× range), cut into 48 px patches.
+fn dataset(dir: &Path) -> PathBuf {
+    let survey = dir.join("survey");
+    let s = survey.to_str().unwrap();
+    ok(
+        lise(&["synth", s, "--scenes", "10", "--images-per-scene", "4", "--size", "640x480", "--px-per-mm", "2:8",
+            "--marker-mm", "20", "--texture", "concrete", "--tilt-deg", "0:10", "--seed", "11"]),
+        "synth",
+    );
+    let labels = dir.join("labels.csv");
+    ok(lise(&["label", s, "--marker-mm", "20", "-d", "ARUCO_ORIGINAL", "--out", labels.to_str().unwrap()]), "label");
+    let patches = dir.join("patches");
+    ok(
+        lise(&["patches", "--labels", labels.to_str().unwrap(), "--out", patches.to_str().unwrap(), "--out-px", "48",
+            "--train-per-bin", "24", "--validation-per-bin", "6", "--test-per-photo", "12", "--seed", "2"]),
+        "patches",
+    );
+    patches
+}
+
+fn train_args<'a>(patches: &'a str, out: &'a str, epochs: &'a str) -> Vec<&'a str> {
+    vec!["train", "--patches", patches, "--out", out, "--epochs", epochs, "--width", "0.35", "--head-width", "64",
+        "--lr", "0.01", "--lr-decay", "0.001", "--seed", "5"]
+}
+
+fn metrics(run: &Path) -> Vec<Vec<f64>> {
+    let text = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let at = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (train, val) = (at("train_mape"), at("validation_mape"));
+    lines
+        .map(|l| {
+            let cells: Vec<f64> = l.split(',').map(|c| c.parse().unwrap()).collect();
+            vec![cells[train], cells[val]]
+        })
+        .collect()
+}
+
+fn epochs_done(run: &Path) -> usize {
+    std::fs::read(run.join("checkpoint/state.json"))
+        .ok()
+        .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+        .and_then(|v| v["epochs_done"].as_u64())
+        .unwrap_or(0) as usize
+}
+
+#[test]
+fn train_survives_sigkill_resumes_exactly_and_beats_no_skill() {
+    let dir = tempfile::tempdir().unwrap();
+    let patches = dataset(dir.path());
+    let p = patches.to_str().unwrap();
+    let epochs = "6";
+
+    // The reference: uninterrupted.
+    let straight = dir.path().join("straight");
+    ok(lise(&train_args(p, straight.to_str().unwrap(), epochs)), "train");
+
+    // Killed once the second epoch's checkpoint is written, mid third epoch.
+    let killed = dir.path().join("killed");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_lise"))
+        .args(train_args(p, killed.to_str().unwrap(), epochs))
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(600);
+    while epochs_done(&killed) < 2 {
+        assert!(child.try_wait().unwrap().is_none(), "the run ended before it could be killed");
+        assert!(Instant::now() < deadline, "no checkpoint after 600 s");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().unwrap(); // SIGKILL on Unix
+    child.wait().unwrap();
+    let at_kill = epochs_done(&killed);
+    assert!((2..6).contains(&at_kill), "killed after {at_kill} epochs");
+
+    // A new run in the same folder is refused; --resume continues it.
+    let again = lise(&train_args(p, killed.to_str().unwrap(), epochs));
+    assert!(!again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--resume"));
+    ok(lise(&["train", "--resume", "--patches", p, "--out", killed.to_str().unwrap()]), "resume");
+
+    let (a, b) = (metrics(&straight), metrics(&killed));
+    assert_eq!(a.len(), 6);
+    assert_eq!(b.len(), 6);
+    for (epoch, (x, y)) in a.iter().zip(&b).enumerate() {
+        for (u, v) in x.iter().zip(y) {
+            assert!((u - v).abs() <= 1e-3 * u.abs().max(1.0), "epoch {}: {x:?} vs {y:?}", epoch + 1);
+        }
+    }
+
+    // Evaluate on the held-out scenes: the model must beat the constant.
+    let report = dir.path().join("report");
+    let model = killed.join("best.lise");
+    ok(
+        lise(&["evaluate", "--model", model.to_str().unwrap(), "--patches", p, "--out", report.to_str().unwrap(), "--record"]),
+        "evaluate",
+    );
+    let acc: serde_json::Value = serde_json::from_slice(&std::fs::read(report.join("accuracy.json")).unwrap()).unwrap();
+    let model_err = acc["model"]["per_image_median"]["mean_abs_pct"].as_f64().unwrap();
+    let constant_err = acc["no_skill"]["per_image_median"]["mean_abs_pct"].as_f64().unwrap();
+    assert!(model_err < 0.6 * constant_err, "model {model_err:.1} % vs no-skill {constant_err:.1} %");
+    for plot in ["atp_patches.png", "atp_images.png", "loss.png", "errors_box.png"] {
+        assert!(std::fs::metadata(report.join(plot)).unwrap().len() > 1000, "{plot}");
+    }
+
+    // The model estimates a photo, in the specified JSON line.
+    let photo = dir.path().join("survey/scene_000/img_000.jpg");
+    let line = ok(lise(&["estimate", "--json", "--model", model.to_str().unwrap(), photo.to_str().unwrap()]), "estimate");
+    let v: serde_json::Value = serde_json::from_str(line.trim()).unwrap();
+    let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+    assert_eq!(keys.len(), 6, "{line}");
+    assert_eq!(v["image"], photo.to_str().unwrap());
+    assert!(v["px_per_mm"].as_f64().unwrap() > 0.0 && v["patches"].as_u64().unwrap() >= 5, "{line}");
+    assert!(line.starts_with("{\"image\":"), "{line}");
+}
+
+#[test]
+fn bad_model_files_are_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let fake = dir.path().join("fake.lise");
+    std::fs::write(&fake, b"not a model").unwrap();
+    let photo = dir.path().join("p.jpg");
+    std::fs::write(&photo, b"").unwrap();
+    let out = lise(&["estimate", "--model", fake.to_str().unwrap(), photo.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("fake.lise") && err.contains("not a model file"), "{err}");
+}
