@@ -83,8 +83,11 @@ pub(super) fn parse_rows<T>(
     for record in reader.records() {
         let record = record.map_err(|e| whole_file(e.to_string()))?;
         let line = record.position().map_or(0, |p| p.line());
-        let row = parse(&Row { record: &record, columns: &columns })
-            .map_err(|reason| EvaluateError::BadRow { path: name.into(), line, reason })?;
+        let row = parse(&Row { record: &record, columns: &columns }).map_err(|reason| EvaluateError::BadRow {
+            path: name.into(),
+            line,
+            reason,
+        })?;
         rows.push(row);
     }
     Ok(rows)

@@ -190,10 +190,12 @@ mod tests {
         }
         let md = std::fs::read_to_string(&files.accuracy_md).unwrap();
         assert!(md.contains("per image (median of patches)") && md.contains("no-skill"), "{md}");
-        let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&files.accuracy_json).unwrap()).unwrap();
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&files.accuracy_json).unwrap()).unwrap();
         assert_eq!(json["model"]["per_patch"]["count"], 20);
         assert_eq!(json["images"].as_array().unwrap().len(), 4);
-        let leftovers: Vec<_> = std::fs::read_dir(&out).unwrap().filter_map(Result::ok).map(|e| e.file_name()).collect();
+        let leftovers: Vec<_> =
+            std::fs::read_dir(&out).unwrap().filter_map(Result::ok).map(|e| e.file_name()).collect();
         assert_eq!(leftovers.len(), 6, "temporary files left behind: {leftovers:?}");
     }
 

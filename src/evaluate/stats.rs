@@ -154,16 +154,16 @@ impl AccuracyTable {
     fn from_parts(predictions: &[PatchPrediction], images: &[ImagePrediction]) -> Result<AccuracyTable, EvaluateError> {
         let [patches, medians, means] = signed_errors_by_row(predictions, images);
         let stats = |errors: &[f64]| ErrorStats::from_signed_errors(errors).ok_or(EvaluateError::NoPredictions);
-        Ok(AccuracyTable { per_patch: stats(&patches)?, per_image_median: stats(&medians)?, per_image_mean: stats(&means)? })
+        Ok(AccuracyTable {
+            per_patch: stats(&patches)?,
+            per_image_median: stats(&medians)?,
+            per_image_mean: stats(&means)?,
+        })
     }
 
     /// The rows with their names, in table order.
     pub fn rows(&self) -> [(&'static str, &ErrorStats); 3] {
-        [
-            (ROW_NAMES[0], &self.per_patch),
-            (ROW_NAMES[1], &self.per_image_median),
-            (ROW_NAMES[2], &self.per_image_mean),
-        ]
+        [(ROW_NAMES[0], &self.per_patch), (ROW_NAMES[1], &self.per_image_median), (ROW_NAMES[2], &self.per_image_mean)]
     }
 
     /// The table in GitHub markdown.

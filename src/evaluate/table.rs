@@ -39,7 +39,8 @@ pub(super) fn markdown(table: &AccuracyTable) -> String {
 pub(super) fn plain(table: &AccuracyTable) -> String {
     let mut rows = vec![HEADER.map(String::from)];
     rows.extend(body(table));
-    let widths: Vec<usize> = (0..HEADER.len()).map(|c| rows.iter().map(|r| r[c].chars().count()).max().unwrap_or(0)).collect();
+    let widths: Vec<usize> =
+        (0..HEADER.len()).map(|c| rows.iter().map(|r| r[c].chars().count()).max().unwrap_or(0)).collect();
     let mut out = String::new();
     for row in &rows {
         let line: Vec<String> = row
@@ -79,7 +80,8 @@ pub(super) fn report_markdown(report: &AccuracyReport) -> String {
 /// per image, aggregated by median, as the estimator reports a photo.
 fn verdict(model: &AccuracyTable, baseline: &AccuracyTable) -> String {
     let (m, b) = (model.per_image_median.mean_abs_pct, baseline.per_image_median.mean_abs_pct);
-    let outcome = if m < b { "the model beats the no-skill baseline" } else { "the model does not beat the no-skill baseline" };
+    let outcome =
+        if m < b { "the model beats the no-skill baseline" } else { "the model does not beat the no-skill baseline" };
     format!("Per image (median of patches), the mean error is {} against the baseline's {}: {outcome}.", pct(m), pct(b))
 }
 
@@ -109,7 +111,10 @@ mod tests {
         let lines: Vec<&str> = md.lines().collect();
         assert_eq!(lines.len(), 5, "{md}");
         assert!(lines[0].starts_with("|  | n | abs. error, mean ± sd"), "{md}");
-        assert_eq!(lines[3], "| per image (median of patches) | 12 | 7.3 % ± 4.5 % | 6.2 % | 75.0 % | 100.0 % | -1.0 % |");
+        assert_eq!(
+            lines[3],
+            "| per image (median of patches) | 12 | 7.3 % ± 4.5 % | 6.2 % | 75.0 % | 100.0 % | -1.0 % |"
+        );
     }
 
     #[test]
