@@ -9,35 +9,36 @@
 #   WORK=/path/to/scratch scripts/make-demo-model.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
-WORK="${WORK:-$PWD/.cache/demo}"
-EPOCHS="${EPOCHS:-30}"
+REPO="$PWD"
+WORK="${WORK:-$PWD/.cache/data/demo}"
+EPOCHS="${EPOCHS:-40}"
 mkdir -p "$WORK"
 cargo build --release --bin lise
-LISE="$PWD/target/release/lise"
-[ -n "${CARGO_TARGET_DIR:-}" ] && LISE="$CARGO_TARGET_DIR/release/lise"
+LISE="${CARGO_TARGET_DIR:-$PWD/target}/release/lise"
+cd "$WORK"
 
-if [ ! -f "$WORK/survey/survey.json" ]; then
-  "$LISE" synth "$WORK/survey" --seed 2026 --scenes 60 --images-per-scene 6 --size 2000x1500 \
+if [ ! -f survey/survey.json ]; then
+  "$LISE" synth survey --seed 2026 --scenes 60 --images-per-scene 6 --size 2000x1500 \
     --px-per-mm 2:10 --marker-mm 50 --texture mixed
 fi
-if [ ! -f "$WORK/labels.csv" ]; then
-  "$LISE" label "$WORK/survey" --marker-mm 50 -d ARUCO_ORIGINAL --out "$WORK/labels.csv"
+if [ ! -f labels.csv ]; then
+  "$LISE" label survey --marker-mm 50 -d ARUCO_ORIGINAL --out labels.csv
 fi
-if [ ! -f "$WORK/patches/manifest.json" ]; then
-  "$LISE" patches --labels "$WORK/labels.csv" --out "$WORK/patches" --out-px 128 \
+if [ ! -f patches/manifest.json ]; then
+  "$LISE" patches --labels labels.csv --out patches --out-px 128 \
     --train-per-bin 300 --validation-per-bin 60 --test-per-photo 50
 fi
 
-TRAIN=(--patches "$WORK/patches" --out "$WORK/run" --epochs "$EPOCHS")
-if [ -f "$WORK/run/run.json" ]; then
+TRAIN=(--patches patches --out run --epochs "$EPOCHS")
+if [ -f run/run.json ]; then
   "$LISE" train --resume "${TRAIN[@]}"
 else
-  "$LISE" train "${TRAIN[@]}" --width 0.35 --lr 0.01 --lr-decay 0.001 --half \
+  "$LISE" train "${TRAIN[@]}" --width 0.35 --lr 3e-4 --lr-decay 1e-4 --half \
     --trained-on "synthetic concrete, asphalt and masonry (lise synth, seed 2026), 2-10 px/mm"
 fi
 
-"$LISE" evaluate --model "$WORK/run/best.lise" --patches "$WORK/patches" --out docs/demo-model --record
-mkdir -p static/models
-cp "$WORK/run/best.lise" static/models/demo.lise
-cp "$WORK/run/metrics.csv" docs/demo-model/metrics.csv
-ls -l static/models/demo.lise
+"$LISE" evaluate --model run/best.lise --patches patches --out "$REPO/docs/demo-model" --record
+mkdir -p "$REPO/static/models"
+cp run/best.lise "$REPO/static/models/demo.lise"
+cp run/metrics.csv "$REPO/docs/demo-model/metrics.csv"
+ls -l "$REPO/static/models/demo.lise"

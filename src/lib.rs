@@ -18,6 +18,7 @@
 //! - native only: [`survey`] (labelling a folder of photos by their markers);
 //!   [`dataset`] (labels → a balanced, scene-split patch manifest, and
 //!   cutting its patches); [`train`] (the resumable training loop);
+//!   [`evaluate`] (the accuracy report: the thesis's table and plots);
 //! - browser only: `app` (the Yew components).
 
 pub mod estimate;

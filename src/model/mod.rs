@@ -2,11 +2,15 @@
 //! one-channel patch, with its regression head (global average pool,
 //! Dense 1280, Dense 1 with a non-negative output).
 //!
-//! The output is kept non-negative by a softplus rather than the thesis's
-//! ReLU: a ReLU output that goes negative for a whole batch passes no
-//! gradient back, and the run is stuck at 100 % MAPE (seen on small runs).
-//! Softplus is ReLU's smooth twin (the same beyond a few px/mm) and never
-//! stops learning.
+//! Two choices in the head keep training from dying, both seen on small
+//! runs: the Dense 1280 layer is linear (the thesis gives an activation only
+//! for the output; with a ReLU there every unit went dark within 80 steps and
+//! the network settled on one constant), and the output is kept
+//! non-negative by a softplus rather than a ReLU, which passes no gradient
+//! once a batch goes negative. Softplus equals ReLU beyond a few px/mm. Too
+//! high a learning rate can still push every output towards 0, where
+//! softplus is flat too (MAPE pushes down harder than up): keep it near the
+//! method's 1e-4…1e-3 for SGD.
 //!
 //! The model code knows no device: the same `ScaleNet` trains on an autodiff
 //! device natively and runs inference on the CPU or WebGPU in the browser.
@@ -25,7 +29,7 @@ use burn::config::Config;
 use burn::module::Module;
 use burn::nn::pool::{AdaptiveAvgPool2d, AdaptiveAvgPool2dConfig};
 use burn::nn::{Linear, LinearConfig};
-use burn::tensor::activation::{relu, softplus};
+use burn::tensor::activation::softplus;
 use burn::tensor::{Device, Tensor};
 
 /// The bottleneck stages of MobileNetV2 (Table 5.2): expansion `t`, output
@@ -141,7 +145,7 @@ impl ScaleNet {
         let x = self.last.forward(x);
         let [batch, channels, _, _] = x.dims();
         let x = self.pool.forward(x).reshape([batch, channels]);
-        let x = relu(self.dense.forward(x));
+        let x = self.dense.forward(x);
         softplus(self.output.forward(x), 1.0)
     }
 

@@ -27,7 +27,7 @@ use crate::model_file::{self, ModelMeta};
 use crate::patches::AugmentConfig;
 use burn::module::Module;
 use burn::optim::momentum::MomentumConfig;
-use burn::optim::{GradientsParams, ModuleOptimizer, SgdConfig, decay::WeightDecayConfig};
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, SgdConfig, decay::WeightDecayConfig};
 use burn::tensor::{Device, Tensor};
 use checkpoint::{Checkpoint, RunState};
 use serde::{Deserialize, Serialize};
@@ -51,6 +51,9 @@ pub struct TrainConfig {
     pub momentum: f64,
     /// L2 penalty on the weights (0: none).
     pub weight_decay: f64,
+    /// The method's SGD, or Adam (faster to converge on small budgets).
+    #[serde(default)]
+    pub optimizer: OptimizerKind,
     /// Seeds initialisation, epoch order and augmentation.
     pub seed: u64,
     /// Per-epoch augmentation of training patches. Zoom is not redrawn here:
@@ -75,6 +78,7 @@ impl TrainConfig {
             lr_decay: 1e-3,
             momentum: 0.9,
             weight_decay: 0.0,
+            optimizer: OptimizerKind::Sgd,
             seed: 1,
             augment: AugmentConfig { zoom: None, ..AugmentConfig::default() },
             half_precision: false,
@@ -106,13 +110,35 @@ impl TrainConfig {
     }
 
     fn optimizer(&self) -> ModuleOptimizer {
+        let decay = (self.weight_decay > 0.0).then(|| WeightDecayConfig { penalty: self.weight_decay as f32 });
+        if self.optimizer == OptimizerKind::Adam {
+            return AdamConfig::new().with_weight_decay(decay).init();
+        }
         // Dampening 0, as in the method's (and PyTorch's) SGD.
         let momentum = MomentumConfig { momentum: self.momentum, dampening: 0.0, nesterov: false };
-        let mut sgd = SgdConfig::new().with_momentum((self.momentum > 0.0).then_some(momentum));
-        if self.weight_decay > 0.0 {
-            sgd = sgd.with_weight_decay(Some(WeightDecayConfig { penalty: self.weight_decay as f32 }));
+        SgdConfig::new().with_momentum((self.momentum > 0.0).then_some(momentum)).with_weight_decay(decay).init()
+    }
+}
+
+/// Which optimiser updates the weights.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum OptimizerKind {
+    /// SGD with momentum (dampening 0), as in the method.
+    #[default]
+    Sgd,
+    /// Adam (β 0.9, 0.999); `momentum` is unused.
+    Adam,
+}
+
+impl std::str::FromStr for OptimizerKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "sgd" => Ok(OptimizerKind::Sgd),
+            "adam" => Ok(OptimizerKind::Adam),
+            _ => Err(format!("unknown optimiser {s:?}: sgd or adam")),
         }
-        sgd.init()
     }
 }
 

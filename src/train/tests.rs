@@ -128,3 +128,5 @@ fn a_later_checkpoint_replaces_the_earlier_files() {
     assert_eq!(names, ["model-0003.bpk", "optim-0003.bpk", "state.json"]);
 }
 
+
+

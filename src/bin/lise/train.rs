@@ -39,6 +39,9 @@ pub struct Args {
     pub lr_decay: f64,
     #[arg(long, default_value_t = 0.9)]
     pub momentum: f64,
+    /// Optimiser: sgd (the method's) or adam.
+    #[arg(long, default_value = "sgd")]
+    pub optimizer: lise::train::OptimizerKind,
     /// L2 weight penalty.
     #[arg(long, default_value_t = 0.0)]
     pub weight_decay: f64,
@@ -94,6 +97,7 @@ fn config(args: &Args, network: ScaleNetConfig) -> Result<TrainConfig> {
     cfg.lr_decay = args.lr_decay;
     cfg.momentum = args.momentum;
     cfg.weight_decay = args.weight_decay;
+    cfg.optimizer = args.optimizer;
     cfg.seed = args.seed;
     cfg.half_precision = args.half;
     cfg.trained_on = args.trained_on.clone();
