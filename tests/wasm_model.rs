@@ -6,6 +6,7 @@
 
 #![cfg(target_arch = "wasm32")]
 
+use burn::module::Module;
 use burn::tensor::{Device, Tensor};
 use lise::model::ScaleNetConfig;
 use lise::model_file::{self, ModelFileError, ModelMeta};
