@@ -5,7 +5,7 @@
 use burn::module::{Module, Param};
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{BatchNorm, BatchNormConfig, PaddingConfig2d};
-use burn::tensor::activation::relu6;
+use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor};
 
 /// Convolution → batch norm → ReLU6 (or no activation, for projections).
@@ -57,6 +57,7 @@ impl ConvUnit {
         if self.relu6 { relu6(x) } else { x }
     }
 
+
     /// Folds the batch norm's affine map `γ (x − μ) / √(σ² + ε) + β` into the
     /// convolution's weights (scaled per output channel) and bias.
     pub fn fuse_batch_norm(self) -> Self {
@@ -83,6 +84,14 @@ impl ConvUnit {
     pub fn running_statistics(&self) -> usize {
         self.norm.as_ref().map_or(0, |n| 2 * n.gamma.dims()[0])
     }
+}
+
+/// `min(max(x, 0), 6)` as `relu(x) − relu(x − 6)`: the same function and
+/// gradient, but two of Burn's fast ReLUs cost well under half of its clamp
+/// forward and backward on the CPU (BENCHMARKS.md, "Where a training step
+/// goes": 698 → 277 ms per 128² batch-32 step).
+fn relu6(x: Tensor<4>) -> Tensor<4> {
+    relu(x.clone()).sub(relu(x.sub_scalar(6.0)))
 }
 
 /// MobileNetV2's bottleneck: expand by `t` (skipped when `t` is 1),
