@@ -145,7 +145,7 @@ def run_layers(px, batch, runs):
         stem = kind == "conv-stem-3x3"
         data = torch.randn(shape_in)
         x = data.clone().requires_grad_(not stem)
-        fwd, _ = median_ms(2, runs, lambda: layer(x))
+        fwd, _ = median_ms(3, runs, lambda: layer(x))
 
         def backward(x):
             layer(x).sum().backward()
@@ -153,12 +153,12 @@ def run_layers(px, batch, runs):
             if op[0] == "conv":
                 layer.weight.grad = None
 
-        t, cores = median_ms(2, runs, lambda: backward(x))
+        t, cores = median_ms(3, runs, lambda: backward(x))
         row = {"case": "layer", "px": px, "batch": batch, "kind": kind, "shape": shape, "count": count,
                "fwd_ms": round(fwd, 3), "train_ms": round(t, 3)}
         if op[0] == "conv":
             # The weight's gradient alone: an input without gradient.
-            row["wgrad_ms"] = round(median_ms(2, runs, lambda: backward(data))[0], 3) if not stem else row["train_ms"]
+            row["wgrad_ms"] = round(median_ms(3, runs, lambda: backward(data))[0], 3) if not stem else row["train_ms"]
         row.update({"cores": round(cores, 2), "runs": runs})
         print(json.dumps(row), flush=True)
 

@@ -239,7 +239,7 @@ fn touch(t: Tensor<4>) {
 /// Median ms of forward + backward of `layer` on `x`, reading back one element
 /// of the gradient of `x` (if it requires one) or else of the weight.
 fn time_backward(layer: &Layer, x: &Tensor<4>, x_grad: bool, runs: usize) -> (f64, f64) {
-    median_ms(2, runs, || {
+    median_ms(3, runs, || {
         let grads = layer.forward(x.clone()).sum().backward();
         let grad = match layer {
             _ if x_grad => x.grad(&grads).expect("input grad"),
@@ -266,7 +266,7 @@ fn run_layers(px: usize, batch: usize, runs: usize) {
         let stem = matches!(op, Op::Conv { cin: 1, .. });
         let data = Tensor::<4>::random(input_shape(&op, batch), Distribution::Normal(0.0, 1.0), &device);
         let x = if stem { data.clone() } else { data.clone().require_grad() };
-        let (fwd, _) = median_ms(2, runs, || touch(layer.forward(x.clone())));
+        let (fwd, _) = median_ms(3, runs, || touch(layer.forward(x.clone())));
         let (train, cores) = time_backward(&layer, &x, !stem, runs);
         // Convolutions: the weight's gradient alone (an input without gradient).
         let wgrad = match layer {
@@ -297,13 +297,13 @@ fn run_layers(px: usize, batch: usize, runs: usize) {
             let ((xa, wa), (xb, wb)) = (grad_data(&ga), grad_data(&gb));
             xb.assert_approx_eq::<f32>(&xa, Tolerance::rel_abs(1e-4, 1e-4));
             wb.assert_approx_eq::<f32>(&wa, Tolerance::rel_abs(1e-3, 1e-3));
-            let (fwd, _) = median_ms(2, runs, || touch(as_matmul(x.clone())));
-            let (train, cores) = median_ms(2, runs, || {
+            let (fwd, _) = median_ms(3, runs, || touch(as_matmul(x.clone())));
+            let (train, cores) = median_ms(3, runs, || {
                 let grads = as_matmul(x.clone()).sum().backward();
                 let _ = x.grad(&grads).expect("input grad").flatten::<1>(0, 3).narrow(0, 0, 1).into_data();
                 let _ = c.weight.grad(&grads).expect("weight grad").flatten::<1>(0, 3).narrow(0, 0, 1).into_data();
             });
-            let (wgrad, _) = median_ms(2, runs, || {
+            let (wgrad, _) = median_ms(3, runs, || {
                 let grads = as_matmul(data.clone()).sum().backward();
                 let _ = c.weight.grad(&grads).expect("weight grad").flatten::<1>(0, 3).narrow(0, 0, 1).into_data();
             });
@@ -349,13 +349,13 @@ fn run_layers(px: usize, batch: usize, runs: usize) {
             let ((xa, wa), (xb, wb)) = (grad_data(&ga), grad_data(&gb));
             xb.assert_approx_eq::<f32>(&xa, Tolerance::rel_abs(1e-4, 1e-4));
             wb.assert_approx_eq::<f32>(&wa, Tolerance::rel_abs(1e-3, 1e-3));
-            let (fwd, _) = median_ms(2, runs, || touch(as_shifts(x.clone())));
-            let (train, cores) = median_ms(2, runs, || {
+            let (fwd, _) = median_ms(3, runs, || touch(as_shifts(x.clone())));
+            let (train, cores) = median_ms(3, runs, || {
                 let grads = as_shifts(x.clone()).sum().backward();
                 let _ = x.grad(&grads).expect("input grad").flatten::<1>(0, 3).narrow(0, 0, 1).into_data();
                 let _ = c.weight.grad(&grads).expect("weight grad").flatten::<1>(0, 3).narrow(0, 0, 1).into_data();
             });
-            let (wgrad, _) = median_ms(2, runs, || {
+            let (wgrad, _) = median_ms(3, runs, || {
                 let grads = as_shifts(data.clone()).sum().backward();
                 let _ = c.weight.grad(&grads).expect("weight grad").flatten::<1>(0, 3).narrow(0, 0, 1).into_data();
             });
@@ -364,17 +364,49 @@ fn run_layers(px: usize, batch: usize, runs: usize) {
                 op.shape()
             );
         }
+        // Batch norm (training mode) written out with reductions over the
+        // last axes first, so that no transposed copy of the input is made.
+        if let Layer::Norm(n) = &layer {
+            let [_, ch, _, _] = x.dims();
+            let as_reductions = |x: Tensor<4>| {
+                let mean = x.clone().mean_dim(3).mean_dim(2).mean_dim(0);
+                let centered = x.sub(mean);
+                let var = centered.clone().mul(centered.clone()).mean_dim(3).mean_dim(2).mean_dim(0);
+                let scale = var.add_scalar(n.epsilon).sqrt().recip().mul(n.gamma.val().reshape([1, ch, 1, 1]));
+                centered.mul(scale).add(n.beta.val().reshape([1, ch, 1, 1]))
+            };
+            let (a, b) = (as_reductions(x.clone()), layer.forward(x.clone()));
+            b.clone().into_data().assert_approx_eq::<f32>(&a.clone().into_data(), Tolerance::rel_abs(1e-3, 1e-3));
+            let (ga, gb) = (a.sum().backward(), b.sum().backward());
+            x.grad(&gb)
+                .expect("input grad")
+                .into_data()
+                .assert_approx_eq::<f32>(&x.grad(&ga).expect("input grad").into_data(), Tolerance::rel_abs(1e-3, 1e-3));
+            let (fwd, _) = median_ms(3, runs, || touch(as_reductions(x.clone())));
+            let (train, cores) = median_ms(3, runs, || {
+                let grads = as_reductions(x.clone()).sum().backward();
+                let _ = x.grad(&grads).expect("input grad").flatten::<1>(0, 3).narrow(0, 0, 1).into_data();
+            });
+            println!(
+                "{{\"case\": \"layer-variant\", \"px\": {px}, \"batch\": {batch}, \"kind\": \"batch-norm as tensor ops, last axes reduced first\", \"shape\": \"{}\", \"count\": {count}, \"fwd_ms\": {fwd:.3}, \"train_ms\": {train:.3}, \"cores\": {cores:.2}, \"runs\": {runs}}}",
+                op.shape()
+            );
+        }
         // ReLU6 written as relu(x) − relu(x − 6): the same function, through
         // flex's own relu kernels instead of clamp (compare + mask_fill under autodiff).
         if let Op::Relu6 { .. } = op {
             let via_relu = |x: Tensor<4>| relu(x.clone()).sub(relu(x.sub_scalar(6.0)));
-            let (fwd, _) = median_ms(2, runs, || touch(via_relu(x.clone())));
-            let (train, cores) = median_ms(2, runs, || {
+            let (fwd, _) = median_ms(3, runs, || touch(via_relu(x.clone())));
+            let (train, cores) = median_ms(3, runs, || {
                 let grads = via_relu(x.clone()).sum().backward();
                 let _ = x.grad(&grads).expect("input grad").flatten::<1>(0, 3).narrow(0, 0, 1).into_data();
             });
+            // Inference (no autodiff), where flex has a native clamp: both forms.
+            let plain = Tensor::<4>::random(input_shape(&op, batch), Distribution::Normal(0.0, 3.0), &Device::flex());
+            let (infer_clamp, _) = median_ms(3, runs, || touch(relu6(plain.clone())));
+            let (infer_relu, _) = median_ms(3, runs, || touch(via_relu(plain.clone())));
             println!(
-                "{{\"case\": \"layer-variant\", \"px\": {px}, \"batch\": {batch}, \"kind\": \"relu6 as relu(x) - relu(x - 6)\", \"shape\": \"{}\", \"count\": {count}, \"fwd_ms\": {fwd:.3}, \"train_ms\": {train:.3}, \"cores\": {cores:.2}, \"runs\": {runs}}}",
+                "{{\"case\": \"layer-variant\", \"px\": {px}, \"batch\": {batch}, \"kind\": \"relu6 as relu(x) - relu(x - 6)\", \"shape\": \"{}\", \"count\": {count}, \"fwd_ms\": {fwd:.3}, \"train_ms\": {train:.3}, \"infer_clamp_ms\": {infer_clamp:.3}, \"infer_ms\": {infer_relu:.3}, \"cores\": {cores:.2}, \"runs\": {runs}}}",
                 op.shape()
             );
         }

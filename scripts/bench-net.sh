@@ -5,8 +5,9 @@
 # other), and writes the section "## Network vs PyTorch (CPU)" of BENCHMARKS.md
 # (other sections are kept). Raw JSON lines go to bench/out/net/.
 #
-#   scripts/bench-net.sh                 # the full run (~5 min on 2 cores)
-#   scripts/bench-net.sh --quick         # a smoke test, fewer runs per case
+#   scripts/bench-net.sh                 # the full run, two rounds (~8 min on 2 cores)
+#   scripts/bench-net.sh --quick         # a smoke test, fewer runs per case, one round
+#   scripts/bench-net.sh --rounds 3      # rounds of both programs, alternating (default 2)
 #   scripts/bench-net.sh --layers        # also each layer of a 128² batch-32 training step
 #   scripts/bench-net.sh --cases infer-299-b1,train-128-b32
 #   scripts/bench-net.sh --no-report     # print, do not touch BENCHMARKS.md
@@ -18,10 +19,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 THREADS=2
-QUICK=() CASES=() LAYERS=0 REPORT=1
+QUICK=() CASES=() LAYERS=0 REPORT=1 ROUNDS=
 while [ $# -gt 0 ]; do
   case "$1" in
     --quick) QUICK=(--quick) ;;
+    --rounds) ROUNDS=$2; shift ;;
     --cases) CASES=(--cases "$2"); shift ;;
     --layers) LAYERS=1 ;;
     --no-report) REPORT=0 ;;
@@ -30,6 +32,10 @@ while [ $# -gt 0 ]; do
   shift
 done
 COMMAND="scripts/bench-net.sh${QUICK:+ --quick}${CASES:+ --cases ${CASES[1]}}"
+DEFAULT_ROUNDS=2
+if [ -n "${QUICK:-}" ]; then DEFAULT_ROUNDS=1; fi
+if [ -n "$ROUNDS" ] && [ "$ROUNDS" != "$DEFAULT_ROUNDS" ]; then COMMAND="$COMMAND --rounds $ROUNDS"; fi
+ROUNDS=${ROUNDS:-$DEFAULT_ROUNDS}
 if [ $LAYERS = 1 ]; then COMMAND="$COMMAND --layers"; fi
 
 PY=bench/.venv-torch/bin/python
@@ -52,10 +58,16 @@ load() { cut -d' ' -f1-3 /proc/loadavg; }
 LOAD_BEFORE=$(load)
 echo "[bench] load average before: $LOAD_BEFORE" >&2
 
-echo "[bench] Burn flex" >&2
-RAYON_NUM_THREADS=$THREADS "$BIN" "${QUICK[@]}" "${CASES[@]}" | tee "$OUT/burn.jsonl"
-echo "[bench] PyTorch" >&2
-OMP_NUM_THREADS=$THREADS "$PY" bench/net_bench.py --threads $THREADS "${QUICK[@]}" "${CASES[@]}" | tee "$OUT/torch.jsonl"
+# Rounds of both, alternating: the table takes each case's fastest round
+# median, so that a burst of load from elsewhere spoils at most one round.
+rm -f "$OUT"/burn.*.jsonl "$OUT"/torch.*.jsonl
+for round in $(seq 1 "$ROUNDS"); do
+  echo "[bench] Burn flex, round $round of $ROUNDS" >&2
+  RAYON_NUM_THREADS=$THREADS "$BIN" "${QUICK[@]}" "${CASES[@]}" | tee "$OUT/burn.$round.jsonl"
+  echo "[bench] PyTorch, round $round of $ROUNDS" >&2
+  OMP_NUM_THREADS=$THREADS "$PY" bench/net_bench.py --threads $THREADS "${QUICK[@]}" "${CASES[@]}" \
+    | tee "$OUT/torch.$round.jsonl"
+done
 : > "$OUT/burn-layers.jsonl"
 : > "$OUT/torch-layers.jsonl"
 if [ $LAYERS = 1 ]; then
@@ -67,7 +79,7 @@ fi
 LOAD_AFTER=$(load)
 echo "[bench] load average after: $LOAD_AFTER" >&2
 
-export COMMAND LOAD_BEFORE LOAD_AFTER THREADS REPORT OUT
+export COMMAND LOAD_BEFORE LOAD_AFTER THREADS REPORT OUT ROUNDS
 export TORCH_VERSION=$("$PY" -c "import torch; print(torch.__version__)")
 export COMMIT=$(git rev-parse --short HEAD)$([ -z "$(git status --porcelain -- examples/net_bench.rs bench/net_bench.py bench/torch_net.py src/model)" ] || echo " (with uncommitted changes to the benchmark or src/model)")
 export CPU_MODEL=$(sed -n 's/^model name[[:space:]]*: //p' /proc/cpuinfo | head -1)
@@ -86,8 +98,20 @@ def read(name):
     return [json.loads(l) for l in path.read_text().splitlines() if l.startswith("{")] if path.exists() else []
 
 
-burn = {r["case"]: r for r in read("burn.jsonl")}
-torch = {r["case"]: r for r in read("torch.jsonl")}
+def best_of_rounds(side):
+    """Per case: the round with the lowest median, and max/min of the round medians."""
+    best, spread = {}, {}
+    for i in range(1, int(env["ROUNDS"]) + 1):
+        for r in read(f"{side}.{i}.jsonl"):
+            c = r["case"]
+            spread.setdefault(c, []).append(r["ms"])
+            if c not in best or r["ms"] < best[c]["ms"]:
+                best[c] = r
+    return best, {c: max(v) / min(v) for c, v in spread.items()}
+
+
+burn, burn_spread = best_of_rounds("burn")
+torch, torch_spread = best_of_rounds("torch")
 notes = {
     "infer-299-b1-unfused": "Burn with its batch norms unfolded; PyTorch the same as infer-299-b1",
 }
@@ -109,7 +133,9 @@ lines = [
     "batch norms **not** folded (PyTorch's eager CPU path has no folding; the `-unfused` row shows what "
     "folding is worth in Burn). Training step: forward, MAPE loss (read back), backward, SGD momentum 0.9 "
     "dampening 0; Burn on `Device::flex().autodiff()`. *Cores*: CPU time of all threads / wall time over "
-    "the timed runs (PyTorch's OpenMP threads spin while waiting, which counts as busy).",
+    "the timed runs (PyTorch's OpenMP threads spin while waiting, which counts as busy). "
+    f"Both programs ran {env['ROUNDS']} time(s), alternating; each figure is the case's fastest round "
+    "(median of its runs).",
     "",
     "| case | Burn flex ms | PyTorch ms | ratio Burn/PyTorch | runs | cores Burn / PyTorch |",
     "|---|---:|---:|---:|---:|---:|",
@@ -124,6 +150,13 @@ for case, b in burn.items():
     lines.append(f"| {case} | {fmt(b['ms'])} | {tms} | {ratio} | {b['runs']} | {b['cores']:.2f} / {tcores} |")
 lines += [""]
 lines += [f"`infer-299-b1-unfused`: {notes['infer-299-b1-unfused']}." if "infer-299-b1-unfused" in burn else ""]
+if int(env["ROUNDS"]) > 1:
+    worst = lambda sp: max(sp.values(), default=1.0)
+    lines += [
+        "",
+        f"Round-to-round spread (slowest / fastest round median, worst case): Burn {worst(burn_spread):.2f}, "
+        f"PyTorch {worst(torch_spread):.2f}; all rounds in `bench/out/net/`.",
+    ]
 
 burn_all = read("burn-layers.jsonl")
 burn_layers = [r for r in burn_all if r["case"] == "layer"]
@@ -147,7 +180,8 @@ if burn_layers and torch_layers:
         "Each convolution, batch norm (training mode), ReLU6 and residual sum of the network built and timed "
         "alone at its shape in the network, forward and forward + backward of its output's sum (the input's "
         "gradient too, except for the stem), summed over the network per kind. "
-        "`--layers` in both programs; rows per shape in `bench/out/net/*-layers.jsonl`.",
+        "`--layers` in both programs; rows per shape in `bench/out/net/*-layers.jsonl`. The relu6 rows are "
+        "Burn's `activation::relu6` (a clamp) and PyTorch's `nn.ReLU6`, whatever `src/model` uses.",
         "",
         "| kind | layers | Burn fwd ms | PyTorch fwd ms | Burn fwd+bwd ms | PyTorch fwd+bwd ms | ratio fwd+bwd | share of Burn's gap |",
         "|---|---:|---:|---:|---:|---:|---:|---:|",
@@ -191,6 +225,15 @@ if burn_layers and torch_layers:
         for kind, (vf, vt, bf, bt) in groups.items():
             base, how = kind.split(" as ", 1)
             lines.append(f"| {base} | as {how} | {fmt(bf)} → {fmt(vf)} | {fmt(bt)} → {fmt(vt)} |")
+        inf = [v for v in variants if "infer_ms" in v]
+        if inf:
+            clamp = sum(v["count"] * v["infer_clamp_ms"] for v in inf)
+            rewritten = sum(v["count"] * v["infer_ms"] for v in inf)
+            lines += [
+                "",
+                f"In inference (no autodiff; flex has a native clamp there) the relu6 layers at these shapes take "
+                f"{fmt(clamp)} ms as a clamp and {fmt(rewritten)} ms as relu(x) − relu(x − 6).",
+            ]
 
 lines += [
     "",
