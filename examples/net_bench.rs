@@ -7,6 +7,7 @@
 //! ```sh
 //! cargo build --release --example net_bench
 //! target/release/examples/net_bench [--quick] [--cases infer-299-b1,train-128-b32]
+//! target/release/examples/net_bench --list             # the case names
 //! target/release/examples/net_bench --layers [--layer-px 128] [--layer-batch 32]
 //! ```
 //!
@@ -417,6 +418,10 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let quick = args.iter().any(|a| a == "--quick");
     let value = |flag: &str| args.iter().position(|a| a == flag).and_then(|i| args.get(i + 1)).cloned();
+    if args.iter().any(|a| a == "--list") {
+        CASES.iter().for_each(|(name, _, _)| println!("{name}"));
+        return;
+    }
     if args.iter().any(|a| a == "--layers") {
         let px = value("--layer-px").map_or(128, |v| v.parse().expect("--layer-px"));
         let batch = value("--layer-batch").map_or(32, |v| v.parse().expect("--layer-batch"));

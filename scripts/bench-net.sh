@@ -58,15 +58,25 @@ load() { cut -d' ' -f1-3 /proc/loadavg; }
 LOAD_BEFORE=$(load)
 echo "[bench] load average before: $LOAD_BEFORE" >&2
 
-# Rounds of both, alternating: the table takes each case's fastest round
-# median, so that a burst of load from elsewhere spoils at most one round.
+# Case by case, Burn then PyTorch, in rounds: the two figures of a pair are
+# taken seconds apart, so that drift in the machine's speed (seen here: the
+# same case 1.5x slower for minutes at a time, load average near 0) touches
+# both sides alike. Each program starts afresh for each case.
+if [ -n "${CASES:-}" ]; then
+  IFS=, read -r -a CASE_LIST <<< "${CASES[1]}"
+else
+  mapfile -t CASE_LIST < <("$BIN" --list)
+fi
 rm -f "$OUT"/burn.*.jsonl "$OUT"/torch.*.jsonl
 for round in $(seq 1 "$ROUNDS"); do
-  echo "[bench] Burn flex, round $round of $ROUNDS" >&2
-  RAYON_NUM_THREADS=$THREADS "$BIN" "${QUICK[@]}" "${CASES[@]}" | tee "$OUT/burn.$round.jsonl"
-  echo "[bench] PyTorch, round $round of $ROUNDS" >&2
-  OMP_NUM_THREADS=$THREADS "$PY" bench/net_bench.py --threads $THREADS "${QUICK[@]}" "${CASES[@]}" \
-    | tee "$OUT/torch.$round.jsonl"
+  echo "[bench] round $round of $ROUNDS" >&2
+  for case in "${CASE_LIST[@]}"; do
+    RAYON_NUM_THREADS=$THREADS "$BIN" "${QUICK[@]}" --cases "$case" >> "$OUT/burn.$round.jsonl" < /dev/null
+    tail -1 "$OUT/burn.$round.jsonl" | sed 's/^/burn:  /' >&2
+    OMP_NUM_THREADS=$THREADS "$PY" bench/net_bench.py --threads $THREADS "${QUICK[@]}" --cases "$case" \
+      >> "$OUT/torch.$round.jsonl" < /dev/null
+    tail -1 "$OUT/torch.$round.jsonl" | sed 's/^/torch: /' >&2
+  done
 done
 : > "$OUT/burn-layers.jsonl"
 : > "$OUT/torch-layers.jsonl"
@@ -98,20 +108,44 @@ def read(name):
     return [json.loads(l) for l in path.read_text().splitlines() if l.startswith("{")] if path.exists() else []
 
 
-def best_of_rounds(side):
-    """Per case: the round with the lowest median, and max/min of the round medians."""
-    best, spread = {}, {}
-    for i in range(1, int(env["ROUNDS"]) + 1):
-        for r in read(f"{side}.{i}.jsonl"):
-            c = r["case"]
-            spread.setdefault(c, []).append(r["ms"])
-            if c not in best or r["ms"] < best[c]["ms"]:
-                best[c] = r
-    return best, {c: max(v) / min(v) for c, v in spread.items()}
+def rounds(side):
+    return [{r["case"]: r for r in read(f"{side}.{i}.jsonl")} for i in range(1, int(env["ROUNDS"]) + 1)]
 
 
-burn, burn_spread = best_of_rounds("burn")
-torch, torch_spread = best_of_rounds("torch")
+def best(per_round):
+    """Per case: the round with the lowest median."""
+    out = {}
+    for rnd in per_round:
+        for c, r in rnd.items():
+            if c not in out or r["ms"] < out[c]["ms"]:
+                out[c] = r
+    return out
+
+
+def spread(per_round):
+    """Per case: slowest / fastest round median."""
+    ms = {}
+    for rnd in per_round:
+        for c, r in rnd.items():
+            ms.setdefault(c, []).append(r["ms"])
+    return {c: max(v) / min(v) for c, v in ms.items()}
+
+
+burn_rounds, torch_rounds = rounds("burn"), rounds("torch")
+burn, torch = best(burn_rounds), best(torch_rounds)
+burn_spread, torch_spread = spread(burn_rounds), spread(torch_rounds)
+
+
+def paired_ratio(case, torch_case):
+    """Median over rounds of Burn / PyTorch measured back to back in the same round."""
+    ratios = sorted(b[case]["ms"] / t[torch_case]["ms"] for b, t in zip(burn_rounds, torch_rounds)
+                    if case in b and torch_case in t)
+    if not ratios:
+        return None
+    n = len(ratios)
+    return ratios[n // 2] if n % 2 else 0.5 * (ratios[n // 2 - 1] + ratios[n // 2])
+
+
 notes = {
     "infer-299-b1-unfused": "Burn with its batch norms unfolded; PyTorch the same as infer-299-b1",
 }
@@ -134,17 +168,18 @@ lines = [
     "folding is worth in Burn). Training step: forward, MAPE loss (read back), backward, SGD momentum 0.9 "
     "dampening 0; Burn on `Device::flex().autodiff()`. *Cores*: CPU time of all threads / wall time over "
     "the timed runs (PyTorch's OpenMP threads spin while waiting, which counts as busy). "
-    f"Both programs ran {env['ROUNDS']} time(s), alternating; each figure is the case's fastest round "
-    "(median of its runs).",
+    f"{env['ROUNDS']} round(s), case by case, Burn then PyTorch back to back (each program started afresh "
+    "per case): each ms figure is the case's fastest round (median of its runs); the ratio is the median "
+    "over rounds of Burn / PyTorch within a round.",
     "",
     "| case | Burn flex ms | PyTorch ms | ratio Burn/PyTorch | runs | cores Burn / PyTorch |",
     "|---|---:|---:|---:|---:|---:|",
 ]
 for case, b in burn.items():
-    t = torch.get(case)
-    if case.endswith("-unfused") and t is None:
-        t = torch.get(case.removesuffix("-unfused"))
-    ratio = f"{b['ms'] / t['ms']:.2f}" if t else "–"
+    torch_case = case if case in torch or not case.endswith("-unfused") else case.removesuffix("-unfused")
+    t = torch.get(torch_case)
+    r = paired_ratio(case, torch_case)
+    ratio = f"{r:.2f}" if r is not None else "–"
     tms = fmt(t["ms"]) if t else "–"
     tcores = f"{t['cores']:.2f}" if t else "–"
     lines.append(f"| {case} | {fmt(b['ms'])} | {tms} | {ratio} | {b['runs']} | {b['cores']:.2f} / {tcores} |")
