@@ -15,6 +15,8 @@
 //! - pipelines: [`synth`] (procedural survey scenes with exact ground truth);
 //!   [`estimate`] (a photo's scale from its background patches: exclusions,
 //!   batched prediction through any backend, median and spread);
+//!   [`inference`] (a loaded model on the CPU or WebGPU, and the async
+//!   estimate the app and the browser tests call);
 //! - native only: [`survey`] (labelling a folder of photos by their markers);
 //!   [`dataset`] (labels → a balanced, scene-split patch manifest, and
 //!   cutting its patches); [`train`] (the resumable training loop);
@@ -23,6 +25,7 @@
 
 pub mod estimate;
 pub mod geometry;
+pub mod inference;
 pub mod marker;
 pub mod measure;
 pub mod model;
