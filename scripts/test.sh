@@ -17,7 +17,7 @@ cargo test
 
 step "wasm tests in headless Chromium (wasm-bindgen-test)"
 CHROMEDRIVER=/usr/bin/chromedriver WASM_BINDGEN_TEST_TIMEOUT=300 \
-  cargo test --target wasm32-unknown-unknown --test wasm_detect --test wasm_app --test wasm_model
+  cargo test --target wasm32-unknown-unknown --test wasm_detect --test wasm_app --test wasm_model --test wasm_estimate --test wasm_fallback
 
 step "end-to-end tests of the built app"
 LISE_SKIP_SETUP=1 scripts/e2e.sh
