@@ -81,6 +81,18 @@ async fn the_webgpu_path_gives_the_native_answer() {
 }
 
 #[wasm_bindgen_test]
+async fn the_automatic_choice_runs_the_faster_backend_and_gives_the_native_answer() {
+    let mut engine = engine(Prefer::Fastest).await;
+    if engine.backend() == BackendName::Cpu {
+        // SwiftShader, a CPU emulation of a GPU, loses to the CPU itself.
+        let why = engine.fallback().unwrap_or_default();
+        assert!(why.starts_with("the CPU was faster than this WebGPU adapter"), "{why}");
+    }
+    let got = estimate_fixture(&mut engine).await;
+    assert_matches_native(&got);
+}
+
+#[wasm_bindgen_test]
 async fn a_damaged_model_file_is_refused_by_name() {
     let err = model_file::from_bytes(&MODEL[..MODEL.len() - 1000], "demo-cut.lise", &Device::flex()).unwrap_err();
     assert!(err.to_string().starts_with("demo-cut.lise: "), "{err}");

@@ -4,7 +4,9 @@
 //! the browser between them, where no worker can be started.
 
 use super::analysis::{self, describe, now_ms};
-use super::protocol::{Analysis, Stage};
+use super::protocol::{Analysis, FoundMarker, Stage, TextureEstimate};
+use super::texture::{self, Photo, Texture};
+use crate::inference::Prefer;
 use js_sys::Reflect;
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -21,6 +23,10 @@ pub enum Reply {
     Progress(u32, Stage),
     Done(u32, Analysis, Option<ImageBitmap>),
     Failed(u32, String),
+    /// Texture estimate `id`: patches with a scale, of all.
+    EstimateProgress(u32, usize, usize),
+    EstimateDone(u32, TextureEstimate),
+    EstimateFailed(u32, String),
 }
 
 /// Runs one photo at a time; a new photo cancels the one in progress.
@@ -40,6 +46,14 @@ struct Inner {
     /// The newest job run on the page: an older one still running stops at
     /// its next step, so two photos are never held at once.
     page_job: u32,
+    /// The photo and model kept for estimates when the page does the work.
+    page_texture: Rc<Texture>,
+    /// The texture estimate the worker runs now.
+    estimating: Option<u32>,
+    /// The last photo given, to reload it into a fresh worker.
+    last_file: Option<(u32, File)>,
+    /// Set once the worker died during an estimate: later ones use the CPU.
+    gpu_failed: bool,
 }
 
 struct Running {
@@ -64,6 +78,10 @@ impl Analyser {
                 no_worker: false,
                 busy: None,
                 page_job: 0,
+                page_texture: Rc::default(),
+                estimating: None,
+                last_file: None,
+                gpu_failed: false,
             })),
         };
         // Start the worker now, so that its module is compiled before the
@@ -74,7 +92,8 @@ impl Analyser {
 
     /// Analyses `file`; replies carry `id`.
     pub fn submit(&self, id: u32, file: File) {
-        let busy = self.inner.borrow().busy.is_some();
+        self.inner.borrow_mut().last_file = Some((id, file.clone()));
+        let busy = self.inner.borrow().busy.is_some() || self.inner.borrow().estimating.is_some();
         if busy {
             // The worker cannot be interrupted mid-step: replace it.
             self.stop_worker();
@@ -96,12 +115,66 @@ impl Analyser {
         self.run_on_page(id, file);
     }
 
+    /// Estimates the scale of photo `photo` (the id it was analysed under)
+    /// from its texture with the bundled model; replies carry `id`.
+    pub fn estimate(&self, id: u32, photo: u32) {
+        let prefer = if self.inner.borrow().gpu_failed { Prefer::Cpu } else { backend_setting() };
+        let model = model_url();
+        let worker = self.inner.borrow().worker.as_ref().map(|r| r.worker.clone());
+        if let Some(worker) = worker {
+            let msg = js_sys::Object::new();
+            let _ = Reflect::set(&msg, &"id".into(), &JsValue::from(id));
+            let _ = Reflect::set(&msg, &"kind".into(), &"estimate".into());
+            let _ = Reflect::set(&msg, &"photo".into(), &JsValue::from(photo));
+            let _ = Reflect::set(&msg, &"model".into(), &model.as_str().into());
+            let _ = Reflect::set(&msg, &"prefer".into(), &prefer.setting().into());
+            if worker.post_message(&msg).is_ok() {
+                self.inner.borrow_mut().estimating = Some(id);
+                return;
+            }
+        }
+        self.estimate_on_page(id, photo, model, prefer);
+    }
+
+    /// Stops estimate `id` after its current batch.
+    pub fn cancel_estimate(&self, id: u32) {
+        let inner = self.inner.borrow();
+        inner.page_texture.cancel(id);
+        if let Some(run) = &inner.worker {
+            let msg = js_sys::Object::new();
+            let _ = Reflect::set(&msg, &"id".into(), &JsValue::from(id));
+            let _ = Reflect::set(&msg, &"kind".into(), &"cancel".into());
+            let _ = run.worker.post_message(&msg);
+        }
+    }
+
+    /// The fallback for estimates: the same code on the page, which yields
+    /// to the browser between batches.
+    fn estimate_on_page(&self, id: u32, photo: u32, model: String, prefer: Prefer) {
+        let (on_reply, texture) = {
+            let inner = self.inner.borrow();
+            (inner.on_reply.clone(), inner.page_texture.clone())
+        };
+        wasm_bindgen_futures::spawn_local(async move {
+            let progress = |p: crate::estimate::Progress| on_reply.emit(Reply::EstimateProgress(id, p.done, p.total));
+            match texture.estimate(id, photo, &model, prefer, progress).await {
+                Ok(e) => on_reply.emit(Reply::EstimateDone(id, e)),
+                Err(m) => on_reply.emit(Reply::EstimateFailed(id, m)),
+            }
+        });
+    }
+
     fn stop_worker(&self) {
         let mut inner = self.inner.borrow_mut();
         if let Some(run) = inner.worker.take() {
             run.worker.terminate();
         }
         inner.busy = None;
+        if let Some(id) = inner.estimating.take() {
+            let on_reply = inner.on_reply.clone();
+            drop(inner);
+            on_reply.emit(Reply::EstimateFailed(id, "stopped: another photo was chosen".into()));
+        }
     }
 
     /// Starts the worker if there is none; false where workers are unavailable.
@@ -205,6 +278,22 @@ impl Analyser {
                 self.finish(id);
                 on_reply.emit(Reply::Failed(id, text));
             }
+            "estimate-progress" => {
+                let mut parts = text.split('/').map(|n| n.parse::<usize>().unwrap_or(0));
+                let (done, total) = (parts.next().unwrap_or(0), parts.next().unwrap_or(0));
+                on_reply.emit(Reply::EstimateProgress(id, done, total));
+            }
+            "estimate-done" => {
+                self.inner.borrow_mut().estimating = None;
+                match serde_json::from_str::<TextureEstimate>(&text) {
+                    Ok(e) => on_reply.emit(Reply::EstimateDone(id, e)),
+                    Err(e) => on_reply.emit(Reply::EstimateFailed(id, format!("the estimate answered nonsense ({e})"))),
+                }
+            }
+            "estimate-failed" => {
+                self.inner.borrow_mut().estimating = None;
+                on_reply.emit(Reply::EstimateFailed(id, text));
+            }
             _ => {}
         }
     }
@@ -226,6 +315,25 @@ impl Analyser {
             (ready, inner.busy.take())
         };
         web_sys::console::error_1(&format!("lise: analysis worker failed: {message}").into());
+        let estimating = self.inner.borrow_mut().estimating.take();
+        if let Some(id) = estimating {
+            // Most likely the GPU took the worker down. The photo on the page
+            // is intact; reload it into a fresh worker and use the CPU from
+            // now on.
+            let (on_reply, last) = {
+                let mut inner = self.inner.borrow_mut();
+                inner.gpu_failed = true;
+                (inner.on_reply.clone(), inner.last_file.clone())
+            };
+            on_reply.emit(Reply::EstimateFailed(
+                id,
+                format!("the estimate stopped unexpectedly ({message}); run it again: it will use the CPU"),
+            ));
+            if let Some((photo, file)) = last {
+                self.reload(photo, file);
+            }
+            return;
+        }
         if ready {
             // It ran and then broke on this photo: report it; the next photo
             // gets a fresh worker.
@@ -245,12 +353,27 @@ impl Analyser {
         }
     }
 
+    /// Gives a fresh worker the photo again under its id, so that an
+    /// estimate can run on it; its replies change nothing on the page.
+    fn reload(&self, id: u32, file: File) {
+        if self.ensure_worker() {
+            let inner = self.inner.borrow();
+            let msg = js_sys::Object::new();
+            let _ = Reflect::set(&msg, &"id".into(), &JsValue::from(id));
+            let _ = Reflect::set(&msg, &"file".into(), file.as_ref());
+            if let Some(run) = &inner.worker {
+                let _ = run.worker.post_message(&msg);
+            }
+        }
+    }
+
     /// The fallback: the same steps on the page, yielding between them so
     /// that the progress shows and input is handled.
     fn run_on_page(&self, id: u32, file: File) {
         let on_reply = self.inner.borrow().on_reply.clone();
         self.inner.borrow_mut().page_job = id;
         let inner = self.inner.clone();
+        let texture = inner.borrow().page_texture.clone();
         let superseded = move || inner.borrow().page_job != id;
         wasm_bindgen_futures::spawn_local(async move {
             on_reply.emit(Reply::Progress(id, Stage::Reading));
@@ -276,10 +399,12 @@ impl Analyser {
             if superseded() {
                 return;
             }
-            let markers = analysis::find_markers(&gray);
+            let detections = analysis::detect_markers(&gray);
             let t2 = now_ms();
+            let markers = detections.iter().map(FoundMarker::from).collect();
             let result = analysis::analysis(&gray, markers, t1 - t0, t2 - t1, "page");
             let preview = analysis::make_preview(&file, &gray).await;
+            texture.keep_photo(Photo { id, gray, markers: detections });
             if superseded() {
                 if let Some(bitmap) = preview {
                     bitmap.close();
@@ -294,6 +419,30 @@ impl Analyser {
 /// Lets the browser render and handle input before the next heavy step.
 async fn next_frame() {
     gloo_timers::future::TimeoutFuture::new(20).await;
+}
+
+/// The backend asked for in the page's address (`?backend=webgpu`, `cpu`
+/// or `auto`, the default: the faster of the two in a warm-up).
+fn backend_setting() -> Prefer {
+    let search = web_sys::window()
+        .and_then(|w| Reflect::get(&w, &"location".into()).ok())
+        .and_then(|l| Reflect::get(&l, &"search".into()).ok())
+        .and_then(|s| s.as_string())
+        .unwrap_or_default();
+    let value = web_sys::UrlSearchParams::new_with_str(&search).ok().and_then(|p| p.get("backend"));
+    Prefer::from_setting(value.as_deref().unwrap_or("auto"))
+}
+
+/// The bundled model's absolute URL (a worker resolves relative URLs
+/// against its own script, not the page).
+fn model_url() -> String {
+    let base = web_sys::window()
+        .and_then(|w| w.document())
+        .and_then(|d| d.base_uri().ok().flatten())
+        .unwrap_or_default();
+    web_sys::Url::new_with_base(texture::BUNDLED_MODEL, &base)
+        .map(|u| u.href())
+        .unwrap_or_else(|_| texture::BUNDLED_MODEL.into())
 }
 
 /// The URL of the app's wasm binary: Trunk preloads it too; its name is the

@@ -3,7 +3,7 @@
 //! itself (when no worker could be started).
 
 use super::protocol::{Analysis, FoundMarker};
-use crate::marker::{DetectorConfig, detect};
+use crate::marker::{Detection, DetectorConfig, detect};
 use image::GrayImage;
 use js_sys::{Array, Promise};
 use wasm_bindgen::JsCast;
@@ -39,11 +39,13 @@ pub fn decode(bytes: &[u8]) -> Result<GrayImage, String> {
 }
 
 /// Finds every marker of the common dictionaries.
-pub fn find_markers(gray: &GrayImage) -> Vec<FoundMarker> {
+pub fn detect_markers(gray: &GrayImage) -> Vec<Detection> {
     detect(gray, &DetectorConfig::default())
-        .iter()
-        .map(FoundMarker::from)
-        .collect()
+}
+
+/// The markers as the page keeps them.
+pub fn find_markers(gray: &GrayImage) -> Vec<FoundMarker> {
+    detect_markers(gray).iter().map(FoundMarker::from).collect()
 }
 
 /// Puts the timings and results together.

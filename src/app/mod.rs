@@ -18,6 +18,8 @@ pub mod root;
 pub mod scale_readout;
 pub mod state;
 pub mod storage;
+pub mod texture;
+pub mod texture_readout;
 pub mod worker;
 
 use wasm_bindgen::JsCast;

@@ -6,6 +6,13 @@
 //! name), `"done"` (text: an [`Analysis`] as JSON, bitmap: a preview
 //! transferred, when the browser could make one) or `"failed"` (text: the
 //! message for the user).
+//!
+//! A texture estimate of the photo analysed last is asked for with
+//! `{ id, kind: "estimate", photo, model, prefer }` (`photo`: the analysis's
+//! id; `model`: the model file's URL; `prefer`: `"auto"`, `"webgpu"` or `"cpu"`) and
+//! stopped with `{ id, kind: "cancel" }`. Its answers are
+//! `"estimate-progress"` (text: `done/total` patches), `"estimate-done"`
+//! (text: a [`TextureEstimate`] as JSON) and `"estimate-failed"`.
 
 use crate::geometry::Point;
 use serde::{Deserialize, Serialize};
@@ -78,6 +85,46 @@ impl Stage {
             Stage::Reading => "Reading the file…",
             Stage::Decoding => "Decoding the photo…",
             Stage::Detecting => "Looking for markers…",
+        }
+    }
+}
+
+/// A texture estimate as the page shows it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TextureEstimate {
+    /// The median of the patch scales, px/mm.
+    pub px_per_mm: f64,
+    pub mean: f64,
+    pub p25: f64,
+    pub p75: f64,
+    pub patches: usize,
+    /// Each patch's centre (photo pixels), side and scale, for drawing.
+    pub per_patch: Vec<[f64; 4]>,
+    /// "webgpu" or "cpu".
+    pub backend: String,
+    /// Why the CPU ran although WebGPU was preferred.
+    pub fallback: Option<String>,
+    /// Wall time of the estimate, ms.
+    pub ms: f64,
+}
+
+impl From<&crate::inference::ScaleEstimate> for TextureEstimate {
+    fn from(s: &crate::inference::ScaleEstimate) -> Self {
+        let e = &s.estimate;
+        TextureEstimate {
+            px_per_mm: e.px_per_mm,
+            mean: e.mean,
+            p25: e.p25,
+            p75: e.p75,
+            patches: e.patches,
+            per_patch: e
+                .per_patch
+                .iter()
+                .map(|p| [p.patch.centre.x, p.patch.centre.y, p.patch.size_px, f64::from(p.px_per_mm)])
+                .collect(),
+            backend: s.backend.to_string(),
+            fallback: s.fallback.clone(),
+            ms: s.ms,
         }
     }
 }

@@ -10,6 +10,8 @@ use super::photo_view::PhotoView;
 use super::progress::Progress;
 use super::scale_readout::ScaleReadout;
 use super::state::{Action, AppState};
+use super::texture_readout::TextureReadout;
+use crate::marker::MarkerScale;
 use super::storage;
 use web_sys::File;
 use yew::prelude::*;
@@ -30,6 +32,9 @@ pub fn App() -> Html {
                         preview,
                     },
                     Reply::Failed(id, message) => Action::Failed { id, message },
+                    Reply::EstimateProgress(id, done, total) => Action::EstimateProgress { id, done, total },
+                    Reply::EstimateDone(id, estimate) => Action::EstimateDone { id, estimate },
+                    Reply::EstimateFailed(id, message) => Action::EstimateFailed { id, message },
                 })
             }))
         })
@@ -38,6 +43,7 @@ pub fn App() -> Html {
     let on_file = {
         let dispatcher = state.dispatcher();
         let analyser = analyser.clone();
+        let next_id = next_id.clone();
         Callback::from(move |file: File| {
             let id = {
                 let mut n = next_id.borrow_mut();
@@ -52,6 +58,28 @@ pub fn App() -> Html {
             analyser.submit(id, file);
         })
     };
+    let on_estimate = {
+        let dispatcher = state.dispatcher();
+        let analyser = analyser.clone();
+        let next_id = next_id;
+        let photo_id = state.photo_id;
+        Callback::from(move |()| {
+            let id = {
+                let mut n = next_id.borrow_mut();
+                *n += 1;
+                *n
+            };
+            dispatcher.dispatch(Action::EstimateStarted { id });
+            analyser.estimate(id, photo_id);
+        })
+    };
+    let on_cancel = {
+        let analyser = analyser.clone();
+        Callback::from(move |id: u32| analyser.cancel_estimate(id))
+    };
+    let marker_px_per_mm = state.photo.as_ref().and_then(|p| {
+        p.primary_marker().map(|i| MarkerScale::from_corners(&p.analysis.markers[i].corners, state.marker_mm).px_per_mm)
+    });
     let on_marker_mm = Callback::from(state.dispatcher()).reform(Action::MarkerMmInput);
     let on_dismiss = Callback::from(state.dispatcher()).reform(|_: ()| Action::DismissError);
 
@@ -81,7 +109,10 @@ pub fn App() -> Html {
                 if let Some(photo) = &state.photo {
                     <div class="results">
                         <PhotoView photo={photo.clone()} primary={photo.primary_marker()} />
-                        <ScaleReadout photo={photo.clone()} marker_mm={state.marker_mm} />
+                        <div class="readouts">
+                            <ScaleReadout photo={photo.clone()} marker_mm={state.marker_mm} />
+                            <TextureReadout texture={state.texture.clone()} {marker_px_per_mm} {on_estimate} {on_cancel} />
+                        </div>
                     </div>
                 } else {
                     <section class="card intro">

@@ -1,6 +1,6 @@
 //! The app's state and the one reducer that changes it.
 
-use super::protocol::{Analysis, Stage};
+use super::protocol::{Analysis, Stage, TextureEstimate};
 use super::storage::{self, valid_marker_mm};
 use std::rc::Rc;
 use web_sys::ImageBitmap;
@@ -24,6 +24,16 @@ pub struct Job {
     pub started_ms: f64,
 }
 
+/// The texture estimate of the photo shown.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum Texture {
+    #[default]
+    NotRun,
+    Running { id: u32, done: usize, total: usize },
+    Done { id: u32, estimate: Rc<TextureEstimate> },
+    Failed(String),
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct AppState {
     /// The marker's printed side, mm (the last valid entry).
@@ -33,6 +43,9 @@ pub struct AppState {
     pub job: Option<Job>,
     /// The last photo analysed successfully; kept when a later file fails.
     pub photo: Option<Rc<PhotoResult>>,
+    /// The id the shown photo was analysed under (the worker keeps it by it).
+    pub photo_id: u32,
+    pub texture: Texture,
     pub error: Option<String>,
 }
 
@@ -43,6 +56,8 @@ impl AppState {
             marker_mm_text: format_mm(marker_mm),
             job: None,
             photo: None,
+            photo_id: 0,
+            texture: Texture::NotRun,
             error: None,
         }
     }
@@ -75,6 +90,10 @@ pub enum Action {
         message: String,
     },
     DismissError,
+    EstimateStarted { id: u32 },
+    EstimateProgress { id: u32, done: usize, total: usize },
+    EstimateDone { id: u32, estimate: TextureEstimate },
+    EstimateFailed { id: u32, message: String },
 }
 
 impl Reducible for AppState {
@@ -118,6 +137,8 @@ impl Reducible for AppState {
                     analysis,
                     preview,
                 }));
+                s.photo_id = id;
+                s.texture = Texture::NotRun;
                 s.error = None;
             }
             Action::Failed { id, message } => {
@@ -128,6 +149,21 @@ impl Reducible for AppState {
                 s.error = Some(format!("“{}” could not be used: {message}.", job.name));
             }
             Action::DismissError => s.error = None,
+            Action::EstimateStarted { id } => s.texture = Texture::Running { id, done: 0, total: 0 },
+            Action::EstimateProgress { id, done, total } => match &mut s.texture {
+                Texture::Running { id: running, done: d, total: t } if *running == id => (*d, *t) = (done, total),
+                _ => return self,
+            },
+            Action::EstimateDone { id, estimate } => match s.texture {
+                Texture::Running { id: running, .. } if running == id => {
+                    s.texture = Texture::Done { id, estimate: Rc::new(estimate) }
+                }
+                _ => return self,
+            },
+            Action::EstimateFailed { id, message } => match s.texture {
+                Texture::Running { id: running, .. } if running == id => s.texture = Texture::Failed(message),
+                _ => return self,
+            },
         }
         Rc::new(s)
     }

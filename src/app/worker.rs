@@ -3,31 +3,50 @@
 //! calls [`serve`] instead of rendering the app.
 
 use super::analysis::{self, now_ms};
-use super::protocol::Stage;
+use super::protocol::{FoundMarker, Stage};
+use super::texture::{Photo, Texture};
+use crate::inference::Prefer;
 use js_sys::{Array, Object, Reflect};
+use std::rc::Rc;
 use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
 use web_sys::{Blob, DedicatedWorkerGlobalScope, MessageEvent};
 
-/// Answers every `{ id, file }` message with progress and then a result.
+thread_local! {
+    /// The photo analysed last and the started model, kept for estimates.
+    static TEXTURE: Rc<Texture> = Rc::default();
+}
+
+/// Answers every `{ id, file }` message with progress and then a result,
+/// and every estimate request with progress and then an estimate.
 pub fn serve(scope: DedicatedWorkerGlobalScope) {
     let reply_scope = scope.clone();
     let handler = Closure::<dyn FnMut(MessageEvent)>::new(move |event: MessageEvent| {
         let data = event.data();
-        let id = Reflect::get(&data, &"id".into())
-            .ok()
-            .and_then(|v| v.as_f64())
-            .unwrap_or(0.0) as u32;
-        let file = Reflect::get(&data, &"file".into())
-            .ok()
-            .and_then(|v| v.dyn_into::<Blob>().ok());
+        let get = |k: &str| Reflect::get(&data, &k.into()).ok();
+        let id = get("id").and_then(|v| v.as_f64()).unwrap_or(0.0) as u32;
+        let kind = get("kind").and_then(|v| v.as_string()).unwrap_or_default();
         let scope = reply_scope.clone();
-        wasm_bindgen_futures::spawn_local(async move {
-            match file {
-                Some(file) => run(&scope, id, &file).await,
-                None => post(&scope, id, "failed", "the page sent no file", None),
+        match kind.as_str() {
+            "cancel" => TEXTURE.with(|t| t.cancel(id)),
+            "estimate" => {
+                let photo = get("photo").and_then(|v| v.as_f64()).unwrap_or(0.0) as u32;
+                let model = get("model").and_then(|v| v.as_string()).unwrap_or_default();
+                let prefer = Prefer::from_setting(&get("prefer").and_then(|v| v.as_string()).unwrap_or_default());
+                wasm_bindgen_futures::spawn_local(async move {
+                    estimate(&scope, id, photo, &model, prefer).await;
+                });
             }
-        });
+            _ => {
+                let file = get("file").and_then(|v| v.dyn_into::<Blob>().ok());
+                wasm_bindgen_futures::spawn_local(async move {
+                    match file {
+                        Some(file) => run(&scope, id, &file).await,
+                        None => post(&scope, id, "failed", "the page sent no file", None),
+                    }
+                });
+            }
+        }
     });
     scope.set_onmessage(Some(handler.as_ref().unchecked_ref()));
     handler.forget();
@@ -49,14 +68,29 @@ async fn run(scope: &DedicatedWorkerGlobalScope, id: u32, file: &Blob) {
     };
     let t1 = now_ms();
     post(scope, id, "progress", Stage::Detecting.name(), None);
-    let markers = analysis::find_markers(&gray);
+    let detections = analysis::detect_markers(&gray);
     let t2 = now_ms();
+    let markers = detections.iter().map(FoundMarker::from).collect();
     let result = analysis::analysis(&gray, markers, t1 - t0, t2 - t1, "worker");
     let preview = analysis::make_preview(file, &gray).await;
-    drop(gray);
+    TEXTURE.with(|t| t.keep_photo(Photo { id, gray, markers: detections }));
     match serde_json::to_string(&result) {
         Ok(json) => post(scope, id, "done", &json, preview.as_ref()),
         Err(e) => post(scope, id, "failed", &e.to_string(), None),
+    }
+}
+
+async fn estimate(scope: &DedicatedWorkerGlobalScope, id: u32, photo: u32, model: &str, prefer: Prefer) {
+    let texture = TEXTURE.with(Rc::clone);
+    let result = texture
+        .estimate(id, photo, model, prefer, |p| {
+            post(scope, id, "estimate-progress", &format!("{}/{}", p.done, p.total), None)
+        })
+        .await
+        .and_then(|e| serde_json::to_string(&e).map_err(|e| e.to_string()));
+    match result {
+        Ok(json) => post(scope, id, "estimate-done", &json, None),
+        Err(message) => post(scope, id, "estimate-failed", &message, None),
     }
 }
 

@@ -48,14 +48,37 @@ impl fmt::Display for BackendName {
     }
 }
 
-/// Which backend an engine should try first.
+/// Which backend an engine should run on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Prefer {
-    /// WebGPU where the page has a working adapter, else the CPU.
+    /// WebGPU where the page has a working adapter that beat the CPU in the
+    /// warm-up, else the CPU. A software adapter (SwiftShader) or a weak GPU
+    /// loses to the CPU, and then the CPU runs.
     #[default]
+    Fastest,
+    /// WebGPU where the page has a working adapter, however fast.
     Gpu,
     /// The CPU only.
     Cpu,
+}
+
+impl Prefer {
+    /// From a setting's text: "webgpu", "cpu", anything else the default.
+    pub fn from_setting(text: &str) -> Prefer {
+        match text {
+            "webgpu" | "gpu" => Prefer::Gpu,
+            "cpu" => Prefer::Cpu,
+            _ => Prefer::Fastest,
+        }
+    }
+
+    pub fn setting(self) -> &'static str {
+        match self {
+            Prefer::Fastest => "auto",
+            Prefer::Gpu => "webgpu",
+            Prefer::Cpu => "cpu",
+        }
+    }
 }
 
 /// A model ready to predict, on the CPU and maybe on a GPU.
@@ -74,31 +97,40 @@ impl Engine {
         Engine { meta: model.meta, cpu: model.net, gpu: None, fallback: None }
     }
 
-    /// The model on the best backend `prefer` allows here: in the browser,
-    /// WebGPU when an adapter is there and its warm-up agrees with the CPU;
-    /// otherwise the CPU, with the reason kept in [`Engine::fallback`].
+    /// The model on the backend `prefer` asks for, where it works here: in
+    /// the browser, WebGPU when an adapter is there and its warm-up agrees
+    /// with the CPU (and, for [`Prefer::Fastest`], was faster); otherwise
+    /// the CPU, with the reason kept in [`Engine::fallback`].
     pub async fn start(model: LoadedModel, prefer: Prefer) -> Engine {
         let mut engine = Engine::cpu(model);
-        if prefer == Prefer::Gpu {
-            match engine.gpu_copy().await {
-                Ok(gpu) => engine.gpu = Some(gpu),
-                Err(why) => engine.fallback = Some(why),
+        if prefer == Prefer::Cpu {
+            return engine;
+        }
+        match engine.gpu_copy().await {
+            Ok((net, device, speed)) if prefer == Prefer::Fastest && speed.gpu_ms > speed.cpu_ms => {
+                drop((net, device));
+                engine.fallback = Some(format!(
+                    "the CPU was faster than this WebGPU adapter in the warm-up ({:.0} against {:.0} ms a batch)",
+                    speed.cpu_ms, speed.gpu_ms
+                ));
             }
+            Ok((net, device, _)) => engine.gpu = Some((net, device)),
+            Err(why) => engine.fallback = Some(why),
         }
         engine
     }
 
     #[cfg(target_arch = "wasm32")]
-    async fn gpu_copy(&self) -> Result<(ScaleNet, Device), String> {
+    async fn gpu_copy(&self) -> Result<(ScaleNet, Device, WarmUpSpeed), String> {
         use burn::module::Module;
         let device = webgpu::device().await?;
         let net = self.cpu.clone().to_device(&device);
-        webgpu::warm_up(&net, &self.cpu, self.input_px(), &device).await?;
-        Ok((net, device))
+        let speed = webgpu::warm_up(&net, &self.cpu, self.input_px(), &device).await?;
+        Ok((net, device, speed))
     }
 
     #[cfg(not(target_arch = "wasm32"))]
-    async fn gpu_copy(&self) -> Result<(ScaleNet, Device), String> {
+    async fn gpu_copy(&self) -> Result<(ScaleNet, Device, WarmUpSpeed), String> {
         Err("GPU inference outside the browser is `lise estimate --backend wgpu` (a build with that feature)".into())
     }
 
@@ -149,6 +181,13 @@ impl Engine {
         }
         run_net(&self.cpu, inputs, self.input_px(), &Device::flex()).await
     }
+}
+
+/// How long the warm-up batch took on each backend once compiled, ms.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WarmUpSpeed {
+    pub cpu_ms: f64,
+    pub gpu_ms: f64,
 }
 
 /// The network's outputs for a batch, read back asynchronously (the only
@@ -280,6 +319,14 @@ mod tests {
     }
 
     #[test]
+    fn settings_name_the_preferences() {
+        for p in [Prefer::Fastest, Prefer::Gpu, Prefer::Cpu] {
+            assert_eq!(Prefer::from_setting(p.setting()), p);
+        }
+        assert_eq!(Prefer::from_setting("anything"), Prefer::Fastest);
+    }
+
+    #[test]
     fn the_model_decides_the_patch_size() {
         let engine = tiny_engine();
         let o = engine.options(&EstimateOptions::default());
@@ -296,9 +343,11 @@ mod tests {
 
     #[test]
     fn no_gpu_outside_the_browser_is_said_plainly() {
-        let engine = block_on(Engine::start(tiny_engine_model(), Prefer::Gpu));
-        assert_eq!(engine.backend(), BackendName::Cpu);
-        assert!(engine.fallback().unwrap().contains("--backend wgpu"), "{:?}", engine.fallback());
+        for prefer in [Prefer::Gpu, Prefer::Fastest] {
+            let engine = block_on(Engine::start(tiny_engine_model(), prefer));
+            assert_eq!(engine.backend(), BackendName::Cpu);
+            assert!(engine.fallback().unwrap().contains("--backend wgpu"), "{:?}", engine.fallback());
+        }
         let engine = block_on(Engine::start(tiny_engine_model(), Prefer::Cpu));
         assert_eq!(engine.fallback(), None);
     }

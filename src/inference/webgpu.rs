@@ -8,7 +8,7 @@
 //! a sentence for the user, never a panic, so the engine can fall back to
 //! the CPU with the photo untouched.
 
-use super::run_net;
+use super::{WarmUpSpeed, now_ms, run_net};
 use crate::model::ScaleNet;
 use burn::tensor::Device;
 use burn::tensor::wgpu::WgpuBackend;
@@ -51,17 +51,23 @@ pub async fn device() -> Result<Device, String> {
 
 /// Runs `gpu` and `cpu` (the same weights) on the same two inputs and
 /// refuses the GPU unless every output agrees within
-/// [`WARM_UP_TOLERANCE`]. This also compiles the shaders before the first
-/// real batch.
-pub async fn warm_up(gpu: &ScaleNet, cpu: &ScaleNet, input_px: u32, device: &Device) -> Result<(), String> {
+/// [`WARM_UP_TOLERANCE`]; then times the GPU again, its shaders compiled,
+/// against the CPU's time, so the caller can choose the faster.
+pub async fn warm_up(gpu: &ScaleNet, cpu: &ScaleNet, input_px: u32, device: &Device) -> Result<WarmUpSpeed, String> {
     let inputs = warm_up_inputs(input_px);
+    let failed = |e: crate::estimate::PredictError| format!("WebGPU failed its warm-up: {}", e.0);
+    // The CPU's first run is as fast as its next: no kernels to compile.
+    let t0 = now_ms();
     let want = run_net(cpu, &inputs, input_px, &Device::flex()).await.map_err(|e| e.0)?;
-    let got = run_net(gpu, &inputs, input_px, device).await.map_err(|e| format!("WebGPU failed its warm-up: {}", e.0))?;
+    let cpu_ms = now_ms() - t0;
+    let got = run_net(gpu, &inputs, input_px, device).await.map_err(failed)?;
     let agrees = |g: f32, w: f32| (g - w).abs() <= WARM_UP_TOLERANCE * w.abs().max(1e-3);
     if got.len() != want.len() || got.iter().zip(&want).any(|(&g, &w)| !agrees(g, w)) {
         return Err(format!("WebGPU disagrees with the CPU in its warm-up ({got:?} against {want:?})"));
     }
-    Ok(())
+    let t0 = now_ms();
+    run_net(gpu, &inputs, input_px, device).await.map_err(failed)?;
+    Ok(WarmUpSpeed { cpu_ms, gpu_ms: now_ms() - t0 })
 }
 
 /// Two inputs that exercise every layer: a gradient and a checkerboard.

@@ -22,6 +22,8 @@ const reportFile = args.report ? resolve(args.report) : null;
 const CHROMIUM_ARGS = [
   '--no-sandbox', '--no-first-run', '--disable-background-networking', '--disable-component-update',
   '--disable-sync', '--disable-quic',
+  // A real WebGPU adapter (SwiftShader) without a GPU, so the WebGPU path runs.
+  '--enable-unsafe-webgpu',
 ];
 const report = {};
 
@@ -266,6 +268,86 @@ test('a 20 MP photo is measured while the page stays responsive (longest stall r
   assert((await page.getByTestId('photo-canvas').getAttribute('data-photo-size')) === `${truth.width}x${truth.height}`, 'size');
   assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
   await page.close();
+});
+
+/** Starts the texture estimate and waits for its result; returns the shown figures. */
+async function textureEstimate(page, timeout = 300_000) {
+  const value = page.getByTestId('texture-value');
+  const before = (await value.count()) ? await value.getAttribute('data-run') : null;
+  await page.getByTestId('estimate-button').click();
+  await page.waitForFunction((old) => {
+    const v = document.querySelector('[data-testid="texture-value"]');
+    return v && v.dataset.run !== old;
+  }, before, { timeout });
+  const shown = parseFloat(await value.textContent());
+  const range = (await page.getByTestId('texture-range').textContent()).split(/[–-]/).map(parseFloat);
+  const backend = await page.getByTestId('backend-name').textContent();
+  const fallback = await page.getByTestId('backend-fallback').textContent({ timeout: 100 }).catch(() => null);
+  return { value: shown, range, backend, fallback, timing: await page.locator('.timing').last().textContent() };
+}
+
+test('the texture estimate of a 20 MP photo runs on WebGPU in the worker: value, range and backend shown, page responsive', async ({ context, url }) => {
+  const { page, errors } = await openApp(context, `${url}?backend=webgpu`);
+  const { truth, bytes } = await fixture('big');
+  await upload(page, 'big.jpg', 'image/jpeg', bytes);
+  await page.getByTestId('scale-value').waitFor({ timeout: 300_000 });
+  await settled(page);
+  await page.waitForTimeout(300);
+  await page.evaluate(() => window.__stalls.reset());
+  const t0 = Date.now();
+  const got = await textureEstimate(page);
+  const wall = Date.now() - t0;
+  const stalls = await page.evaluate(() => ({ longTask: window.__stalls.longTask, frameGap: window.__stalls.frameGap }));
+  report.texture = { ...got, truth: truth.px_per_mm, wallMs: wall, longestLongTaskMs: stalls.longTask, longestFrameGapMs: stalls.frameGap };
+  console.log(`   texture estimate: ${got.value} px/mm (${got.range.join('–')}), truth ${truth.px_per_mm.toFixed(3)}; ${got.timing}; ` +
+    `end to end ${(wall / 1000).toFixed(1)} s; longest main-thread task ${stalls.longTask.toFixed(0)} ms, longest frame gap ${stalls.frameGap.toFixed(0)} ms`);
+  assert(Number.isFinite(got.value) && got.value > 0, `texture value ${got.value}`);
+  assert(got.range[0] <= got.value && got.value <= got.range[1], `range ${got.range} around ${got.value}`);
+  assert(got.backend === 'WebGPU', `backend ${got.backend} (${got.fallback})`);
+  // The demo model knows synthetic textures of this kind: it must land in the right region.
+  assert(got.value / truth.px_per_mm > 0.5 && got.value / truth.px_per_mm < 2, `${got.value} against ${truth.px_per_mm}`);
+  assert(await page.getByTestId('texture-vs-marker').isVisible(), 'the difference from the marker is shown');
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await page.close();
+});
+
+test('by default the estimate runs on the faster backend and says why it is not WebGPU', async ({ context, url }) => {
+  const { page, errors } = await openApp(context, url);
+  const { bytes } = await fixture('marker');
+  await upload(page, 'marker.jpg', 'image/jpeg', bytes);
+  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+  const got = await textureEstimate(page);
+  console.log(`   texture estimate, backend chosen automatically: ${got.value} px/mm; ${got.timing}; ${got.fallback ?? ''}`);
+  assert(got.backend === 'WebGPU' || /faster/.test(got.fallback ?? ''), `backend ${got.backend} (${got.fallback})`);
+  // Again: the started model is kept, and gives the same answer.
+  const again = await textureEstimate(page);
+  assert(again.value === got.value && again.backend === got.backend, `${JSON.stringify(again)} after ${JSON.stringify(got)}`);
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await page.close();
+});
+
+test('without a WebGPU adapter the texture estimate runs on the CPU and says so', async ({ url }) => {
+  // Chromium without --enable-unsafe-webgpu has navigator.gpu but finds no adapter here.
+  const plain = await chromium.launch({
+    executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
+    headless: true,
+    args: CHROMIUM_ARGS.filter((a) => a !== '--enable-unsafe-webgpu'),
+  });
+  try {
+    const context = await plain.newContext({ viewport: { width: 1280, height: 800 } });
+    const { page, errors } = await openApp(context, url);
+    const { bytes } = await fixture('marker');
+    await upload(page, 'marker.jpg', 'image/jpeg', bytes);
+    await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+    const got = await textureEstimate(page);
+    console.log(`   texture estimate without a WebGPU adapter: ${got.value} px/mm; ${got.timing}; ${got.fallback}`);
+    assert(got.backend === 'the CPU', `backend ${got.backend}`);
+    assert(/WebGPU/.test(got.fallback ?? ''), `fallback reason: ${got.fallback}`);
+    assert(Number.isFinite(got.value) && got.value > 0, `texture value ${got.value}`);
+    assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  } finally {
+    await plain.close();
+  }
 });
 
 test('a new photo chosen while one is being analysed replaces it', async ({ context, url }) => {

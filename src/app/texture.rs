@@ -1,0 +1,126 @@
+//! The texture estimate as the app runs it, written once for the analysis
+//! worker and the page fallback: the model fetched and started once (WebGPU
+//! if it works, else the CPU), the last photo kept as one grayscale copy
+//! with its markers, and one estimate at a time, cancellable between
+//! batches.
+
+use super::analysis::describe;
+use super::protocol::TextureEstimate;
+use crate::estimate::{EstimateOptions, Progress};
+use crate::inference::{self, BackendName, Engine, Prefer};
+use crate::marker::Detection;
+use crate::model_file;
+use burn::tensor::Device;
+use image::GrayImage;
+use js_sys::Reflect;
+use std::cell::{Cell, RefCell};
+use std::ops::ControlFlow;
+use std::rc::Rc;
+use wasm_bindgen::JsCast;
+use wasm_bindgen_futures::JsFuture;
+
+/// Where the bundled model is served, relative to the app's base URL.
+pub const BUNDLED_MODEL: &str = "models/demo.lise";
+
+/// The photo an estimate runs on: the one analysed last.
+pub struct Photo {
+    pub id: u32,
+    pub gray: GrayImage,
+    pub markers: Vec<Detection>,
+}
+
+/// What one thread (the worker, or the page) keeps between requests.
+#[derive(Default)]
+pub struct Texture {
+    photo: RefCell<Option<Rc<Photo>>>,
+    /// The started model with the URL it came from and the backend asked
+    /// for; out of its cell while an estimate runs.
+    engine: RefCell<Option<(String, Prefer, Engine)>>,
+    /// The estimate that should stop at its next batch.
+    cancelled: Cell<Option<u32>>,
+}
+
+impl Texture {
+    /// Keeps `photo` for later estimates, dropping the one before.
+    pub fn keep_photo(&self, photo: Photo) {
+        *self.photo.borrow_mut() = Some(Rc::new(photo));
+    }
+
+    pub fn cancel(&self, id: u32) {
+        self.cancelled.set(Some(id));
+    }
+
+    /// The scale of the kept photo `photo_id` from the model at `model_url`,
+    /// progress after each batch.
+    pub async fn estimate(
+        &self,
+        id: u32,
+        photo_id: u32,
+        model_url: &str,
+        prefer: Prefer,
+        mut on_progress: impl FnMut(Progress),
+    ) -> Result<TextureEstimate, String> {
+        let photo = self
+            .photo
+            .borrow()
+            .clone()
+            .filter(|p| p.id == photo_id)
+            .ok_or("the photo is no longer loaded: choose it again")?;
+        let mut engine = self.take_engine(model_url, prefer).await?;
+        self.cancelled.set(None);
+        let cancelled = || self.cancelled.get() == Some(id);
+        let result = inference::estimate(
+            &photo.gray,
+            &[],
+            &photo.markers,
+            &mut engine,
+            &EstimateOptions::default(),
+            |progress| {
+                on_progress(progress);
+                if cancelled() { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }
+            },
+        )
+        .await;
+        *self.engine.borrow_mut() = Some((model_url.to_owned(), prefer, engine));
+        let estimate = result.map_err(|e| e.to_string())?;
+        Ok(TextureEstimate::from(&estimate))
+    }
+
+    /// The engine for `model_url`, started now if it is not the one kept.
+    async fn take_engine(&self, model_url: &str, prefer: Prefer) -> Result<Engine, String> {
+        let kept = self.engine.borrow_mut().take();
+        match kept {
+            Some((url, asked, engine))
+                if url == model_url && (asked == prefer || (prefer == Prefer::Cpu && engine.backend() == BackendName::Cpu)) =>
+            {
+                Ok(engine)
+            }
+            _ => {
+                let bytes = fetch_bytes(model_url).await?;
+                let name = model_url.rsplit('/').next().unwrap_or(model_url);
+                let model = model_file::from_bytes(&bytes, name, &Device::flex()).map_err(|e| e.to_string())?;
+                Ok(Engine::start(model, prefer).await)
+            }
+        }
+    }
+}
+
+/// A same-origin file's bytes, from a page or a worker.
+pub async fn fetch_bytes(url: &str) -> Result<Vec<u8>, String> {
+    let global = js_sys::global();
+    let fetch: js_sys::Function = Reflect::get(&global, &"fetch".into())
+        .ok()
+        .and_then(|f| f.dyn_into().ok())
+        .ok_or("this browser cannot fetch files")?;
+    let failed = |e: wasm_bindgen::JsValue| format!("{url} could not be loaded ({})", describe(&e));
+    let promise: js_sys::Promise = fetch.call1(&global, &url.into()).map_err(failed)?.unchecked_into();
+    let response = JsFuture::from(promise).await.map_err(failed)?;
+    let field = |name: &str| Reflect::get(&response, &name.into()).unwrap_or_default();
+    if field("ok").as_bool() != Some(true) {
+        return Err(format!("{url} could not be loaded (HTTP {})", field("status").as_f64().unwrap_or(0.0)));
+    }
+    let array_buffer: js_sys::Function = field("arrayBuffer").dyn_into().map_err(failed)?;
+    let promise: js_sys::Promise = array_buffer.call0(&response).map_err(failed)?.unchecked_into();
+    let buffer = JsFuture::from(promise).await.map_err(failed)?;
+    Ok(js_sys::Uint8Array::new(&buffer).to_vec())
+}
