@@ -274,6 +274,7 @@ async fn yield_now() {
 mod tests {
     use super::*;
     use crate::model::ScaleNetConfig;
+    use burn::module::Module;
     use image::Luma;
 
     fn tiny_engine() -> Engine {
