@@ -19,6 +19,12 @@ const TYPES = {
   '.txt': 'text/plain; charset=utf-8',
 };
 
+/**
+ * Test hook: URL path (e.g. '/sw.js') → function(body: Buffer) giving the
+ * content to serve instead, as a rebuild would. Tests set and delete entries.
+ */
+export const overrides = new Map();
+
 export function startServer(dir, port = 0) {
   const root = resolve(dir);
   const server = createServer(async (req, res) => {
@@ -27,7 +33,8 @@ export function startServer(dir, port = 0) {
       let file = normalize(join(root, path));
       if (file !== root && !file.startsWith(root + sep)) throw Object.assign(new Error('outside'), { code: 'ENOENT' });
       if ((await stat(file)).isDirectory()) file = join(file, 'index.html');
-      const body = await readFile(file);
+      let body = await readFile(file);
+      if (overrides.has(path)) body = Buffer.from(await overrides.get(path)(body));
       res.writeHead(200, {
         'content-type': TYPES[extname(file).toLowerCase()] ?? 'application/octet-stream',
         'cache-control': 'no-cache',
