@@ -172,3 +172,61 @@ async fn the_browser_makes_a_preview_of_the_photo_in_display_size() {
         bitmap.close();
     }
 }
+
+/// The state after `actions`, from a fresh one.
+fn after(actions: Vec<Action>) -> Rc<AppState> {
+    actions.into_iter().fold(Rc::new(AppState::new(50.0)), |s, a| s.reduce(a))
+}
+
+#[wasm_bindgen_test]
+fn two_point_tools_end_at_their_second_point_and_paths_when_finished() {
+    use lise::app::state::Tool;
+    use lise::measure::Roi;
+    let p = Point::new;
+    let s = after(vec![Action::Tool(Some(Tool::Line)), Action::Point(p(1.0, 1.0)), Action::Point(p(4.0, 5.0))]);
+    assert_eq!(s.drawing.rois, vec![Roi::Line { a: p(1.0, 1.0), b: p(4.0, 5.0) }]);
+    assert!(s.drawing.draft.is_empty() && s.drawing.tool == Some(Tool::Line));
+
+    let path = vec![Action::Tool(Some(Tool::Polygon)), Action::Point(p(0.0, 0.0)), Action::Point(p(10.0, 0.0))];
+    // Two points make no polygon: finishing keeps nothing.
+    let s = after([path.clone(), vec![Action::Finish]].concat());
+    assert!(s.drawing.rois.is_empty());
+    // A repeated click (a double-click's second press) adds no point.
+    let s = after([path, vec![Action::Point(p(10.0, 10.0)), Action::Point(p(10.0, 10.0)), Action::Finish]].concat());
+    assert_eq!(s.drawing.rois, vec![Roi::Polygon { points: vec![p(0.0, 0.0), p(10.0, 0.0), p(10.0, 10.0)] }]);
+}
+
+#[wasm_bindgen_test]
+fn undo_redo_and_escape_work_as_in_an_editor() {
+    use lise::app::state::Tool;
+    let p = Point::new;
+    let line = vec![Action::Tool(Some(Tool::Width)), Action::Point(p(1.0, 1.0)), Action::Point(p(2.0, 1.0))];
+    let s = after([line.clone(), vec![Action::Undo]].concat());
+    assert!(s.drawing.rois.is_empty() && s.drawing.can_redo());
+    let s = s.reduce(Action::Redo);
+    assert_eq!(s.drawing.rois.len(), 1);
+    assert!(!s.drawing.can_redo());
+    // Escape drops the shape being drawn, then, pressed again, the tool.
+    let s = s.reduce(Action::Point(p(5.0, 5.0))).reduce(Action::Escape);
+    assert!(s.drawing.draft.is_empty() && s.drawing.tool.is_some());
+    let s = s.reduce(Action::Escape);
+    assert_eq!(s.drawing.tool, None);
+    // Deleting is undoable too.
+    let s = s.reduce(Action::DeleteRoi(0));
+    assert!(s.drawing.rois.is_empty());
+    assert_eq!(s.reduce(Action::Undo).drawing.rois.len(), 1);
+}
+
+#[wasm_bindgen_test]
+fn the_reference_line_gives_a_scale_once_its_length_is_typed() {
+    use lise::app::state::{ScaleChoice, Tool};
+    let p = Point::new;
+    let s = after(vec![Action::Tool(Some(Tool::Reference)), Action::Point(p(0.0, 0.0)), Action::Point(p(300.0, 400.0))]);
+    assert!(s.drawing.rois.is_empty(), "a reference line is not an ROI");
+    assert_eq!(s.reference_scale(), None);
+    let s = s.reduce(Action::ReferenceMm("250".into()));
+    let (choice, scale) = s.scale().unwrap();
+    assert_eq!(choice, ScaleChoice::Reference);
+    assert!((scale.px_per_mm - 2.0).abs() < 1e-12, "{}", scale.px_per_mm);
+    assert!(s.reduce(Action::ReferenceMm("zero".into())).scale().is_none());
+}

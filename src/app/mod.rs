@@ -14,12 +14,14 @@ pub mod photo_picker;
 pub mod photo_view;
 pub mod progress;
 pub mod protocol;
+pub mod roi_table;
 pub mod root;
 pub mod scale_readout;
 pub mod state;
 pub mod storage;
 pub mod texture;
 pub mod texture_readout;
+pub mod toolbar;
 pub mod worker;
 
 use wasm_bindgen::JsCast;

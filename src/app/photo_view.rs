@@ -1,7 +1,12 @@
-//! The photo, fitted to the screen, with each marker found outlined and named.
+//! The photo, fitted to the screen, with each marker found outlined and
+//! named, the ROIs and the reference line drawn over it, the texture
+//! patches where they were read, and the clicks of the drawing tools.
 
 use super::analysis::preview_size;
-use super::state::PhotoResult;
+use super::protocol::TextureEstimate;
+use super::state::{Drawing, PhotoResult};
+use crate::geometry::Point;
+use crate::measure::Roi;
 use std::f64::consts::TAU;
 use std::rc::Rc;
 use wasm_bindgen::JsCast;
@@ -14,6 +19,13 @@ pub struct PhotoViewProps {
     pub photo: Rc<PhotoResult>,
     /// Index of the marker the scale comes from.
     pub primary: Option<usize>,
+    pub drawing: Drawing,
+    /// The texture estimate whose patches are shown.
+    pub texture: Option<Rc<TextureEstimate>>,
+    /// A click with a drawing tool, in photo pixels.
+    pub on_point: Callback<Point>,
+    /// A double-click: the path being drawn is done.
+    pub on_finish: Callback<()>,
 }
 
 #[component]
@@ -29,13 +41,14 @@ pub fn PhotoView(props: &PhotoViewProps) -> Html {
         // and labels are sized in screen pixels).
         let canvas_ref = canvas_ref.clone();
         use_effect_with(
-            (props.photo.clone(), props.primary),
-            move |(photo, primary)| {
+            (props.photo.clone(), props.primary, props.drawing.clone(), props.texture.clone()),
+            move |(photo, primary, drawing, texture)| {
                 let redraw = {
-                    let (photo, primary) = (photo.clone(), *primary);
+                    let (photo, primary, drawing, texture) = (photo.clone(), *primary, drawing.clone(), texture.clone());
                     move || {
                         if let Some(canvas) = canvas_ref.cast::<HtmlCanvasElement>() {
                             draw(&canvas, &photo, primary);
+                            draw_overlay(&canvas, &photo, &drawing, texture.as_deref());
                         }
                     }
                 };
@@ -78,9 +91,31 @@ pub fn PhotoView(props: &PhotoViewProps) -> Html {
                 .join(", ")
         ),
     };
+    let (width, height) = (a.width, a.height);
+    let to_photo = move |e: &MouseEvent| -> Option<Point> {
+        let canvas: HtmlCanvasElement = e.target_dyn_into()?;
+        let (cw, ch) = (f64::from(canvas.client_width()), f64::from(canvas.client_height()));
+        // offsetX/Y as the browser has them, fractional (web-sys rounds to i32).
+        let offset = |name: &str| js_sys::Reflect::get(e, &name.into()).ok().and_then(|v| v.as_f64());
+        let (x, y) = (offset("offsetX")?, offset("offsetY")?);
+        (cw > 0.0 && ch > 0.0).then(|| Point::new(x / cw * f64::from(width), y / ch * f64::from(height)))
+    };
+    let drawing_now = props.drawing.tool.is_some();
+    let onpointerdown = {
+        let on_point = props.on_point.clone();
+        move |e: PointerEvent| {
+            if drawing_now && let Some(p) = to_photo(&e) {
+                e.prevent_default();
+                on_point.emit(p);
+            }
+        }
+    };
+    let ondblclick = props.on_finish.reform(|_: MouseEvent| ());
     html! {
-        <figure class="photo">
+        <figure class={classes!("photo", drawing_now.then_some("drawing"))}>
             <canvas
+                {onpointerdown}
+                {ondblclick}
                 ref={canvas_ref}
                 width={w.to_string()}
                 height={h.to_string()}
@@ -89,6 +124,7 @@ pub fn PhotoView(props: &PhotoViewProps) -> Html {
                 data-testid="photo-canvas"
                 data-markers={a.markers.len().to_string()}
                 data-photo-size={format!("{}x{}", a.width, a.height)}
+                data-rois={props.drawing.rois.len().to_string()}
             />
             <figcaption>{props.photo.name.clone()}</figcaption>
         </figure>
@@ -172,4 +208,68 @@ fn draw(canvas: &HtmlCanvasElement, photo: &PhotoResult, primary: Option<usize>)
         ctx.set_text_baseline("top");
         let _ = ctx.fill_text(&text, x + pad, y + size * 0.15);
     }
+}
+
+/// The ROIs (yellow), the reference line (magenta), the shape being drawn
+/// (white, dashed) and the texture patches (cyan squares), over the photo.
+fn draw_overlay(canvas: &HtmlCanvasElement, photo: &PhotoResult, drawing: &Drawing, texture: Option<&TextureEstimate>) {
+    let Some(ctx) = canvas
+        .get_context("2d")
+        .ok()
+        .flatten()
+        .and_then(|c| c.dyn_into::<CanvasRenderingContext2d>().ok())
+    else {
+        return;
+    };
+    let cw = f64::from(canvas.width());
+    let k = cw / f64::from(photo.analysis.width.max(1));
+    let css_width = f64::from(canvas.client_width());
+    let unit = if css_width > 0.0 { cw / css_width } else { 1.0 };
+    let path = |points: &[Point], closed: bool, colour: &str| {
+        if points.is_empty() {
+            return;
+        }
+        for (width, style) in [(unit * 4.0, "rgba(0,0,0,0.7)"), (unit * 2.0, colour)] {
+            ctx.begin_path();
+            ctx.move_to(points[0].x * k, points[0].y * k);
+            for p in &points[1..] {
+                ctx.line_to(p.x * k, p.y * k);
+            }
+            if closed {
+                ctx.close_path();
+            }
+            ctx.set_line_width(width);
+            ctx.set_stroke_style_str(style);
+            ctx.stroke();
+        }
+        for p in points {
+            ctx.begin_path();
+            let _ = ctx.arc(p.x * k, p.y * k, unit * 3.0, 0.0, TAU);
+            ctx.set_fill_style_str(colour);
+            ctx.fill();
+        }
+    };
+    if let Some(t) = texture {
+        ctx.set_line_width(unit);
+        ctx.set_stroke_style_str("rgba(56,217,255,0.8)");
+        for &[x, y, side, _] in &t.per_patch {
+            ctx.stroke_rect((x - side / 2.0) * k, (y - side / 2.0) * k, side * k, side * k);
+        }
+    }
+    for roi in &drawing.rois {
+        match roi {
+            Roi::Line { a, b } | Roi::Width { a, b } => path(&[*a, *b], false, "#ffd400"),
+            Roi::Polyline { points } => path(points, false, "#ffd400"),
+            Roi::Polygon { points } => path(points, true, "#ffd400"),
+            Roi::Rect { a, b } => {
+                path(&[*a, Point::new(b.x, a.y), *b, Point::new(a.x, b.y)], true, "#ffd400")
+            }
+        }
+    }
+    if let Some((a, b)) = drawing.reference {
+        path(&[a, b], false, "#ff4fd8");
+    }
+    let _ = ctx.set_line_dash(&js_sys::Array::of2(&(unit * 6.0).into(), &(unit * 4.0).into()));
+    path(&drawing.draft, false, "#ffffff");
+    let _ = ctx.set_line_dash(&js_sys::Array::new());
 }

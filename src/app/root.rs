@@ -9,10 +9,13 @@ use super::photo_picker::PhotoPicker;
 use super::photo_view::PhotoView;
 use super::progress::Progress;
 use super::scale_readout::ScaleReadout;
-use super::state::{Action, AppState};
+use super::roi_table::RoiTable;
+use super::state::{Action, AppState, Texture, Tool};
+use super::toolbar::Toolbar;
 use super::texture_readout::TextureReadout;
 use crate::marker::MarkerScale;
 use super::storage;
+use wasm_bindgen::JsCast;
 use web_sys::File;
 use yew::prelude::*;
 
@@ -80,6 +83,17 @@ pub fn App() -> Html {
     let marker_px_per_mm = state.photo.as_ref().and_then(|p| {
         p.primary_marker().map(|i| MarkerScale::from_corners(&p.analysis.markers[i].corners, state.marker_mm).px_per_mm)
     });
+    use_keyboard_shortcuts(state.dispatcher());
+    let act = |f: fn() -> Action| Callback::from(state.dispatcher()).reform(move |_: ()| f());
+    let on_tool = Callback::from(state.dispatcher()).reform(Action::Tool);
+    let on_point = Callback::from(state.dispatcher()).reform(Action::Point);
+    let on_choose = Callback::from(state.dispatcher()).reform(Action::ChooseScale);
+    let on_reference_mm = Callback::from(state.dispatcher()).reform(Action::ReferenceMm);
+    let on_delete = Callback::from(state.dispatcher()).reform(Action::DeleteRoi);
+    let texture_done = match &state.texture {
+        Texture::Done { estimate, .. } => Some(estimate.clone()),
+        _ => None,
+    };
     let on_marker_mm = Callback::from(state.dispatcher()).reform(Action::MarkerMmInput);
     let on_dismiss = Callback::from(state.dispatcher()).reform(|_: ()| Action::DismissError);
 
@@ -108,10 +122,16 @@ pub fn App() -> Html {
                 }
                 if let Some(photo) = &state.photo {
                     <div class="results">
-                        <PhotoView photo={photo.clone()} primary={photo.primary_marker()} />
+                        <div class="workspace">
+                            <Toolbar drawing={state.drawing.clone()} {on_tool} on_finish={act(|| Action::Finish)}
+                                on_undo={act(|| Action::Undo)} on_redo={act(|| Action::Redo)} />
+                            <PhotoView photo={photo.clone()} primary={photo.primary_marker()} drawing={state.drawing.clone()}
+                                texture={texture_done} {on_point} on_finish={act(|| Action::Finish)} />
+                        </div>
                         <div class="readouts">
                             <ScaleReadout photo={photo.clone()} marker_mm={state.marker_mm} />
                             <TextureReadout texture={state.texture.clone()} {marker_px_per_mm} {on_estimate} {on_cancel} />
+                            <RoiTable state={std::rc::Rc::new((*state).clone())} {on_choose} {on_reference_mm} {on_delete} />
                         </div>
                     </div>
                 } else {
@@ -124,4 +144,55 @@ pub fn App() -> Html {
             </main>
         </>
     }
+}
+
+/// The drawing tools' keys on the whole page, except while typing in a
+/// field: a tool's letter, Enter to finish, Escape to cancel, Ctrl+Z and
+/// Ctrl+Shift+Z (or Ctrl+Y) to undo and redo.
+#[hook]
+fn use_keyboard_shortcuts(dispatcher: yew::UseReducerDispatcher<AppState>) {
+    use_effect_with((), move |_| {
+        let listener = gloo_events_listener(move |e: web_sys::KeyboardEvent| {
+            let typing = e
+                .target()
+                .and_then(|t| t.dyn_into::<web_sys::Element>().ok())
+                .is_some_and(|el| matches!(el.tag_name().as_str(), "INPUT" | "TEXTAREA" | "SELECT"));
+            if typing || e.alt_key() || e.meta_key() {
+                return;
+            }
+            let key = e.key().to_lowercase();
+            let action = match (e.ctrl_key(), key.as_str()) {
+                (true, "z") if e.shift_key() => Some(Action::Redo),
+                (true, "z") => Some(Action::Undo),
+                (true, "y") => Some(Action::Redo),
+                (false, "enter") => Some(Action::Finish),
+                (false, "escape") => Some(Action::Escape),
+                (false, k) => Tool::ALL.iter().find(|t| t.key().1 == k).map(|&t| Action::Tool(Some(t))),
+                _ => None,
+            };
+            if let Some(action) = action {
+                e.prevent_default();
+                dispatcher.dispatch(action);
+            }
+        });
+        move || drop(listener)
+    });
+}
+
+/// A `keydown` listener on the document, removed when dropped.
+fn gloo_events_listener(f: impl FnMut(web_sys::KeyboardEvent) + 'static) -> impl Drop {
+    struct Listener(Option<web_sys::Document>, wasm_bindgen::closure::Closure<dyn FnMut(web_sys::KeyboardEvent)>);
+    impl Drop for Listener {
+        fn drop(&mut self) {
+            if let Some(d) = &self.0 {
+                let _ = d.remove_event_listener_with_callback("keydown", self.1.as_ref().unchecked_ref());
+            }
+        }
+    }
+    let closure = wasm_bindgen::closure::Closure::<dyn FnMut(web_sys::KeyboardEvent)>::new(f);
+    let document = web_sys::window().and_then(|w| w.document());
+    if let Some(d) = &document {
+        let _ = d.add_event_listener_with_callback("keydown", closure.as_ref().unchecked_ref());
+    }
+    Listener(document, closure)
 }

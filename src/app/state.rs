@@ -1,6 +1,9 @@
 //! The app's state and the one reducer that changes it.
 
 use super::protocol::{Analysis, Stage, TextureEstimate};
+use crate::geometry::Point;
+use crate::marker::MarkerScale;
+use crate::measure::{Roi, Scale, ScaleSource};
 use super::storage::{self, valid_marker_mm};
 use std::rc::Rc;
 use web_sys::ImageBitmap;
@@ -34,6 +37,136 @@ pub enum Texture {
     Failed(String),
 }
 
+/// The drawing tools: the five ROI shapes and the reference line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Tool {
+    Line,
+    Polyline,
+    Polygon,
+    Rect,
+    Width,
+    Reference,
+}
+
+impl Tool {
+    pub const ALL: [Tool; 6] = [Tool::Line, Tool::Polyline, Tool::Polygon, Tool::Rect, Tool::Width, Tool::Reference];
+
+    /// The `data-testid` key and the keyboard shortcut.
+    pub fn key(self) -> (&'static str, &'static str) {
+        match self {
+            Tool::Line => ("line", "l"),
+            Tool::Polyline => ("polyline", "p"),
+            Tool::Polygon => ("polygon", "g"),
+            Tool::Rect => ("rect", "r"),
+            Tool::Width => ("width", "w"),
+            Tool::Reference => ("reference", "s"),
+        }
+    }
+
+    pub fn label(self) -> &'static str {
+        match self {
+            Tool::Line => "Line",
+            Tool::Polyline => "Crack length",
+            Tool::Polygon => "Area",
+            Tool::Rect => "Rectangle",
+            Tool::Width => "Crack width",
+            Tool::Reference => "Reference length",
+        }
+    }
+
+    /// Two-point shapes end at their second point; paths end when finished.
+    fn two_points(self) -> bool {
+        !matches!(self, Tool::Polyline | Tool::Polygon)
+    }
+
+    fn min_points(self) -> usize {
+        if self == Tool::Polygon { 3 } else { 2 }
+    }
+
+    /// What the user is told while drawing with it.
+    pub fn hint(self) -> &'static str {
+        match self {
+            Tool::Polyline => "Click along the crack; double-click or press Enter to finish, Escape to cancel.",
+            Tool::Polygon => "Click around the area; double-click or press Enter to close it, Escape to cancel.",
+            Tool::Width => "Click the two edges of the crack, straight across it.",
+            Tool::Reference => "Click both ends of something of known length, then type its length.",
+            _ => "Click two points.",
+        }
+    }
+}
+
+/// Which scale the measurements use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ScaleChoice {
+    Marker,
+    Texture,
+    Reference,
+}
+
+/// The shapes drawn on the photo, with their history for undo and redo.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Drawing {
+    pub rois: Vec<Roi>,
+    pub reference: Option<(Point, Point)>,
+    pub tool: Option<Tool>,
+    /// The points of the shape being drawn.
+    pub draft: Vec<Point>,
+    undo: Vec<(Vec<Roi>, Option<(Point, Point)>)>,
+    redo: Vec<(Vec<Roi>, Option<(Point, Point)>)>,
+}
+
+impl Drawing {
+    pub fn can_undo(&self) -> bool {
+        !self.undo.is_empty()
+    }
+
+    pub fn can_redo(&self) -> bool {
+        !self.redo.is_empty()
+    }
+
+    fn remember(&mut self) {
+        self.undo.push((self.rois.clone(), self.reference));
+        self.redo.clear();
+    }
+
+    fn add_point(&mut self, p: Point) {
+        let Some(tool) = self.tool else { return };
+        if self.draft.last() == Some(&p) {
+            return;
+        }
+        self.draft.push(p);
+        if tool.two_points() && self.draft.len() == 2 {
+            self.finish();
+        }
+    }
+
+    fn finish(&mut self) {
+        let Some(tool) = self.tool else { return };
+        let points = std::mem::take(&mut self.draft);
+        if points.len() < tool.min_points() {
+            return;
+        }
+        self.remember();
+        let (a, b) = (points[0], points[points.len() - 1]);
+        match tool {
+            Tool::Line => self.rois.push(Roi::Line { a, b }),
+            Tool::Rect => self.rois.push(Roi::Rect { a, b }),
+            Tool::Width => self.rois.push(Roi::Width { a, b }),
+            Tool::Polyline => self.rois.push(Roi::Polyline { points }),
+            Tool::Polygon => self.rois.push(Roi::Polygon { points }),
+            Tool::Reference => self.reference = Some((a, b)),
+        }
+    }
+
+    fn step(&mut self, back: bool) {
+        let (from, to) = if back { (&mut self.undo, &mut self.redo) } else { (&mut self.redo, &mut self.undo) };
+        if let Some((rois, reference)) = from.pop() {
+            to.push((std::mem::replace(&mut self.rois, rois), std::mem::replace(&mut self.reference, reference)));
+        }
+        self.draft.clear();
+    }
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct AppState {
     /// The marker's printed side, mm (the last valid entry).
@@ -46,6 +179,11 @@ pub struct AppState {
     /// The id the shown photo was analysed under (the worker keeps it by it).
     pub photo_id: u32,
     pub texture: Texture,
+    pub drawing: Drawing,
+    /// What the reference-length field holds, mm.
+    pub reference_mm_text: String,
+    /// The scale the user picked; `None`: the best there is.
+    pub scale_choice: Option<ScaleChoice>,
     pub error: Option<String>,
 }
 
@@ -58,6 +196,9 @@ impl AppState {
             photo: None,
             photo_id: 0,
             texture: Texture::NotRun,
+            drawing: Drawing::default(),
+            reference_mm_text: String::new(),
+            scale_choice: None,
             error: None,
         }
     }
@@ -67,6 +208,7 @@ impl AppState {
     }
 }
 
+#[derive(Clone)]
 pub enum Action {
     /// The user typed in the marker-size field.
     MarkerMmInput(String),
@@ -94,6 +236,19 @@ pub enum Action {
     EstimateProgress { id: u32, done: usize, total: usize },
     EstimateDone { id: u32, estimate: TextureEstimate },
     EstimateFailed { id: u32, message: String },
+    /// Picks a drawing tool (`None`: stop drawing); drops an unfinished shape.
+    Tool(Option<Tool>),
+    /// A point clicked on the photo, in photo pixels.
+    Point(Point),
+    /// Ends the polyline or polygon being drawn.
+    Finish,
+    /// Drops the shape being drawn, or else stops drawing.
+    Escape,
+    Undo,
+    Redo,
+    DeleteRoi(usize),
+    ReferenceMm(String),
+    ChooseScale(ScaleChoice),
 }
 
 impl Reducible for AppState {
@@ -139,6 +294,8 @@ impl Reducible for AppState {
                 }));
                 s.photo_id = id;
                 s.texture = Texture::NotRun;
+                s.drawing = Drawing::default();
+                s.scale_choice = None;
                 s.error = None;
             }
             Action::Failed { id, message } => {
@@ -164,6 +321,27 @@ impl Reducible for AppState {
                 Texture::Running { id: running, .. } if running == id => s.texture = Texture::Failed(message),
                 _ => return self,
             },
+            Action::Tool(tool) => {
+                s.drawing.draft.clear();
+                s.drawing.tool = tool;
+            }
+            Action::Point(p) => s.drawing.add_point(p),
+            Action::Finish => s.drawing.finish(),
+            Action::Escape => {
+                if s.drawing.draft.is_empty() {
+                    s.drawing.tool = None;
+                }
+                s.drawing.draft.clear();
+            }
+            Action::Undo => s.drawing.step(true),
+            Action::Redo => s.drawing.step(false),
+            Action::DeleteRoi(i) if i < s.drawing.rois.len() => {
+                s.drawing.remember();
+                s.drawing.rois.remove(i);
+            }
+            Action::DeleteRoi(_) => return self,
+            Action::ReferenceMm(text) => s.reference_mm_text = text,
+            Action::ChooseScale(choice) => s.scale_choice = Some(choice),
         }
         Rc::new(s)
     }
@@ -182,6 +360,46 @@ pub fn parse_mm(text: &str) -> Option<f64> {
 pub fn format_mm(mm: f64) -> String {
     let s = format!("{mm:.2}");
     s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
+impl AppState {
+    /// The marker's scale of the shown photo, if it has a marker.
+    pub fn marker_scale(&self) -> Option<Scale> {
+        let photo = self.photo.as_ref()?;
+        let m = &photo.analysis.markers[photo.primary_marker()?];
+        let px_per_mm = MarkerScale::from_corners(&m.corners, self.marker_mm).px_per_mm;
+        Scale::exact(px_per_mm, ScaleSource::Marker { dictionary: m.dictionary.clone(), id: m.id }).ok()
+    }
+
+    /// The texture estimate as a scale, its range the middle half of the
+    /// patches.
+    pub fn texture_scale(&self) -> Option<Scale> {
+        let Texture::Done { estimate: e, .. } = &self.texture else { return None };
+        let source = ScaleSource::Texture { patches: e.patches as u32, backend: e.backend.clone() };
+        Scale::with_range(e.px_per_mm, e.p25.min(e.px_per_mm), e.p75.max(e.px_per_mm), source).ok()
+    }
+
+    /// The reference line's scale, once it is drawn and its length typed.
+    pub fn reference_scale(&self) -> Option<Scale> {
+        let (a, b) = self.drawing.reference?;
+        let mm = self.reference_mm_text.trim().replace(',', ".").parse::<f64>().ok()?;
+        Scale::from_reference(a, b, mm).ok()
+    }
+
+    /// The scale measurements use: the one picked, else the marker's, the
+    /// reference's, the texture's, in that order of trust.
+    pub fn scale(&self) -> Option<(ScaleChoice, Scale)> {
+        let of = |c: ScaleChoice| match c {
+            ScaleChoice::Marker => self.marker_scale(),
+            ScaleChoice::Texture => self.texture_scale(),
+            ScaleChoice::Reference => self.reference_scale(),
+        };
+        let order = [ScaleChoice::Marker, ScaleChoice::Reference, ScaleChoice::Texture];
+        self.scale_choice
+            .into_iter()
+            .chain(order)
+            .find_map(|c| of(c).map(|s| (c, s)))
+    }
 }
 
 impl PhotoResult {

@@ -1,6 +1,6 @@
 // End-to-end tests of the built web app in headless Chromium (playwright-core).
 //
-//   node tests/e2e/run.mjs --dist DIR --fixtures DIR [--screenshots DIR] [--report FILE]
+//   node tests/e2e/run.mjs --dist DIR --fixtures DIR [--screenshots DIR] [--report FILE] [--only REGEX]
 //
 // The fixtures folder holds synthetic photos made by `lise synth` (scripts/e2e.sh
 // makes them): marker/ (one marker, 1600×1200), big/ (20 MP), blank/ (no marker),
@@ -10,6 +10,7 @@ import { chromium } from 'playwright-core';
 import { mkdir, readdir, readFile, writeFile } from 'node:fs/promises';
 import { join, resolve } from 'node:path';
 import { startServer } from './server.mjs';
+import { pwaTests } from './pwa.mjs';
 
 const args = Object.fromEntries(
   process.argv.slice(2).reduce((acc, a, i, all) => (a.startsWith('--') ? [...acc, [a.slice(2), all[i + 1]]] : acc), []),
@@ -18,6 +19,8 @@ const dist = resolve(args.dist ?? 'dist');
 const fixtures = resolve(args.fixtures ?? 'target/e2e/fixtures');
 const shots = args.screenshots ? resolve(args.screenshots) : null;
 const reportFile = args.report ? resolve(args.report) : null;
+// --only REGEX: run just the tests whose names match.
+const only = args.only ? new RegExp(args.only) : null;
 
 const CHROMIUM_ARGS = [
   '--no-sandbox', '--no-first-run', '--disable-background-networking', '--disable-component-update',
@@ -311,6 +314,24 @@ test('the texture estimate of a 20 MP photo runs on WebGPU in the worker: value,
   await page.close();
 });
 
+test('a running texture estimate can be cancelled, and run again afterwards', async ({ context, url }) => {
+  // WebGPU on SwiftShader is slow enough here to catch the estimate running.
+  const { page, errors } = await openApp(context, `${url}?backend=webgpu`);
+  const { bytes } = await fixture('marker');
+  await upload(page, 'marker.jpg', 'image/jpeg', bytes);
+  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+  await page.getByTestId('estimate-button').click();
+  await page.getByTestId('estimate-progress').filter({ hasText: /of 50 patches/ }).waitFor({ timeout: 120_000 });
+  await page.getByRole('button', { name: 'Cancel' }).click();
+  const message = await page.getByTestId('estimate-error').textContent({ timeout: 120_000 });
+  assert(/cancelled after \d+ of 50 patches/.test(message), `message: ${message}`);
+  assert(await page.getByTestId('scale-value').isVisible(), 'the marker scale is still shown');
+  const got = await textureEstimate(page);
+  assert(Number.isFinite(got.value) && got.value > 0, `texture value ${got.value}`);
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await page.close();
+});
+
 test('by default the estimate runs on the faster backend and says why it is not WebGPU', async ({ context, url }) => {
   const { page, errors } = await openApp(context, url);
   const { bytes } = await fixture('marker');
@@ -430,6 +451,74 @@ if (shots) test('screenshots with a detected marker (phone 390×844, desktop 128
   }
 });
 
+test('a polyline drawn along a crack measures its pixel length over the marker scale (within 0.5 %), undo and redo', async ({ context, url }) => {
+  const { page, errors } = await openApp(context, url);
+  const { truth, bytes } = await fixture('marker');
+  await upload(page, 'marker.jpg', 'image/jpeg', bytes);
+  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+  const scale = await scaleValue(page);
+  await page.getByTestId('tool-polyline').click();
+  const canvas = page.getByTestId('photo-canvas');
+  const box = await canvas.boundingBox();
+  // Three points, in fractions of the shown photo.
+  const at = [[0.1, 0.8], [0.35, 0.55], [0.7, 0.65]];
+  for (const [fx, fy] of at) await page.mouse.click(box.x + fx * box.width, box.y + fy * box.height);
+  await page.keyboard.press('Enter');
+  await page.getByTestId('roi-row').first().waitFor({ timeout: 5_000 });
+  let px = 0;
+  for (let i = 1; i < at.length; i++) {
+    px += Math.hypot((at[i][0] - at[i - 1][0]) * truth.width, (at[i][1] - at[i - 1][1]) * truth.height);
+  }
+  const cell = page.getByTestId('roi-size').first();
+  const mm = parseFloat(await cell.getAttribute('data-value'));
+  const shown = await cell.textContent();
+  console.log(`   polyline of ${px.toFixed(1)} px at ${scale} px/mm: ${shown} (${mm.toFixed(2)} mm, expected ${(px / scale).toFixed(2)})`);
+  assert(near(mm, px / scale, 0.005), `${mm} mm, expected ${px / scale}`);
+  assert(/\d (mm|cm|m)\b/.test(shown), `shown: ${shown}`);
+  assert(/marker/.test(await page.getByTestId('measure-scale-source').textContent()), 'the scale is named');
+  // A width gauge with the keyboard shortcut, then undo and redo.
+  await page.keyboard.press('w');
+  await page.mouse.click(box.x + 0.5 * box.width, box.y + 0.2 * box.height);
+  await page.mouse.click(box.x + 0.505 * box.width, box.y + 0.2 * box.height);
+  await page.getByTestId('roi-row').nth(1).waitFor({ timeout: 5_000 });
+  assert(/grade/.test(await page.getByTestId('roi-row').nth(1).textContent()), 'a width is graded');
+  await page.keyboard.press('Control+z');
+  await page.waitForFunction(() => document.querySelectorAll('[data-testid="roi-row"]').length === 1);
+  await page.keyboard.press('Control+Shift+z');
+  await page.waitForFunction(() => document.querySelectorAll('[data-testid="roi-row"]').length === 2);
+  const csv = page.waitForEvent('download');
+  await page.getByTestId('export-csv').click();
+  const text = await (await (await csv).createReadStream()).toArray().then((c) => Buffer.concat(c).toString());
+  assert(text.startsWith('index,name,kind,value') && text.split('\r\n').length >= 4, `csv: ${text.slice(0, 200)}`);
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await page.close();
+});
+
+test('a reference line over a known length gives the scale, named as such', async ({ context, url }) => {
+  const { page, errors } = await openApp(context, url);
+  const { truth, bytes } = await fixture('blank');
+  await upload(page, 'blank.jpg', 'image/jpeg', bytes);
+  await page.getByTestId('no-marker').waitFor({ timeout: 60_000 });
+  const box = await page.getByTestId('photo-canvas').boundingBox();
+  await page.getByTestId('tool-reference').click();
+  await page.mouse.click(box.x + 0.2 * box.width, box.y + 0.5 * box.height);
+  await page.mouse.click(box.x + 0.6 * box.width, box.y + 0.5 * box.height);
+  await page.getByTestId('reference-mm-input').fill('100');
+  const px = 0.4 * truth.width;
+  await page.getByTestId('tool-line').click();
+  await page.mouse.click(box.x + 0.2 * box.width, box.y + 0.7 * box.height);
+  await page.mouse.click(box.x + 0.4 * box.width, box.y + 0.7 * box.height);
+  await page.getByTestId('roi-row').first().waitFor({ timeout: 5_000 });
+  const mm = parseFloat(await page.getByTestId('roi-size').first().getAttribute('data-value'));
+  assert(near(mm, 50, 0.005), `half the reference line: ${mm} mm of 100`);
+  assert(/reference line of 100 mm/.test(await page.getByTestId('measure-scale-source').textContent()), 'named');
+  console.log(`   reference line ${px.toFixed(0)} px = 100 mm; a line half as long: ${mm.toFixed(2)} mm`);
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await page.close();
+});
+
+pwaTests(test, { openApp, upload, fixture, assert, settled });
+
 // ---------------------------------------------------------------- run
 
 const server = await startServer(dist);
@@ -441,7 +530,7 @@ const browser = await chromium.launch({
 let passed = 0;
 let failed = 0;
 try {
-  for (const t of tests) {
+  for (const t of tests.filter((t) => !only || only.test(t.name))) {
     const context = await browser.newContext({ viewport: { width: 1280, height: 800 } });
     const started = Date.now();
     try {

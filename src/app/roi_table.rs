@@ -1,0 +1,146 @@
+//! The measurements: which scale they use (marker, texture or reference
+//! line, always named), each ROI's physical size with the range the scale
+//! allows and, for widths, the crack grade; a results table as ImageJ's,
+//! exported as CSV.
+
+use super::state::{AppState, ScaleChoice, format_sig};
+use crate::measure::{ResultRow, measure, results_csv};
+use std::rc::Rc;
+use wasm_bindgen::JsCast;
+use yew::prelude::*;
+
+#[derive(Properties, PartialEq)]
+pub struct RoiTableProps {
+    pub state: Rc<AppState>,
+    pub on_choose: Callback<ScaleChoice>,
+    pub on_reference_mm: Callback<String>,
+    pub on_delete: Callback<usize>,
+}
+
+#[component]
+pub fn RoiTable(props: &RoiTableProps) -> Html {
+    let s = &props.state;
+    let scale = s.scale();
+    let choices = [
+        (ScaleChoice::Marker, "Marker", s.marker_scale()),
+        (ScaleChoice::Texture, "Texture", s.texture_scale()),
+        (ScaleChoice::Reference, "Reference line", s.reference_scale()),
+    ];
+    let in_use = scale.as_ref().map(|(c, _)| *c);
+    let radios = choices.iter().map(|(choice, label, available)| {
+        let choice = *choice;
+        let onchange = props.on_choose.reform(move |_: Event| choice);
+        let text = match available {
+            Some(sc) => format!("{label}: {} px/mm", format_sig(sc.px_per_mm, 4)),
+            None => format!("{label}: none"),
+        };
+        html! {
+            <label class="choice">
+                <input type="radio" name="scale-choice" checked={in_use == Some(choice)} disabled={available.is_none()}
+                    data-testid={format!("scale-choice-{}", label.split(' ').next().unwrap_or(label).to_lowercase())} {onchange} />
+                {text}
+            </label>
+        }
+    });
+    let on_reference_mm = props.on_reference_mm.reform(|e: InputEvent| {
+        e.target_dyn_into::<web_sys::HtmlInputElement>().map(|i| i.value()).unwrap_or_default()
+    });
+    let rows: Vec<Result<ResultRow, String>> = s
+        .drawing
+        .rois
+        .iter()
+        .enumerate()
+        .map(|(i, roi)| match &scale {
+            Some((_, sc)) => measure(roi, sc).map(|m| ResultRow::new(i + 1, "", &m)).map_err(|e| e.to_string()),
+            None => Err("no scale yet".into()),
+        })
+        .collect();
+    let measured: Vec<ResultRow> = rows.iter().filter_map(|r| r.as_ref().ok().cloned()).collect();
+    let export = {
+        let csv = results_csv(&measured);
+        let name = s.photo.as_ref().map(|p| p.name.clone()).unwrap_or_default();
+        move |_: MouseEvent| download(&format!("{}-measurements.csv", stem(&name)), &csv, "text/csv")
+    };
+    html! {
+        <section class="card measurements" aria-labelledby="measure-heading">
+            <h2 id="measure-heading">{"Measurements"}</h2>
+            <fieldset class="scale-choice">
+                <legend>{"Scale used"}</legend>
+                { for radios }
+                if s.drawing.reference.is_some() {
+                    <label class="field">
+                        {"Reference length, mm"}
+                        <input type="text" inputmode="decimal" data-testid="reference-mm-input"
+                            value={s.reference_mm_text.clone()} oninput={on_reference_mm} />
+                    </label>
+                }
+            </fieldset>
+            <p class="source" data-testid="measure-scale-source">
+                {match &scale {
+                    Some((_, sc)) => format!("Sizes from the {} ({} px/mm)", sc.source, format_sig(sc.px_per_mm, 4)),
+                    None => "No scale yet: a marker, a texture estimate or a reference line gives one.".into(),
+                }}
+            </p>
+            if s.drawing.rois.is_empty() {
+                <p class="detail">{"Draw on the photo with the tools above it: a line, a crack's length, an area, a rectangle or a crack's width."}</p>
+            } else {
+                <table class="rois" data-testid="roi-table">
+                    <thead><tr>
+                        <th scope="col">{"#"}</th><th scope="col">{"Shape"}</th><th scope="col">{"Size"}</th>
+                        <th scope="col">{"Perimeter / grade"}</th><th scope="col"><span class="visually-hidden">{"Delete"}</span></th>
+                    </tr></thead>
+                    <tbody>
+                        { for s.drawing.rois.iter().zip(&rows).enumerate().map(|(i, (roi, row))| {
+                            let delete = props.on_delete.reform(move |_: MouseEvent| i);
+                            let value = row.as_ref().map(|r| r.value.to_string()).unwrap_or_default();
+                            let (size, extra) = match row {
+                                Ok(r) => (r.shown.clone(), r.grade.clone().map(|g| format!("grade {g}")).or_else(|| {
+                                    r.perimeter_mm.map(|p| crate::measure::format_length(p, r.perimeter_low_mm.unwrap_or(p), r.perimeter_high_mm.unwrap_or(p)))
+                                }).unwrap_or_default()),
+                                Err(e) => (e.clone(), String::new()),
+                            };
+                            html! {
+                                <tr data-testid="roi-row">
+                                    <td>{i + 1}</td><td>{roi.kind().name()}</td>
+                                    <td data-testid="roi-size" data-value={value}>{size}</td><td>{extra}</td>
+                                    <td><button type="button" class="button small" aria-label={format!("Delete ROI {}", i + 1)}
+                                        onclick={delete}>{"×"}</button></td>
+                                </tr>
+                            }
+                        }) }
+                    </tbody>
+                </table>
+                <button type="button" class="button" data-testid="export-csv" disabled={measured.is_empty()} onclick={export}>
+                    {"Export CSV"}
+                </button>
+            }
+        </section>
+    }
+}
+
+fn stem(name: &str) -> &str {
+    name.rsplit_once('.').map_or(name, |(s, _)| s)
+}
+
+/// Saves `text` as a file through the browser's download.
+fn download(name: &str, text: &str, mime: &str) {
+    let parts = js_sys::Array::of1(&text.into());
+    let options = web_sys::BlobPropertyBag::new();
+    options.set_type(mime);
+    let Ok(blob) = web_sys::Blob::new_with_str_sequence_and_options(&parts, &options) else { return };
+    let Ok(url) = web_sys::Url::create_object_url_with_blob(&blob) else { return };
+    if let Some(a) = web_sys::window()
+        .and_then(|w| w.document())
+        .and_then(|d| d.create_element("a").ok())
+        .and_then(|e| e.dyn_into::<web_sys::HtmlElement>().ok())
+    {
+        let _ = a.set_attribute("href", &url);
+        let _ = a.set_attribute("download", name);
+        a.click();
+    }
+    // Revoked later: the download reads the blob after this returns.
+    gloo_timers::callback::Timeout::new(30_000, move || {
+        let _ = web_sys::Url::revoke_object_url(&url);
+    })
+    .forget();
+}
