@@ -44,7 +44,7 @@ done
 
 echo "[bench] Burn in wasm (CPU, then WebGPU)" >&2
 CHROMEDRIVER=/usr/bin/chromedriver WASM_BINDGEN_TEST_TIMEOUT=1200 \
-  cargo test --quiet --target wasm32-unknown-unknown --test wasm_bench -- --nocapture 2>&1 | tee "$OUT/burn.log" >&2
+  cargo test --target wasm32-unknown-unknown --test wasm_bench -- --nocapture 2>&1 | tee "$OUT/burn.log" >&2
 
 echo "[bench] native lise estimate" >&2
 # The whole command on the committed fixture photo (960x720): start-up, model

@@ -82,24 +82,35 @@ async fn bench_backend(prefer: Prefer) {
         if let Some(why) = engine.fallback() {
             web_sys::console::log_1(&format!("BENCH-NOTE {backend}: {why}").into());
         }
-        let runs = if px > 200 { 5 } else { 15 };
+        // SwiftShader's WebGPU takes about a second a patch at 128 px: it gets
+        // one run per case, and the thesis's shape only the batch cases.
+        let emulated = backend == "webgpu";
+        let runs = match (emulated, px > 200) {
+            (true, _) => 1,
+            (false, true) => 5,
+            (false, false) => 15,
+        };
         let one = vec![inputs(1, px)];
         report(&backend, width, px, "patch-b1", time_batches(&mut engine, &one, runs).await, runs);
         let sixteen = vec![inputs(16, px)];
         report(&backend, width, px, "batch-b16", time_batches(&mut engine, &sixteen, runs.min(5)).await, runs.min(5));
+        if emulated && px > 200 {
+            continue;
+        }
         let photo = vec![inputs(16, px), inputs(16, px), inputs(16, px), inputs(2, px)];
-        report(&backend, width, px, "photo-50-net", time_batches(&mut engine, &photo, 3).await, 3);
+        let photo_runs = if emulated { 1 } else { 3 };
+        report(&backend, width, px, "photo-50-net", time_batches(&mut engine, &photo, photo_runs).await, photo_runs);
 
         // The whole estimate on a photo-sized image (sampling and cutting too).
         let image = image::GrayImage::from_fn(2400, 1800, |x, y| image::Luma([((x * 31 + y * 17 + x * y) % 253) as u8]));
         let options = EstimateOptions::default();
         let mut times = Vec::new();
-        for _ in 0..3 {
+        for _ in 0..photo_runs {
             let e = estimate(&image, &[], &[], &mut engine, &options, |_| ControlFlow::Continue(())).await.unwrap();
             assert_eq!(e.estimate.patches, 50);
             times.push(e.ms);
         }
-        report(&backend, width, px, "photo-50-estimate", median(times), 3);
+        report(&backend, width, px, "photo-50-estimate", median(times), photo_runs);
     }
 }
 
