@@ -5,7 +5,7 @@
 
 use super::analysis::{self, describe, now_ms};
 use super::protocol::{Analysis, FoundMarker, Stage, TextureEstimate};
-use super::texture::{self, Photo, Texture};
+use super::texture::{Photo, Texture};
 use crate::inference::Prefer;
 use js_sys::Reflect;
 use std::cell::RefCell;
@@ -116,10 +116,10 @@ impl Analyser {
     }
 
     /// Estimates the scale of photo `photo` (the id it was analysed under)
-    /// from its texture with the bundled model; replies carry `id`.
-    pub fn estimate(&self, id: u32, photo: u32) {
+    /// from its texture with the model at the absolute URL `model`; replies
+    /// carry `id`.
+    pub fn estimate(&self, id: u32, photo: u32, model: String) {
         let prefer = if self.inner.borrow().gpu_failed { Prefer::Cpu } else { backend_setting() };
-        let model = model_url();
         let worker = self.inner.borrow().worker.as_ref().map(|r| r.worker.clone());
         if let Some(worker) = worker {
             let msg = js_sys::Object::new();
@@ -431,18 +431,6 @@ fn backend_setting() -> Prefer {
         .unwrap_or_default();
     let value = web_sys::UrlSearchParams::new_with_str(&search).ok().and_then(|p| p.get("backend"));
     Prefer::from_setting(value.as_deref().unwrap_or("auto"))
-}
-
-/// The bundled model's absolute URL (a worker resolves relative URLs
-/// against its own script, not the page).
-fn model_url() -> String {
-    let base = web_sys::window()
-        .and_then(|w| w.document())
-        .and_then(|d| d.base_uri().ok().flatten())
-        .unwrap_or_default();
-    web_sys::Url::new_with_base(texture::BUNDLED_MODEL, &base)
-        .map(|u| u.href())
-        .unwrap_or_else(|_| texture::BUNDLED_MODEL.into())
 }
 
 /// The URL of the app's wasm binary: Trunk preloads it too; its name is the

@@ -10,6 +10,8 @@ pub mod analyser;
 pub mod analysis;
 pub mod error_banner;
 pub mod marker_size;
+pub mod model_panel;
+pub mod model_store;
 pub mod photo_picker;
 pub mod photo_view;
 pub mod progress;

@@ -9,6 +9,8 @@ use super::photo_picker::PhotoPicker;
 use super::photo_view::PhotoView;
 use super::progress::Progress;
 use super::scale_readout::ScaleReadout;
+use super::model_panel::ModelPanel;
+use super::model_store::{self, BUNDLED_MODEL, ModelChoice};
 use super::roi_table::RoiTable;
 use super::state::{Action, AppState, Texture, Tool};
 use super::toolbar::Toolbar;
@@ -66,6 +68,7 @@ pub fn App() -> Html {
         let analyser = analyser.clone();
         let next_id = next_id;
         let photo_id = state.photo_id;
+        let model_url = state.model.as_ref().map_or_else(|| model_store::app_url(BUNDLED_MODEL), |m| m.url.clone());
         Callback::from(move |()| {
             let id = {
                 let mut n = next_id.borrow_mut();
@@ -73,7 +76,7 @@ pub fn App() -> Html {
                 *n
             };
             dispatcher.dispatch(Action::EstimateStarted { id });
-            analyser.estimate(id, photo_id);
+            analyser.estimate(id, photo_id, model_url.clone());
         })
     };
     let on_cancel = {
@@ -84,6 +87,50 @@ pub fn App() -> Html {
         p.primary_marker().map(|i| MarkerScale::from_corners(&p.analysis.markers[i].corners, state.marker_mm).px_per_mm)
     });
     use_keyboard_shortcuts(state.dispatcher());
+    {
+        // The bundled model's description, then the imported model the user
+        // chose on an earlier visit, if any.
+        let dispatcher = state.dispatcher();
+        use_effect_with((), move |_| {
+            wasm_bindgen_futures::spawn_local(async move {
+                if let Some(bundled) = bundled_model().await {
+                    dispatcher.dispatch(Action::Model(bundled));
+                }
+                if let Some(imported) = model_store::remembered().await {
+                    dispatcher.dispatch(Action::Model(imported));
+                }
+            });
+        });
+    }
+    let on_import = {
+        let dispatcher = state.dispatcher();
+        Callback::from(move |file: File| {
+            let dispatcher = dispatcher.clone();
+            wasm_bindgen_futures::spawn_local(async move {
+                let name = file.name();
+                let result = match super::analysis::read_bytes(&file).await {
+                    Ok(bytes) => model_store::import(&name, &bytes).await,
+                    Err(e) => Err(e),
+                };
+                dispatcher.dispatch(match result {
+                    Ok(model) => Action::Model(model),
+                    Err(message) => Action::ModelRefused { name, message },
+                });
+            });
+        })
+    };
+    let on_bundled = {
+        let dispatcher = state.dispatcher();
+        Callback::from(move |()| {
+            model_store::forget();
+            let dispatcher = dispatcher.clone();
+            wasm_bindgen_futures::spawn_local(async move {
+                if let Some(bundled) = bundled_model().await {
+                    dispatcher.dispatch(Action::Model(bundled));
+                }
+            });
+        })
+    };
     let act = |f: fn() -> Action| Callback::from(state.dispatcher()).reform(move |_: ()| f());
     let on_tool = Callback::from(state.dispatcher()).reform(Action::Tool);
     let on_point = Callback::from(state.dispatcher()).reform(Action::Point);
@@ -112,6 +159,7 @@ pub fn App() -> Html {
                         on_input={on_marker_mm}
                     />
                 </section>
+                <ModelPanel model={state.model.clone()} {on_import} {on_bundled} />
                 <Progress job={state.job.clone()} />
                 if let Some(message) = &state.error {
                     <ErrorBanner
@@ -195,4 +243,12 @@ fn gloo_events_listener(f: impl FnMut(web_sys::KeyboardEvent) + 'static) -> impl
         let _ = d.add_event_listener_with_callback("keydown", closure.as_ref().unchecked_ref());
     }
     Listener(document, closure)
+}
+
+/// The bundled model's description, read from its file's metadata.
+async fn bundled_model() -> Option<ModelChoice> {
+    let url = model_store::app_url(BUNDLED_MODEL);
+    let bytes = super::texture::fetch_bytes(&url).await.ok()?;
+    let meta = crate::model_file::read_meta(&bytes, "demo.lise").ok()?;
+    Some(ModelChoice { name: "demo.lise".into(), url, meta, imported: false })
 }

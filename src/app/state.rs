@@ -184,6 +184,8 @@ pub struct AppState {
     pub reference_mm_text: String,
     /// The scale the user picked; `None`: the best there is.
     pub scale_choice: Option<ScaleChoice>,
+    /// The model texture estimates use; `None` until its description loads.
+    pub model: Option<super::model_store::ModelChoice>,
     pub error: Option<String>,
 }
 
@@ -199,6 +201,7 @@ impl AppState {
             drawing: Drawing::default(),
             reference_mm_text: String::new(),
             scale_choice: None,
+            model: None,
             error: None,
         }
     }
@@ -249,6 +252,10 @@ pub enum Action {
     DeleteRoi(usize),
     ReferenceMm(String),
     ChooseScale(ScaleChoice),
+    /// The model to estimate with from now on.
+    Model(super::model_store::ModelChoice),
+    /// An imported file that is no model: the message; the model in use stays.
+    ModelRefused { name: String, message: String },
 }
 
 impl Reducible for AppState {
@@ -342,6 +349,17 @@ impl Reducible for AppState {
             Action::DeleteRoi(_) => return self,
             Action::ReferenceMm(text) => s.reference_mm_text = text,
             Action::ChooseScale(choice) => s.scale_choice = Some(choice),
+            Action::Model(model) => {
+                if model.imported {
+                    // A good import replaces the message of a refused one.
+                    s.error = None;
+                }
+                s.model = Some(model);
+            }
+            Action::ModelRefused { name, message } => {
+                let message = message.trim().trim_end_matches('.');
+                s.error = Some(format!("“{name}” was not imported as a model: {message}. The model in use is unchanged."));
+            }
         }
         Rc::new(s)
     }

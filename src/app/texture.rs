@@ -19,9 +19,6 @@ use std::rc::Rc;
 use wasm_bindgen::JsCast;
 use wasm_bindgen_futures::JsFuture;
 
-/// Where the bundled model is served, relative to the app's base URL.
-pub const BUNDLED_MODEL: &str = "models/demo.lise";
-
 /// The photo an estimate runs on: the one analysed last.
 pub struct Photo {
     pub id: u32,
@@ -96,7 +93,12 @@ impl Texture {
                 Ok(engine)
             }
             _ => {
-                let bytes = fetch_bytes(model_url).await?;
+                // An imported model lives in Cache Storage, the bundled one on the server
+                // (or in the service worker's cache, offline).
+                let bytes = match super::model_store::cached_bytes(model_url).await {
+                    Some(bytes) => bytes,
+                    None => fetch_bytes(model_url).await?,
+                };
                 let name = model_url.rsplit('/').next().unwrap_or(model_url);
                 let model = model_file::from_bytes(&bytes, name, &Device::flex()).map_err(|e| e.to_string())?;
                 Ok(Engine::start(model, prefer).await)

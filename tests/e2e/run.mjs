@@ -517,6 +517,31 @@ test('a reference line over a known length gives the scale, named as such', asyn
   await page.close();
 });
 
+test('a wrong model file is refused and the working model kept; a real one is used and remembered', async ({ context, url }) => {
+  const { page, errors } = await openApp(context, `${url}?backend=cpu`);
+  await page.getByTestId('model-meta').waitFor({ timeout: 60_000 });
+  assert((await page.getByTestId('model-name').textContent()) === 'Bundled demo model', 'bundled first');
+  const { bytes } = await fixture('marker');
+  await upload(page, 'not-a-model.lise', 'application/octet-stream', bytes, 'model-import');
+  const refused = await page.getByTestId('error-message').textContent({ timeout: 30_000 });
+  assert(/not-a-model\.lise.*not imported as a model.*unchanged/s.test(refused), `message: ${refused}`);
+  assert((await page.getByTestId('model-name').textContent()) === 'Bundled demo model', 'still the bundled model');
+  const demo = await readFile(join(dist, 'models/demo.lise'));
+  await upload(page, 'bridge-a.lise', 'application/octet-stream', demo, 'model-import');
+  await page.getByTestId('model-name').filter({ hasText: 'bridge-a.lise' }).waitFor({ timeout: 30_000 });
+  await upload(page, 'marker.jpg', 'image/jpeg', bytes);
+  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+  const got = await textureEstimate(page);
+  assert(Number.isFinite(got.value) && got.value > 0, `estimate with the imported model: ${got.value}`);
+  await page.reload();
+  await page.getByTestId('model-name').filter({ hasText: 'bridge-a.lise' }).waitFor({ timeout: 30_000 });
+  await page.getByTestId('model-bundled').click();
+  await page.getByTestId('model-name').filter({ hasText: 'Bundled demo model' }).waitFor({ timeout: 30_000 });
+  console.log(`   imported model: estimate ${got.value} px/mm; remembered after a reload; refused file: ${refused.slice(0, 120)}…`);
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await page.close();
+});
+
 pwaTests(test, { openApp, upload, fixture, assert, settled });
 
 // ---------------------------------------------------------------- run

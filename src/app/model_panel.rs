@@ -1,0 +1,66 @@
+//! Which model the texture estimate uses, what it was trained on and how
+//! well it did on its held-out photos, and importing another one.
+
+use super::model_store::ModelChoice;
+use web_sys::{File, HtmlInputElement};
+use yew::prelude::*;
+
+#[derive(Properties, PartialEq)]
+pub struct ModelPanelProps {
+    /// `None` while the bundled model's description loads.
+    pub model: Option<ModelChoice>,
+    pub on_import: Callback<File>,
+    pub on_bundled: Callback<()>,
+}
+
+#[component]
+pub fn ModelPanel(props: &ModelPanelProps) -> Html {
+    let onchange = {
+        let on_import = props.on_import.clone();
+        Callback::from(move |e: Event| {
+            let input: HtmlInputElement = e.target_unchecked_into();
+            if let Some(file) = input.files().and_then(|f| f.get(0)) {
+                on_import.emit(file);
+            }
+            input.set_value("");
+        })
+    };
+    let about = match &props.model {
+        None => html! { <p class="detail">{"Loading the bundled model…"}</p> },
+        Some(m) => {
+            let accuracy = match (&m.meta.test_error, m.meta.validation_mape) {
+                (Some(t), _) => format!(
+                    "On {} held-out photos: median error {:.1} %, {:.0} % of photos within 20 %.",
+                    t.images, t.median_aggregated_median, t.within_20_percent
+                ),
+                (None, Some(v)) => format!("Validation error {v:.1} % per patch; not tested on held-out photos."),
+                (None, None) => "No accuracy recorded in the file.".into(),
+            };
+            html! {
+                <>
+                    <p class="source" data-testid="model-name">
+                        {if m.imported { format!("Imported model “{}”", m.name) } else { "Bundled demo model".into() }}
+                    </p>
+                    <p class="detail" data-testid="model-meta">{m.meta.summary()}</p>
+                    <p class="detail">{accuracy}</p>
+                </>
+            }
+        }
+    };
+    let imported = props.model.as_ref().is_some_and(|m| m.imported);
+    html! {
+        <section class="card model" aria-labelledby="model-heading">
+            <h2 id="model-heading">{"Texture model"}</h2>
+            {about}
+            <div class="picker">
+                <label class="button small" for="model-input">{"Import a model file"}</label>
+                <input id="model-input" class="visually-hidden" type="file" accept=".lise,application/octet-stream"
+                    data-testid="model-import" {onchange} />
+                if imported {
+                    <button type="button" class="button small" data-testid="model-bundled"
+                        onclick={props.on_bundled.reform(|_: MouseEvent| ())}>{"Use the bundled model"}</button>
+                }
+            </div>
+        </section>
+    }
+}
