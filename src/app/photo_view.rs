@@ -131,15 +131,12 @@ pub fn PhotoView(props: &PhotoViewProps) -> Html {
     }
 }
 
+fn context_2d(canvas: &HtmlCanvasElement) -> Option<CanvasRenderingContext2d> {
+    canvas.get_context("2d").ok().flatten().and_then(|c| c.dyn_into::<CanvasRenderingContext2d>().ok())
+}
+
 fn draw(canvas: &HtmlCanvasElement, photo: &PhotoResult, primary: Option<usize>) {
-    let Some(ctx) = canvas
-        .get_context("2d")
-        .ok()
-        .flatten()
-        .and_then(|c| c.dyn_into::<CanvasRenderingContext2d>().ok())
-    else {
-        return;
-    };
+    let Some(ctx) = context_2d(canvas) else { return };
     let (cw, ch) = (f64::from(canvas.width()), f64::from(canvas.height()));
     ctx.set_fill_style_str("#3a3f44");
     ctx.fill_rect(0.0, 0.0, cw, ch);
@@ -213,14 +210,7 @@ fn draw(canvas: &HtmlCanvasElement, photo: &PhotoResult, primary: Option<usize>)
 /// The ROIs (yellow), the reference line (magenta), the shape being drawn
 /// (white, dashed) and the texture patches (cyan squares), over the photo.
 fn draw_overlay(canvas: &HtmlCanvasElement, photo: &PhotoResult, drawing: &Drawing, texture: Option<&TextureEstimate>) {
-    let Some(ctx) = canvas
-        .get_context("2d")
-        .ok()
-        .flatten()
-        .and_then(|c| c.dyn_into::<CanvasRenderingContext2d>().ok())
-    else {
-        return;
-    };
+    let Some(ctx) = context_2d(canvas) else { return };
     let cw = f64::from(canvas.width());
     let k = cw / f64::from(photo.analysis.width.max(1));
     let css_width = f64::from(canvas.client_width());

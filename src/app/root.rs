@@ -159,7 +159,6 @@ pub fn App() -> Html {
                         on_input={on_marker_mm}
                     />
                 </section>
-                <ModelPanel model={state.model.clone()} {on_import} {on_bundled} />
                 <Progress job={state.job.clone()} />
                 if let Some(message) = &state.error {
                     <ErrorBanner
@@ -189,6 +188,8 @@ pub fn App() -> Html {
                         <p>{"Everything runs in this browser: the photo is not uploaded anywhere."}</p>
                     </section>
                 }
+                // Last, so that its text arriving late never moves the photo.
+                <ModelPanel model={state.model.clone()} {on_import} {on_bundled} />
             </main>
         </>
     }

@@ -64,7 +64,8 @@ impl Texture {
             .filter(|p| p.id == photo_id)
             .ok_or("the photo is no longer loaded: choose it again")?;
         let mut engine = self.take_engine(model_url, prefer).await?;
-        self.cancelled.set(None);
+        // Ids are unique per estimate: a Cancel pressed while the model was
+        // starting still counts, an older one never matches.
         let cancelled = || self.cancelled.get() == Some(id);
         let result = inference::estimate(
             &photo.gray,

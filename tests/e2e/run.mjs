@@ -442,9 +442,21 @@ if (shots) test('screenshots with a detected marker (phone 390×844, desktop 128
   const { bytes } = await fixture('marker');
   for (const [name, viewport, scale] of [['app-phone.png', { width: 390, height: 844 }, 2], ['app-desktop.png', { width: 1280, height: 800 }, 1]]) {
     const context = await browser.newContext({ viewport, deviceScaleFactor: scale, isMobile: scale > 1, hasTouch: scale > 1 });
-    const { page } = await openApp(context, url);
+    const { page } = await openApp(context, `${url}?backend=cpu`);
     await upload(page, 'survey-photo.jpg', 'image/jpeg', bytes);
     await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+    // A crack length and a width drawn, and the texture estimate beside the marker's.
+    const box = await page.getByTestId('photo-canvas').boundingBox();
+    await page.getByTestId('tool-polyline').click();
+    for (const [fx, fy] of [[0.12, 0.85], [0.3, 0.7], [0.45, 0.72], [0.62, 0.6]]) {
+      await page.mouse.click(box.x + fx * box.width, box.y + fy * box.height);
+    }
+    await page.getByTestId('finish-shape').click();
+    await page.getByTestId('tool-width').click();
+    await page.mouse.click(box.x + 0.3 * box.width, box.y + 0.69 * box.height);
+    await page.mouse.click(box.x + 0.302 * box.width, box.y + 0.71 * box.height);
+    await page.getByTestId('tool-width').click();
+    await textureEstimate(page);
     await page.waitForTimeout(200);
     await page.screenshot({ path: join(shots, name), fullPage: scale > 1 });
     await context.close();
