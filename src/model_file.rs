@@ -60,6 +60,7 @@ pub struct TestError {
     pub images: usize,
     pub median_aggregated_mean: f64,
     pub median_aggregated_median: f64,
+    /// Shares (0–1) of the images within 10 % and 20 % of the truth.
     pub within_10_percent: f64,
     pub within_20_percent: f64,
 }

@@ -101,9 +101,7 @@ impl Analyser {
         if self.ensure_worker() {
             let inner = &mut *self.inner.borrow_mut();
             inner.busy = Some((id, file.clone()));
-            let msg = js_sys::Object::new();
-            let _ = Reflect::set(&msg, &"id".into(), &JsValue::from(id));
-            let _ = Reflect::set(&msg, &"file".into(), file.as_ref());
+            let msg = message(&[("id", id.into()), ("file", file.clone().into())]);
             if let Some(run) = &inner.worker
                 && run.worker.post_message(&msg).is_ok()
             {
@@ -122,12 +120,13 @@ impl Analyser {
         let prefer = if self.inner.borrow().gpu_failed { Prefer::Cpu } else { backend_setting() };
         let worker = self.inner.borrow().worker.as_ref().map(|r| r.worker.clone());
         if let Some(worker) = worker {
-            let msg = js_sys::Object::new();
-            let _ = Reflect::set(&msg, &"id".into(), &JsValue::from(id));
-            let _ = Reflect::set(&msg, &"kind".into(), &"estimate".into());
-            let _ = Reflect::set(&msg, &"photo".into(), &JsValue::from(photo));
-            let _ = Reflect::set(&msg, &"model".into(), &model.as_str().into());
-            let _ = Reflect::set(&msg, &"prefer".into(), &prefer.setting().into());
+            let msg = message(&[
+                ("id", id.into()),
+                ("kind", "estimate".into()),
+                ("photo", photo.into()),
+                ("model", model.as_str().into()),
+                ("prefer", prefer.setting().into()),
+            ]);
             if worker.post_message(&msg).is_ok() {
                 self.inner.borrow_mut().estimating = Some(id);
                 return;
@@ -141,10 +140,7 @@ impl Analyser {
         let inner = self.inner.borrow();
         inner.page_texture.cancel(id);
         if let Some(run) = &inner.worker {
-            let msg = js_sys::Object::new();
-            let _ = Reflect::set(&msg, &"id".into(), &JsValue::from(id));
-            let _ = Reflect::set(&msg, &"kind".into(), &"cancel".into());
-            let _ = run.worker.post_message(&msg);
+            let _ = run.worker.post_message(&message(&[("id", id.into()), ("kind", "cancel".into())]));
         }
     }
 
@@ -358,11 +354,8 @@ impl Analyser {
     fn reload(&self, id: u32, file: File) {
         if self.ensure_worker() {
             let inner = self.inner.borrow();
-            let msg = js_sys::Object::new();
-            let _ = Reflect::set(&msg, &"id".into(), &JsValue::from(id));
-            let _ = Reflect::set(&msg, &"file".into(), file.as_ref());
             if let Some(run) = &inner.worker {
-                let _ = run.worker.post_message(&msg);
+                let _ = run.worker.post_message(&message(&[("id", id.into()), ("file", file.into())]));
             }
         }
     }
@@ -419,6 +412,15 @@ impl Analyser {
 /// Lets the browser render and handle input before the next heavy step.
 async fn next_frame() {
     gloo_timers::future::TimeoutFuture::new(20).await;
+}
+
+/// A message for the worker: a plain object with these fields.
+fn message(fields: &[(&str, JsValue)]) -> js_sys::Object {
+    let msg = js_sys::Object::new();
+    for (name, value) in fields {
+        let _ = Reflect::set(&msg, &(*name).into(), value);
+    }
+    msg
 }
 
 /// The backend asked for in the page's address (`?backend=webgpu`, `cpu`

@@ -31,7 +31,9 @@ pub fn ModelPanel(props: &ModelPanelProps) -> Html {
             let accuracy = match (&m.meta.test_error, m.meta.validation_mape) {
                 (Some(t), _) => format!(
                     "On {} held-out photos: median error {:.1} %, {:.0} % of photos within 20 %.",
-                    t.images, t.median_aggregated_median, t.within_20_percent
+                    t.images,
+                    t.median_aggregated_median,
+                    t.within_20_percent * 100.0
                 ),
                 (None, Some(v)) => format!("Validation error {v:.1} % per patch; not tested on held-out photos."),
                 (None, None) => "No accuracy recorded in the file.".into(),

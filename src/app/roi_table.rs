@@ -5,13 +5,12 @@
 
 use super::state::{AppState, ScaleChoice, format_sig};
 use crate::measure::{ResultRow, measure, results_csv};
-use std::rc::Rc;
 use wasm_bindgen::JsCast;
 use yew::prelude::*;
 
 #[derive(Properties, PartialEq)]
 pub struct RoiTableProps {
-    pub state: Rc<AppState>,
+    pub state: UseReducerHandle<AppState>,
     pub on_choose: Callback<ScaleChoice>,
     pub on_reference_mm: Callback<String>,
     pub on_delete: Callback<usize>,

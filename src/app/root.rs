@@ -15,7 +15,6 @@ use super::roi_table::RoiTable;
 use super::state::{Action, AppState, Texture, Tool};
 use super::toolbar::Toolbar;
 use super::texture_readout::TextureReadout;
-use crate::marker::MarkerScale;
 use super::storage;
 use wasm_bindgen::JsCast;
 use web_sys::File;
@@ -83,9 +82,7 @@ pub fn App() -> Html {
         let analyser = analyser.clone();
         Callback::from(move |id: u32| analyser.cancel_estimate(id))
     };
-    let marker_px_per_mm = state.photo.as_ref().and_then(|p| {
-        p.primary_marker().map(|i| MarkerScale::from_corners(&p.analysis.markers[i].corners, state.marker_mm).px_per_mm)
-    });
+    let marker_px_per_mm = state.marker_scale().map(|s| s.px_per_mm);
     use_keyboard_shortcuts(state.dispatcher());
     {
         // The bundled model's description, then the imported model the user
@@ -147,7 +144,7 @@ pub fn App() -> Html {
     html! {
         <>
             <header class="bar">
-                <h1>{"LISE"}<span class="tagline">{"scale from a marker"}</span></h1>
+                <h1>{"LISE"}<span class="tagline">{"scale and size from a photo"}</span></h1>
             </header>
             <main id="main">
                 <section class="card controls" aria-label="Photo and marker">
@@ -178,7 +175,7 @@ pub fn App() -> Html {
                         <div class="readouts">
                             <ScaleReadout photo={photo.clone()} marker_mm={state.marker_mm} />
                             <TextureReadout texture={state.texture.clone()} {marker_px_per_mm} {on_estimate} {on_cancel} />
-                            <RoiTable state={std::rc::Rc::new((*state).clone())} {on_choose} {on_reference_mm} {on_delete} />
+                            <RoiTable state={state.clone()} {on_choose} {on_reference_mm} {on_delete} />
                         </div>
                     </div>
                 } else {
