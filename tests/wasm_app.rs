@@ -230,3 +230,205 @@ fn the_reference_line_gives_a_scale_once_its_length_is_typed() {
     assert!((scale.px_per_mm - 2.0).abs() < 1e-12, "{}", scale.px_per_mm);
     assert!(s.reduce(Action::ReferenceMm("zero".into())).scale().is_none());
 }
+
+// ---------------------------------------------------------------- inspections
+
+/// A blob standing for a photo file.
+fn photo_blob(bytes: &[u8]) -> web_sys::Blob {
+    let parts = js_sys::Array::of1(&js_sys::Uint8Array::from(bytes));
+    web_sys::Blob::new_with_u8_array_sequence(&parts).unwrap()
+}
+
+/// A photo chosen and analysed (job 1), a line and a reference line drawn,
+/// the reference picked as the scale.
+fn measured_inspection() -> Rc<AppState> {
+    use lise::app::state::{ScaleChoice, Tool};
+    let p = Point::new;
+    after(vec![
+        Action::Started { id: 1, name: "wall.jpg".into(), at_ms: 1_700_000_000_000.0 },
+        Action::PhotoFile { id: 1, file: photo_blob(b"not really a jpeg") },
+        Action::Done { id: 1, analysis: analysis(vec![marker(7, 94.0, 1.0)]), preview: None },
+        Action::Tool(Some(Tool::Line)),
+        Action::Point(p(10.0, 10.0)),
+        Action::Point(p(310.0, 410.0)),
+        Action::Tool(Some(Tool::Reference)),
+        Action::Point(p(0.0, 0.0)),
+        Action::Point(p(0.0, 200.0)),
+        Action::ReferenceMm("100".into()),
+        Action::ChooseScale(ScaleChoice::Reference),
+    ])
+}
+
+#[wasm_bindgen_test]
+fn a_new_photo_becomes_an_inspection_named_after_it() {
+    let s = measured_inspection();
+    let current = s.inspection.as_ref().expect("an inspection");
+    assert!(current.name.starts_with("wall 20"), "{}", current.name);
+    assert!(!current.photo_kept);
+    assert_eq!(current.created_ms, 1_700_000_000_000.0);
+    // A photo without its file handed in is not kept (nothing to reopen).
+    let s = after(vec![
+        Action::Started { id: 2, name: "x.jpg".into(), at_ms: 0.0 },
+        Action::Done { id: 2, analysis: analysis(vec![]), preview: None },
+    ]);
+    assert!(s.inspection.is_none());
+}
+
+#[wasm_bindgen_test]
+fn an_inspection_round_trips_through_its_json_with_the_documented_fields() {
+    use lise::app::inspection::{FORMAT, Inspection, VERSION};
+    let s = measured_inspection();
+    let record = s.inspection_record(1_700_000_001_000.0).unwrap();
+    assert_eq!(record.results.len(), 1);
+    assert!((record.results[0].value - 250.0).abs() < 1e-9, "500 px at 2 px/mm: {}", record.results[0].value);
+    let back = Inspection::from_json(&record.to_json_pretty()).unwrap();
+    assert_eq!(back, record);
+
+    let v: serde_json::Value = serde_json::from_str(&record.to_json()).unwrap();
+    assert_eq!(v["format"], FORMAT);
+    assert_eq!(v["version"], VERSION);
+    for field in ["id", "name", "created_ms", "updated_ms", "marker_mm", "analysis", "rois", "reference",
+        "reference_mm_text", "scale_choice", "texture", "scale", "results"] {
+        assert!(v.get(field).is_some(), "field {field} missing: {v}");
+    }
+    assert_eq!(v["photo"]["name"], "wall.jpg");
+    assert_eq!(v["photo"]["width"], 640);
+    assert_eq!(v["photo"]["bytes"], 17);
+    assert!(v["photo"].get("type").is_some());
+    assert_eq!(v["rois"][0]["kind"], "line");
+    assert_eq!(v["rois"][0]["b"]["x"], 310.0);
+    assert_eq!(v["reference"][1]["y"], 200.0);
+    assert_eq!(v["scale_choice"], "reference");
+    assert_eq!(v["scale"]["choice"], "reference");
+    assert_eq!(v["scale"]["px_per_mm"], 2.0);
+    assert_eq!(v["scale"]["source"]["kind"], "reference");
+    assert_eq!(v["analysis"]["markers"][0]["id"], 7);
+    assert_eq!(v["results"][0]["unit"], "millimetre");
+    assert!(v["texture"].is_null());
+    // The photo's bytes are never in it.
+    assert!(!record.to_json().contains("not really"));
+
+    let newer = record.to_json().replace("\"version\":1", "\"version\":2");
+    assert!(Inspection::from_json(&newer).unwrap_err().contains("newer"));
+    let other = record.to_json().replace(FORMAT, "something-else");
+    assert!(Inspection::from_json(&other).is_err());
+}
+
+#[wasm_bindgen_test]
+fn a_reopened_inspection_is_restored_when_its_photo_is_analysed_again() {
+    use lise::app::protocol::TextureEstimate;
+    use lise::app::state::Texture;
+    let s = measured_inspection();
+    // With a texture estimate too, which must come back without a rerun.
+    let s = s.reduce(Action::EstimateStarted { id: 5 }).reduce(Action::EstimateDone {
+        id: 5,
+        estimate: TextureEstimate {
+            px_per_mm: 3.0, mean: 3.1, p25: 2.9, p75: 3.2, patches: 50, per_patch: vec![[1.0, 2.0, 3.0, 4.0]],
+            backend: "cpu".into(), fallback: None, ms: 12.0,
+        },
+    });
+    let record = Rc::new(s.inspection_record(42.0).unwrap());
+
+    // A fresh page: reopen it, the photo analysed again under job 9.
+    let fresh = after(vec![Action::Reopen { job: 9, record: record.clone(), photo: photo_blob(b"not really a jpeg"), at_ms: 0.0 }]);
+    assert_eq!(fresh.job.as_ref().map(|j| j.id), Some(9), "the photo is being analysed");
+    let late = fresh.clone().reduce(Action::Done { id: 8, analysis: analysis(vec![]), preview: None });
+    assert!(late.inspection.is_none(), "an answer for another job restores nothing");
+    let back = fresh.reduce(Action::Done { id: 9, analysis: analysis(vec![marker(7, 94.0, 1.0)]), preview: None });
+    let current = back.inspection.as_ref().unwrap();
+    assert_eq!(current.id, record.id);
+    assert!(current.photo_kept);
+    assert_eq!(back.drawing.rois, record.rois);
+    assert_eq!(back.drawing.reference, s.drawing.reference);
+    assert_eq!(back.scale_choice, s.scale_choice);
+    assert!(matches!(&back.texture, Texture::Done { estimate, .. } if estimate.px_per_mm == 3.0));
+    let again = back.inspection_record(42.0).unwrap();
+    assert_eq!(again, *record, "the same record comes out of the restored state");
+}
+
+#[wasm_bindgen_test]
+fn closing_the_open_inspection_leaves_an_empty_app_and_renaming_is_kept() {
+    let s = measured_inspection().reduce(Action::RenameInspection("North pier, crack 3".into()));
+    assert_eq!(s.inspection_record(0.0).unwrap().name, "North pier, crack 3");
+    let s = s.reduce(Action::CloseInspection);
+    assert!(s.photo.is_none() && s.inspection.is_none() && s.drawing.rois.is_empty() && s.drawing.reference.is_none());
+    assert!(s.inspection_record(0.0).is_none());
+    let s = s.reduce(Action::ShowError("quota".into()));
+    assert_eq!(s.error.as_deref(), Some("quota"));
+}
+
+#[wasm_bindgen_test]
+async fn the_memory_store_keeps_lists_newest_first_and_deletes() {
+    use lise::app::inspection_store::{InspectionStore, MemoryStore};
+    let store = MemoryStore::default();
+    let mut first = measured_inspection().inspection_record(5.0).unwrap();
+    first.id = "a".into();
+    first.created_ms = 1.0;
+    let mut second = first.clone();
+    second.id = "b".into();
+    second.created_ms = 2.0;
+    second.rois.clear();
+    store.save(&first, Some(&photo_blob(b"first photo"))).await.unwrap();
+    store.save(&second, Some(&photo_blob(b"second"))).await.unwrap();
+    // A later save without a photo keeps the photo.
+    first.name = "renamed".into();
+    store.save(&first, None).await.unwrap();
+    let list = store.list().await.unwrap();
+    assert_eq!(list.iter().map(|i| i.id.as_str()).collect::<Vec<_>>(), ["b", "a"], "newest first");
+    assert_eq!((list[1].name.as_str(), list[1].roi_count), ("renamed", 1));
+    assert!(list[1].scale.as_deref().unwrap().contains("reference line of 100 mm"), "{:?}", list[1].scale);
+    let (loaded, photo) = store.load("a").await.unwrap().unwrap();
+    assert_eq!(loaded, first);
+    assert_eq!(photo.size(), 11.0);
+    store.delete("a").await.unwrap();
+    assert!(store.load("a").await.unwrap().is_none());
+    assert_eq!(store.list().await.unwrap().len(), 1);
+    // A failing store reports it, and keeps what it had.
+    *store.fail_with.borrow_mut() = Some("the quota is used up".into());
+    assert_eq!(store.save(&first, None).await.unwrap_err(), "the quota is used up");
+    *store.fail_with.borrow_mut() = None;
+    assert_eq!(store.list().await.unwrap().len(), 1);
+}
+
+#[wasm_bindgen_test]
+fn the_annotated_png_keeps_the_photo_size_within_the_canvas_limits() {
+    use lise::app::annotate::{MAX_AREA, MAX_SIDE, canvas_size};
+    assert_eq!(canvas_size(5472, 3648), (5472, 3648, 1.0));
+    let (w, h, k) = canvas_size(20_000, 10_000);
+    assert!(w <= MAX_SIDE && k < 1.0 && (f64::from(h) - 10_000.0 * k).abs() < 1.0, "{w}×{h} at {k}");
+    let (w, h, _) = canvas_size(16_000, 16_000);
+    assert!(u64::from(w) * u64::from(h) <= MAX_AREA && w == h, "{w}×{h}");
+}
+
+#[wasm_bindgen_test]
+async fn the_annotated_png_is_the_photo_with_its_rois_drawn() {
+    use lise::app::state::Tool;
+    let spec = SceneSpec { width: 400, height: 300, ..SceneSpec::default() };
+    let bytes = encode(&render(&spec).unwrap().image, ImageFormat::Png, 90).unwrap();
+    let p = Point::new;
+    let mut a = analysis(vec![]);
+    (a.width, a.height) = (400, 300);
+    let s = after(vec![
+        Action::Started { id: 1, name: "scene.png".into(), at_ms: 0.0 },
+        Action::PhotoFile { id: 1, file: photo_blob(&bytes) },
+        Action::Done { id: 1, analysis: a, preview: None },
+        Action::Tool(Some(Tool::Line)),
+        Action::Point(p(20.0, 150.0)),
+        Action::Point(p(380.0, 150.0)),
+    ]);
+    let png = lise::app::annotate::annotated_png(&s).await.expect("a PNG");
+    assert_eq!(png.type_(), "image/png");
+    let window = web_sys::window().unwrap();
+    let bitmap: web_sys::ImageBitmap = wasm_bindgen_futures::JsFuture::from(window.create_image_bitmap_with_blob(&png).unwrap())
+        .await
+        .unwrap()
+        .unchecked_into();
+    assert_eq!((bitmap.width(), bitmap.height()), (400, 300));
+    // The line is drawn in the ROI colour (amber: much more red than blue).
+    let canvas: web_sys::HtmlCanvasElement = window.document().unwrap().create_element("canvas").unwrap().unchecked_into();
+    (canvas.set_width(400), canvas.set_height(300));
+    let ctx: web_sys::CanvasRenderingContext2d = canvas.get_context("2d").unwrap().unwrap().unchecked_into();
+    ctx.draw_image_with_image_bitmap(&bitmap, 0.0, 0.0).unwrap();
+    let px = ctx.get_image_data(200.0, 150.0, 1.0, 1.0).unwrap().data();
+    assert!(px[0] > 200 && px[2] < 80, "pixel on the line: {:?}", &px[..]);
+}

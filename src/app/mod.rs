@@ -8,7 +8,13 @@
 
 pub mod analyser;
 pub mod analysis;
+pub mod annotate;
 pub mod error_banner;
+pub mod inspection;
+pub mod inspection_idb;
+pub mod inspection_keeper;
+pub mod inspection_list;
+pub mod inspection_store;
 pub mod marker_size;
 pub mod model_panel;
 pub mod model_store;

@@ -1,10 +1,11 @@
 //! The measurements: which scale they use (marker, texture or reference
 //! line, always named), each ROI's physical size with the range the scale
 //! allows and, for widths, the crack grade; a results table as ImageJ's,
-//! exported as CSV.
+//! exported as CSV; the whole inspection exported as JSON and as an
+//! annotated PNG.
 
-use super::state::{AppState, ScaleChoice, format_sig};
-use crate::measure::{ResultRow, measure, results_csv};
+use super::state::{Action, AppState, ScaleChoice, format_sig};
+use crate::measure::{ResultRow, results_csv};
 use wasm_bindgen::JsCast;
 use yew::prelude::*;
 
@@ -44,16 +45,7 @@ pub fn RoiTable(props: &RoiTableProps) -> Html {
     let on_reference_mm = props.on_reference_mm.reform(|e: InputEvent| {
         e.target_dyn_into::<web_sys::HtmlInputElement>().map(|i| i.value()).unwrap_or_default()
     });
-    let rows: Vec<Result<ResultRow, String>> = s
-        .drawing
-        .rois
-        .iter()
-        .enumerate()
-        .map(|(i, roi)| match &scale {
-            Some((_, sc)) => measure(roi, sc).map(|m| ResultRow::new(i + 1, "", &m)).map_err(|e| e.to_string()),
-            None => Err("no scale yet".into()),
-        })
-        .collect();
+    let rows: Vec<Result<ResultRow, String>> = s.measurements();
     let measured: Vec<ResultRow> = rows.iter().filter_map(|r| r.as_ref().ok().cloned()).collect();
     let export = {
         let csv = results_csv(&measured);
@@ -113,8 +105,57 @@ pub fn RoiTable(props: &RoiTableProps) -> Html {
                     {"Export CSV"}
                 </button>
             }
+            <ExportButtons state={props.state.clone()} />
         </section>
     }
+}
+
+/// The inspection as JSON, and the photo with its ROIs and sizes as PNG.
+#[component]
+fn ExportButtons(props: &ExportButtonsProps) -> Html {
+    let s = &props.state;
+    let base = s.inspection.as_ref().map(|c| c.name.clone()).unwrap_or_default();
+    let json = {
+        let (s, base) = (s.clone(), base.clone());
+        move |_: MouseEvent| match s.inspection_record(super::analysis::now_ms()) {
+            Some(record) => download(&format!("{}.json", file_name(&base)), &record.to_json_pretty(), "application/json"),
+            None => s.dispatch(Action::ShowError("There is no inspection to export yet.".into())),
+        }
+    };
+    let png = {
+        let s = s.clone();
+        move |_: MouseEvent| {
+            let (s, base) = (s.clone(), base.clone());
+            wasm_bindgen_futures::spawn_local(async move {
+                match super::annotate::annotated_png(&s).await {
+                    Ok(blob) => download_blob(&format!("{}.png", file_name(&base)), &blob),
+                    Err(e) => s.dispatch(Action::ShowError(format!("The annotated PNG could not be made: {e}."))),
+                }
+            });
+        }
+    };
+    let ready = s.inspection.is_some();
+    html! {
+        <div class="exports">
+            <button type="button" class="button" data-testid="export-json" disabled={!ready} onclick={json}>{"Export JSON"}</button>
+            <button type="button" class="button" data-testid="export-png" disabled={!ready} onclick={png}>{"Export annotated PNG"}</button>
+        </div>
+    }
+}
+
+#[derive(Properties, PartialEq)]
+struct ExportButtonsProps {
+    state: UseReducerHandle<AppState>,
+}
+
+/// A name safe as a file name on every system: no path or reserved signs.
+fn file_name(name: &str) -> String {
+    let cleaned: String = name
+        .chars()
+        .map(|c| if c.is_alphanumeric() || matches!(c, '-' | '_' | '.') { c } else { '-' })
+        .collect();
+    let trimmed = cleaned.trim_matches(|c| c == '-' || c == '.');
+    if trimmed.is_empty() { "inspection".into() } else { trimmed.into() }
 }
 
 fn stem(name: &str) -> &str {
@@ -127,7 +168,12 @@ fn download(name: &str, text: &str, mime: &str) {
     let options = web_sys::BlobPropertyBag::new();
     options.set_type(mime);
     let Ok(blob) = web_sys::Blob::new_with_str_sequence_and_options(&parts, &options) else { return };
-    let Ok(url) = web_sys::Url::create_object_url_with_blob(&blob) else { return };
+    download_blob(name, &blob);
+}
+
+/// Saves `blob` as a file named `name`, through a Blob URL.
+fn download_blob(name: &str, blob: &web_sys::Blob) {
+    let Ok(url) = web_sys::Url::create_object_url_with_blob(blob) else { return };
     if let Some(a) = web_sys::window()
         .and_then(|w| w.document())
         .and_then(|d| d.create_element("a").ok())

@@ -4,6 +4,8 @@
 use super::analyser::{Analyser, Reply};
 use super::analysis::now_ms;
 use super::error_banner::ErrorBanner;
+use super::inspection_keeper::use_kept_inspections;
+use super::inspection_list::InspectionList;
 use super::marker_size::MarkerSize;
 use super::photo_picker::PhotoPicker;
 use super::photo_view::PhotoView;
@@ -44,11 +46,16 @@ pub fn App() -> Html {
         })
     };
 
+    // Set once a photo is chosen: the last visit's inspection, if it is
+    // still loading, then stays closed.
+    let user_chose = use_memo((), |_| std::cell::Cell::new(false));
+    let kept = use_kept_inspections(&state, analyser.clone(), next_id.clone(), user_chose.clone());
     let on_file = {
         let dispatcher = state.dispatcher();
         let analyser = analyser.clone();
         let next_id = next_id.clone();
         Callback::from(move |file: File| {
+            user_chose.set(true);
             let id = {
                 let mut n = next_id.borrow_mut();
                 *n += 1;
@@ -59,6 +66,7 @@ pub fn App() -> Html {
                 name: file.name(),
                 at_ms: now_ms(),
             });
+            dispatcher.dispatch(Action::PhotoFile { id, file: file.clone().into() });
             analyser.submit(id, file);
         })
     };
@@ -185,6 +193,9 @@ pub fn App() -> Html {
                         <p>{"Everything runs in this browser: the photo is not uploaded anywhere."}</p>
                     </section>
                 }
+                // Below the photo, so that the list arriving late never moves it.
+                <InspectionList items={kept.items} open={state.inspection.as_ref().map(|c| (c.id.clone(), c.name.clone()))}
+                    on_open={kept.on_open} on_delete={kept.on_delete} on_rename={kept.on_rename} memory_only={kept.memory_only} />
                 // Last, so that its text arriving late never moves the photo.
                 <ModelPanel model={state.model.clone()} {on_import} {on_bundled} />
             </main>

@@ -96,7 +96,8 @@ impl Tool {
 }
 
 /// Which scale the measurements use.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum ScaleChoice {
     Marker,
     Texture,
@@ -187,6 +188,12 @@ pub struct AppState {
     /// The model texture estimates use; `None` until its description loads.
     pub model: Option<super::model_store::ModelChoice>,
     pub error: Option<String>,
+    /// The inspection shown, kept on the device ([`super::inspection`]).
+    pub inspection: Option<super::inspection::Current>,
+    /// The file of photo job `.0`, which becomes a new inspection's photo.
+    pub pending_photo: Option<(u32, web_sys::Blob)>,
+    /// An inspection whose photo is being analysed again, to be restored.
+    pub reopening: Option<super::inspection::Reopening>,
 }
 
 impl AppState {
@@ -203,6 +210,9 @@ impl AppState {
             scale_choice: None,
             model: None,
             error: None,
+            inspection: None,
+            pending_photo: None,
+            reopening: None,
         }
     }
 
@@ -256,6 +266,15 @@ pub enum Action {
     Model(super::model_store::ModelChoice),
     /// An imported file that is no model: the message; the model in use stays.
     ModelRefused { name: String, message: String },
+    /// The file of photo job `id`, kept as the new inspection's photo.
+    PhotoFile { id: u32, file: web_sys::Blob },
+    /// A kept inspection is opened: its photo goes to analysis job `job`.
+    Reopen { job: u32, record: Rc<super::inspection::Inspection>, photo: web_sys::Blob, at_ms: f64 },
+    RenameInspection(String),
+    /// Leaves the inspection shown (it was deleted): an empty app.
+    CloseInspection,
+    /// A problem to show that loses nothing (storage, export).
+    ShowError(String),
 }
 
 impl Reducible for AppState {
@@ -304,6 +323,7 @@ impl Reducible for AppState {
                 s.drawing = Drawing::default();
                 s.scale_choice = None;
                 s.error = None;
+                super::inspection::on_photo_shown(&mut s, id, job.started_ms);
             }
             Action::Failed { id, message } => {
                 let Some(job) = s.job.take_if(|j| j.id == id) else {
@@ -360,6 +380,11 @@ impl Reducible for AppState {
                 let message = message.trim().trim_end_matches('.');
                 s.error = Some(format!("“{name}” was not imported as a model: {message}. The model in use is unchanged."));
             }
+            a @ (Action::PhotoFile { .. }
+            | Action::Reopen { .. }
+            | Action::RenameInspection(_)
+            | Action::CloseInspection
+            | Action::ShowError(_)) => super::inspection::reduce(&mut s, a),
         }
         Rc::new(s)
     }

@@ -1,0 +1,318 @@
+//! An inspection: one photo with what was drawn and found on it, kept on the
+//! device so that it survives a reload, a crash and going offline, and
+//! exported as JSON.
+//!
+//! The record ([`Inspection`]) holds everything but the photo's bytes, which
+//! the store keeps beside it as a `Blob` (see [`super::inspection_store`]).
+//! The same JSON is what the store keeps and what "Export JSON" downloads, so
+//! an export can be read back as it was saved.
+//!
+//! # JSON schema, version 1
+//!
+//! One object:
+//!
+//! | field | type | meaning |
+//! |---|---|---|
+//! | `format` | `"lise-inspection"` | what this file is |
+//! | `version` | `1` | this schema; readers refuse a newer one |
+//! | `id` | string | the inspection's id on the device |
+//! | `name` | string | the inspector's name for it (default: photo stem and date) |
+//! | `created_ms`, `updated_ms` | number | ms since 1970-01-01 UTC |
+//! | `photo` | `{ name, width, height, bytes, type }` | the photo file (name, MIME type, size in bytes) and its size in px, display orientation |
+//! | `marker_mm` | number | the printed marker's side the scale used, mm |
+//! | `analysis` | object | the marker search: `width`, `height`, `markers` (each `id`, `dictionary`, `corners` as four `{x, y}` TL, TR, BR, BL in photo px, `quality`, `corrected_bits`), `decode_ms`, `detect_ms`, `ran_in` |
+//! | `rois` | array | the ROIs in photo px: `{ kind: "line" \| "rect" \| "width", a: {x, y}, b: {x, y} }` or `{ kind: "polyline" \| "polygon", points: [{x, y}…] }` |
+//! | `reference` | `null` or `[{x, y}, {x, y}]` | the reference line's ends, photo px |
+//! | `reference_mm_text` | string | its length as typed, mm |
+//! | `scale_choice` | `null` or `"marker"` \| `"texture"` \| `"reference"` | the scale the user picked; `null`: the best available |
+//! | `texture` | `null` or object | the texture estimate: `px_per_mm` (median), `mean`, `p25`, `p75`, `patches`, `per_patch` (`[x, y, side_px, px_per_mm]`), `backend`, `fallback`, `ms` |
+//! | `scale` | `null` or object | the scale the sizes came from: `choice`, and `px_per_mm`, `low`, `high`, `source` (`{kind: "marker", dictionary, id}`, `{kind: "texture", patches, backend}` or `{kind: "reference", length_mm}`) |
+//! | `results` | array | the results table, one row per measured ROI: `index`, `name`, `kind`, `value`, `low`, `high`, `unit` (`"millimetre"` or `"square_millimetre"`), `perimeter_mm`, `perimeter_low_mm`, `perimeter_high_mm`, `grade`, `shown` (as on screen) |
+//!
+//! `scale` and `results` are derived from the rest; they are written so that
+//! a reader needs no LISE code to use the numbers.
+
+use super::protocol::{Analysis, TextureEstimate};
+use super::state::{AppState, Drawing, PhotoResult, ScaleChoice, Texture, format_mm};
+use crate::geometry::Point;
+use crate::measure::{ResultRow, Roi, Scale, measure};
+use serde::{Deserialize, Serialize};
+use std::rc::Rc;
+use web_sys::Blob;
+
+/// The `format` field of every inspection JSON.
+pub const FORMAT: &str = "lise-inspection";
+/// The schema version this code writes, and the newest it reads.
+pub const VERSION: u32 = 1;
+
+/// The photo file, described; its bytes are kept apart.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PhotoInfo {
+    pub name: String,
+    /// Display orientation, px.
+    pub width: u32,
+    pub height: u32,
+    /// The file's size.
+    pub bytes: u64,
+    /// Its MIME type, as the browser named it ("" if unknown).
+    #[serde(rename = "type")]
+    pub mime: String,
+}
+
+/// The scale the results came from, with which choice gave it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct UsedScale {
+    pub choice: ScaleChoice,
+    #[serde(flatten)]
+    pub scale: Scale,
+}
+
+/// One inspection as kept and exported (schema in the module doc).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Inspection {
+    pub format: String,
+    pub version: u32,
+    pub id: String,
+    pub name: String,
+    pub created_ms: f64,
+    pub updated_ms: f64,
+    pub photo: PhotoInfo,
+    pub marker_mm: f64,
+    pub analysis: Analysis,
+    pub rois: Vec<Roi>,
+    pub reference: Option<[Point; 2]>,
+    pub reference_mm_text: String,
+    pub scale_choice: Option<ScaleChoice>,
+    pub texture: Option<TextureEstimate>,
+    pub scale: Option<UsedScale>,
+    pub results: Vec<ResultRow>,
+}
+
+impl Inspection {
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).unwrap_or_default()
+    }
+
+    /// The export: the same JSON, indented for people.
+    pub fn to_json_pretty(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_default()
+    }
+
+    /// Reads a record back, refusing other files and newer schemas.
+    pub fn from_json(text: &str) -> Result<Inspection, String> {
+        let record: Inspection = serde_json::from_str(text).map_err(|e| format!("not an inspection ({e})"))?;
+        if record.format != FORMAT {
+            return Err(format!("not an inspection (format “{}”)", record.format));
+        }
+        if record.version > VERSION {
+            return Err(format!("made by a newer LISE (schema {}, this one reads up to {VERSION})", record.version));
+        }
+        Ok(record)
+    }
+
+    /// What the list shows of it.
+    pub fn summary(&self) -> Summary {
+        Summary {
+            id: self.id.clone(),
+            name: self.name.clone(),
+            created_ms: self.created_ms,
+            updated_ms: self.updated_ms,
+            roi_count: self.rois.len(),
+            scale: self.scale.as_ref().map(|s| {
+                format!("{} px/mm, {}", super::state::format_sig(s.scale.px_per_mm, 4), s.scale.source)
+            }),
+        }
+    }
+}
+
+/// One line of the list of kept inspections.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Summary {
+    pub id: String,
+    pub name: String,
+    pub created_ms: f64,
+    pub updated_ms: f64,
+    pub roi_count: usize,
+    /// The scale in use, e.g. "2.861 px/mm, marker ARUCO_ORIGINAL #7".
+    pub scale: Option<String>,
+}
+
+/// The inspection open now: what the record needs that the rest of the
+/// state does not hold.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Current {
+    pub id: String,
+    pub name: String,
+    pub created_ms: f64,
+    /// The photo file as chosen, kept with the record.
+    pub photo: Blob,
+    /// Whether the store holds the photo already (a reopened inspection).
+    pub photo_kept: bool,
+}
+
+/// An inspection being reopened: applied once its photo is analysed again.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reopening {
+    /// The analysis job of its photo.
+    pub job: u32,
+    pub record: Rc<Inspection>,
+    pub photo: Blob,
+}
+
+/// The default name: the photo's name without extension, and the date.
+pub fn default_name(photo_name: &str, at_ms: f64) -> String {
+    let stem = photo_name.rsplit_once('.').map_or(photo_name, |(s, _)| s);
+    format!("{stem} {}", local_date_time(at_ms))
+}
+
+/// "2026-12-13 20:58" in the browser's time zone.
+pub fn local_date_time(ms: f64) -> String {
+    let d = js_sys::Date::new(&ms.into());
+    format!(
+        "{:04}-{:02}-{:02} {:02}:{:02}",
+        d.get_full_year(),
+        d.get_month() + 1,
+        d.get_date(),
+        d.get_hours(),
+        d.get_minutes()
+    )
+}
+
+/// An id unique on this device: the time it was made and the analysis job.
+fn new_id(at_ms: f64, job: u32) -> String {
+    format!("{:x}-{job:x}", at_ms.max(0.0) as u64)
+}
+
+impl AppState {
+    /// Each ROI's result row under the scale in use, or why it has none.
+    pub fn measurements(&self) -> Vec<Result<ResultRow, String>> {
+        let scale = self.scale();
+        self.drawing
+            .rois
+            .iter()
+            .enumerate()
+            .map(|(i, roi)| match &scale {
+                Some((_, sc)) => measure(roi, sc).map(|m| ResultRow::new(i + 1, "", &m)).map_err(|e| e.to_string()),
+                None => Err("no scale yet".into()),
+            })
+            .collect()
+    }
+
+    /// The open inspection as a record, stamped `updated_ms`; `None` while
+    /// no photo is shown.
+    pub fn inspection_record(&self, updated_ms: f64) -> Option<Inspection> {
+        let current = self.inspection.as_ref()?;
+        let photo = self.photo.as_ref()?;
+        let a = &photo.analysis;
+        Some(Inspection {
+            format: FORMAT.into(),
+            version: VERSION,
+            id: current.id.clone(),
+            name: current.name.clone(),
+            created_ms: current.created_ms,
+            updated_ms,
+            photo: PhotoInfo {
+                name: photo.name.clone(),
+                width: a.width,
+                height: a.height,
+                bytes: current.photo.size() as u64,
+                mime: current.photo.type_(),
+            },
+            marker_mm: self.marker_mm,
+            analysis: a.clone(),
+            rois: self.drawing.rois.clone(),
+            reference: self.drawing.reference.map(|(a, b)| [a, b]),
+            reference_mm_text: self.reference_mm_text.clone(),
+            scale_choice: self.scale_choice,
+            texture: match &self.texture {
+                Texture::Done { estimate, .. } => Some((**estimate).clone()),
+                _ => None,
+            },
+            scale: self.scale().map(|(choice, scale)| UsedScale { choice, scale }),
+            results: self.measurements().into_iter().filter_map(Result::ok).collect(),
+        })
+    }
+}
+
+/// The reducer's part for inspections: a photo file handed in, an
+/// inspection reopened, renamed or closed, a storage problem.
+pub(super) fn reduce(s: &mut AppState, action: super::state::Action) {
+    use super::state::Action;
+    match action {
+        Action::PhotoFile { id, file } => s.pending_photo = Some((id, file)),
+        Action::Reopen { job, record, photo, at_ms } => {
+            s.job = Some(super::state::Job { id: job, name: record.photo.name.clone(), stage: super::protocol::Stage::Reading, started_ms: at_ms });
+            s.reopening = Some(Reopening { job, record, photo });
+        }
+        Action::RenameInspection(name) => {
+            if let Some(c) = s.inspection.as_mut() {
+                c.name = name;
+            }
+        }
+        Action::CloseInspection => close(s),
+        Action::ShowError(message) => s.error = Some(message),
+        _ => {}
+    }
+}
+
+/// After photo `job` was analysed and shown: it is the inspection being
+/// reopened, restored as it was kept, or a new one.
+pub(super) fn on_photo_shown(s: &mut AppState, job: u32, started_ms: f64) {
+    let pending = s.pending_photo.take_if(|(id, _)| *id == job).map(|(_, f)| f);
+    if let Some(r) = s.reopening.take_if(|r| r.job == job) {
+        restore(s, &r.record);
+        s.inspection = Some(Current {
+            id: r.record.id.clone(),
+            name: r.record.name.clone(),
+            created_ms: r.record.created_ms,
+            photo: r.photo,
+            photo_kept: true,
+        });
+        return;
+    }
+    let name = s.photo.as_ref().map(|p| p.name.clone()).unwrap_or_default();
+    s.inspection = pending.map(|photo| Current {
+        id: new_id(started_ms, job),
+        name: default_name(&name, started_ms),
+        created_ms: started_ms,
+        photo,
+        photo_kept: false,
+    });
+}
+
+/// Puts back what was drawn, typed and estimated; the markers come from the
+/// new analysis of the same photo, so they are not taken from the record.
+fn restore(s: &mut AppState, r: &Inspection) {
+    s.drawing = Drawing::default();
+    s.drawing.rois = r.rois.clone();
+    s.drawing.reference = r.reference.map(|[a, b]| (a, b));
+    s.reference_mm_text = r.reference_mm_text.clone();
+    s.scale_choice = r.scale_choice;
+    if super::storage::valid_marker_mm(r.marker_mm) {
+        s.marker_mm = r.marker_mm;
+        s.marker_mm_text = format_mm(r.marker_mm);
+    }
+    s.texture = match &r.texture {
+        Some(e) => Texture::Done { id: 0, estimate: Rc::new(e.clone()) },
+        None => Texture::NotRun,
+    };
+}
+
+/// Back to an empty app, as on a first visit.
+fn close(s: &mut AppState) {
+    if let Some(old) = s.photo.as_ref().and_then(|p| p.preview.as_ref()) {
+        old.close();
+    }
+    s.photo = None;
+    s.inspection = None;
+    s.reopening = None;
+    s.texture = Texture::NotRun;
+    s.drawing = Drawing::default();
+    s.reference_mm_text.clear();
+    s.scale_choice = None;
+}
+
+/// Whether `photo` is the one of the open inspection (for the exports).
+pub fn photo_of(s: &AppState) -> Option<(&Rc<PhotoResult>, &Blob)> {
+    Some((s.photo.as_ref()?, &s.inspection.as_ref()?.photo))
+}

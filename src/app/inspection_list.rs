@@ -1,0 +1,101 @@
+//! The inspections kept on this device, newest first: each with its name,
+//! date, number of ROIs and scale, to reopen or delete. Deleting asks first,
+//! in the page, so that one slip of a finger loses nothing. The open one can
+//! be renamed here.
+
+use super::inspection::{Summary, local_date_time};
+use yew::prelude::*;
+
+#[derive(Properties, PartialEq)]
+pub struct InspectionListProps {
+    pub items: Vec<Summary>,
+    /// The inspection shown now, if any, and its name.
+    pub open: Option<(String, String)>,
+    pub on_open: Callback<String>,
+    pub on_delete: Callback<String>,
+    pub on_rename: Callback<String>,
+    /// Why inspections are not kept after this visit, if they are not.
+    pub memory_only: Option<AttrValue>,
+}
+
+#[component]
+pub fn InspectionList(props: &InspectionListProps) -> Html {
+    // The inspection whose delete button was pressed: it asks to confirm.
+    let confirming = use_state(|| None::<String>);
+    let open_id = props.open.as_ref().map(|(id, _)| id.clone());
+    let items = props.items.iter().map(|item| {
+        let id = item.id.clone();
+        let is_open = open_id.as_deref() == Some(id.as_str());
+        let asking = confirming.as_deref() == Some(id.as_str());
+        let open = props.on_open.reform({
+            let id = id.clone();
+            move |_: MouseEvent| id.clone()
+        });
+        let ask = {
+            let (confirming, id) = (confirming.clone(), id.clone());
+            Callback::from(move |_: MouseEvent| confirming.set(Some(id.clone())))
+        };
+        let keep = {
+            let confirming = confirming.clone();
+            Callback::from(move |_: MouseEvent| confirming.set(None))
+        };
+        let delete = {
+            let (confirming, on_delete, id) = (confirming.clone(), props.on_delete.clone(), id.clone());
+            Callback::from(move |_: MouseEvent| {
+                confirming.set(None);
+                on_delete.emit(id.clone());
+            })
+        };
+        html! {
+            <li class={classes!("inspection", is_open.then_some("open"))} data-testid="inspection-item" data-id={id.clone()}>
+                <div class="inspection-text">
+                    <strong data-testid="inspection-item-name">{&item.name}</strong>
+                    <span class="detail">
+                        {format!("{} · {} ROI{} · {}", local_date_time(item.created_ms), item.roi_count,
+                            if item.roi_count == 1 { "" } else { "s" },
+                            item.scale.as_deref().unwrap_or("no scale"))}
+                    </span>
+                </div>
+                if asking {
+                    <div class="confirm" role="group" aria-label={format!("Delete {}?", item.name)}>
+                        <span>{"Delete it and its photo from this device?"}</span>
+                        <button type="button" class="button small danger" data-testid="inspection-confirm-delete" onclick={delete}>{"Delete"}</button>
+                        <button type="button" class="button small" data-testid="inspection-keep" onclick={keep}>{"Keep"}</button>
+                    </div>
+                } else {
+                    <div class="inspection-actions">
+                        <button type="button" class="button small" data-testid="inspection-open" disabled={is_open}
+                            aria-label={format!("Open {}", item.name)} onclick={open}>
+                            {if is_open { "Open now" } else { "Open" }}
+                        </button>
+                        <button type="button" class="button small" data-testid="inspection-delete"
+                            aria-label={format!("Delete {}", item.name)} onclick={ask}>{"Delete"}</button>
+                    </div>
+                }
+            </li>
+        }
+    });
+    let rename = props.on_rename.reform(|e: InputEvent| {
+        e.target_dyn_into::<web_sys::HtmlInputElement>().map(|i| i.value()).unwrap_or_default()
+    });
+    html! {
+        <section class="card inspections" aria-labelledby="inspections-heading">
+            <h2 id="inspections-heading">{"Inspections on this device"}</h2>
+            if let Some((_, name)) = &props.open {
+                <label class="field">
+                    {"Name of this inspection"}
+                    <input type="text" data-testid="inspection-name" value={name.clone()} oninput={rename} />
+                </label>
+            }
+            if let Some(why) = &props.memory_only {
+                <p class="detail" data-testid="inspections-memory-only">
+                    {format!("Inspections are kept for this visit only: {why}. Export what you need.")}
+                </p>
+            }
+            if props.items.is_empty() {
+                <p class="detail">{"None yet: each photo you measure is kept here, with what you drew on it."}</p>
+            }
+            <ul class="inspection-list" data-testid="inspection-list">{ for items }</ul>
+        </section>
+    }
+}
