@@ -3,7 +3,7 @@
 // tests/e2e/run.mjs registers them with its harness:
 //
 //   import { pwaTests } from './pwa.mjs';
-//   pwaTests(test, { openApp, upload, fixture, assert, settled });
+//   pwaTests(test, { openApp, upload, fixture, assert, settled, saved });
 //
 // Each test gets a fresh browser context, so no service worker is left over
 // from another test.
@@ -23,7 +23,7 @@ const pageFetch = (page, path) => page.evaluate(async (p) => {
   return { status: r.status, type: r.headers.get('content-type'), bytes: (await r.arrayBuffer()).byteLength };
 }, path);
 
-export function pwaTests(test, { openApp, upload, fixture, assert, settled }) {
+export function pwaTests(test, { openApp, upload, fixture, assert, settled, saved }) {
   test('the web manifest is linked and valid: name, start_url, scope, fetchable icons (192, 512, maskable)', async ({ context, url }) => {
     const { page, errors } = await openApp(context, url);
     const href = await page.locator('link[rel="manifest"]').getAttribute('href');
@@ -70,7 +70,7 @@ export function pwaTests(test, { openApp, upload, fixture, assert, settled }) {
     await page.close();
   });
 
-  test('after one visit the app works offline: it renders, measures a photo in the worker and serves the model', async ({ context, url }) => {
+  test('after one visit the app works offline: it renders, measures a photo in the worker, serves the model and keeps the inspection', async ({ context, url }) => {
     const { page, errors } = await openApp(context, url);
     const script = await controlled(page);
     assert(script === new URL('sw.js', url).href, `controlled by ${script}`);
@@ -96,6 +96,12 @@ export function pwaTests(test, { openApp, upload, fixture, assert, settled }) {
       // The control: the network really is off (a file not in the cache fails).
       const reached = await page.evaluate(() => fetch('not-in-the-build.txt').then(() => true, () => false));
       assert(!reached, 'a file outside the cache was fetched: the page is not offline');
+      // The inspection is kept on the device: another offline reload brings it back.
+      await saved(page, 0);
+      await page.reload();
+      await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+      const item = await page.getByTestId('inspection-item').first().textContent();
+      assert(/offline/.test(item), `the kept inspection after an offline reload: ${item}`);
     } finally {
       await context.setOffline(false);
     }

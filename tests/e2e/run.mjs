@@ -554,7 +554,182 @@ test('a wrong model file is refused and the working model kept; a real one is us
   await page.close();
 });
 
-pwaTests(test, { openApp, upload, fixture, assert, settled });
+// ---------------------------------------------------------------- inspections
+
+/** Waits until the open inspection is saved with `rois` ROIs (the list shows it). */
+async function saved(page, rois, timeout = 15_000) {
+  await page.waitForFunction((n) => {
+    const item = document.querySelector('[data-testid="inspection-item"].open');
+    return item && new RegExp(`\\b${n} ROIs?\\b`).test(item.textContent);
+  }, rois, { timeout });
+}
+
+/** Draws a polyline through `at` (fractions of the shown photo); returns its mm as measured. */
+async function drawPolyline(page, at) {
+  await page.getByTestId('tool-polyline').click();
+  const box = await page.getByTestId('photo-canvas').boundingBox();
+  for (const [fx, fy] of at) await page.mouse.click(box.x + fx * box.width, box.y + fy * box.height);
+  await page.keyboard.press('Enter');
+  await page.getByTestId('roi-row').first().waitFor({ timeout: 5_000 });
+  await page.getByTestId('tool-polyline').click();
+  return parseFloat(await page.getByTestId('roi-size').last().getAttribute('data-value'));
+}
+
+/** The bytes of the download started by clicking `testid`. */
+async function downloaded(page, testid) {
+  const download = page.waitForEvent('download', { timeout: 60_000 });
+  await page.getByTestId(testid).click();
+  const d = await download;
+  return { name: d.suggestedFilename(), bytes: Buffer.concat(await (await d.createReadStream()).toArray()) };
+}
+
+test('an inspection survives a reload: the same photo, polyline and mm, without drawing again', async ({ context, url }) => {
+  const { page, errors } = await openApp(context, url);
+  const { truth, bytes } = await fixture('marker');
+  await upload(page, 'pier-3.jpg', 'image/jpeg', bytes);
+  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+  const mm = await drawPolyline(page, [[0.1, 0.8], [0.35, 0.55], [0.7, 0.65]]);
+  const name = await page.getByTestId('inspection-name').inputValue();
+  assert(/^pier-3 \d{4}-\d\d-\d\d \d\d:\d\d$/.test(name), `default name "${name}"`);
+  await saved(page, 1);
+  await page.reload();
+  await page.getByTestId('roi-row').first().waitFor({ timeout: 60_000 });
+  await settled(page);
+  const size = await page.getByTestId('photo-canvas').getAttribute('data-photo-size');
+  assert(size === `${truth.width}x${truth.height}`, `the photo is back (${size})`);
+  assert((await page.getByTestId('roi-row').count()) === 1, 'one ROI back');
+  const again = parseFloat(await page.getByTestId('roi-size').first().getAttribute('data-value'));
+  assert(Math.abs(again - mm) < 1e-9 * mm, `${again} mm after the reload, ${mm} before`);
+  assert((await page.getByTestId('inspection-name').inputValue()) === name, 'same name');
+  console.log(`   reopened after a reload: polyline ${again.toFixed(2)} mm (${mm.toFixed(2)} before)`);
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await page.close();
+});
+
+test('the list shows kept inspections newest first, reopens one, and deletes after asking (gone after a reload)', async ({ context, url }) => {
+  const { page, errors } = await openApp(context, url);
+  const marker = await fixture('marker');
+  const blank = await fixture('blank');
+  await upload(page, 'first.jpg', 'image/jpeg', marker.bytes);
+  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+  await drawPolyline(page, [[0.2, 0.2], [0.5, 0.5]]);
+  await saved(page, 1);
+  await page.getByTestId('inspection-name').fill('North pier');
+  await page.waitForFunction(() => document.querySelector('[data-testid="inspection-item"].open')?.textContent.includes('North pier'));
+  await upload(page, 'second.jpg', 'image/jpeg', blank.bytes);
+  await page.getByTestId('no-marker').waitFor({ timeout: 60_000 });
+  await saved(page, 0);
+  const items = page.getByTestId('inspection-item');
+  const names = await page.getByTestId('inspection-item-name').allTextContents();
+  assert(names.length === 2 && names[0].startsWith('second') && names[1] === 'North pier', `newest first: ${names}`);
+  assert(/0 ROIs · no scale/.test(await items.nth(0).textContent()), `second: ${await items.nth(0).textContent()}`);
+  assert(/1 ROI · [\d.]+ px\/mm, marker/.test(await items.nth(1).textContent()), `first: ${await items.nth(1).textContent()}`);
+  // Reopen the first: its photo and ROI come back.
+  await items.nth(1).getByTestId('inspection-open').click();
+  await page.getByTestId('roi-row').first().waitFor({ timeout: 60_000 });
+  assert((await page.getByTestId('photo-canvas').getAttribute('data-photo-size')) === `${marker.truth.width}x${marker.truth.height}`, 'first photo');
+  assert((await page.getByTestId('inspection-name').inputValue()) === 'North pier', 'its name');
+  // Delete the second: it asks first; "Keep" keeps it.
+  await items.nth(0).getByTestId('inspection-delete').click();
+  await items.nth(0).getByTestId('inspection-keep').click();
+  assert((await items.count()) === 2, 'kept');
+  await items.nth(0).getByTestId('inspection-delete').click();
+  await items.nth(0).getByTestId('inspection-confirm-delete').click();
+  await page.waitForFunction(() => document.querySelectorAll('[data-testid="inspection-item"]').length === 1);
+  await page.reload();
+  await page.getByTestId('roi-row').first().waitFor({ timeout: 60_000 });
+  assert((await page.getByTestId('inspection-item-name').allTextContents()).join() === 'North pier', 'only the first after a reload');
+  // Deleting the open one leaves an empty app, also after a reload.
+  await items.first().getByTestId('inspection-delete').click();
+  await items.first().getByTestId('inspection-confirm-delete').click();
+  await page.getByTestId('photo-canvas').waitFor({ state: 'detached', timeout: 5_000 });
+  await page.waitForFunction(() => document.querySelectorAll('[data-testid="inspection-item"]').length === 0);
+  await page.reload();
+  await page.getByTestId('photo-input').waitFor({ state: 'attached' });
+  await page.waitForTimeout(1500);
+  assert((await page.getByTestId('photo-canvas').count()) === 0 && (await items.count()) === 0, 'empty after a reload');
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await page.close();
+});
+
+test('Export JSON writes the inspection in its documented, versioned schema (no photo bytes)', async ({ context, url }) => {
+  const { page, errors } = await openApp(context, url);
+  const { truth, bytes } = await fixture('marker');
+  await upload(page, 'pier-3.jpg', 'image/jpeg', bytes);
+  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+  const mm = await drawPolyline(page, [[0.1, 0.8], [0.35, 0.55], [0.7, 0.65]]);
+  const { name, bytes: file } = await downloaded(page, 'export-json');
+  assert(name.endsWith('.json'), `file name ${name}`);
+  const j = JSON.parse(file.toString('utf8'));
+  assert(j.format === 'lise-inspection' && j.version === 1, `format ${j.format} v${j.version}`);
+  assert(j.photo.name === 'pier-3.jpg' && j.photo.width === truth.width && j.photo.height === truth.height, `photo ${JSON.stringify(j.photo)}`);
+  assert(j.photo.bytes === bytes.length && j.photo.type === 'image/jpeg', `photo file ${JSON.stringify(j.photo)}`);
+  assert(j.rois.length === 1 && j.rois[0].kind === 'polyline' && j.rois[0].points.length === 3, `rois ${JSON.stringify(j.rois)}`);
+  assert(j.results.length === 1 && Math.abs(j.results[0].value - mm) < 1e-9 * mm && j.results[0].unit === 'millimetre', `results ${JSON.stringify(j.results)}`);
+  assert(j.scale.choice === 'marker' && j.scale.source.kind === 'marker' && j.scale.px_per_mm > 0, `scale ${JSON.stringify(j.scale)}`);
+  assert(j.analysis.markers.length === 1 && j.marker_mm === 94, `marker ${j.marker_mm} mm, ${j.analysis.markers.length} found`);
+  assert(typeof j.id === 'string' && j.created_ms > 0 && j.updated_ms >= j.created_ms, 'id and times');
+  assert(file.length < 20_000, `no photo inside (${file.length} bytes)`);
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await page.close();
+});
+
+test('Export annotated PNG gives a PNG of the photo\'s size with the ROI drawn', async ({ context, url }) => {
+  const { page, errors } = await openApp(context, url);
+  const { truth, bytes } = await fixture('marker');
+  await upload(page, 'pier-3.jpg', 'image/jpeg', bytes);
+  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+  await drawPolyline(page, [[0.1, 0.5], [0.9, 0.5]]);
+  const { name, bytes: png } = await downloaded(page, 'export-png');
+  assert(name.endsWith('.png'), `file name ${name}`);
+  assert(png.subarray(1, 4).toString('latin1') === 'PNG' && png.subarray(12, 16).toString('latin1') === 'IHDR', 'a PNG');
+  const [w, h] = [png.readUInt32BE(16), png.readUInt32BE(20)];
+  assert(w === truth.width && h === truth.height, `PNG ${w}×${h}, photo ${truth.width}×${truth.height}`);
+  // On the line, the ROI colour (amber).
+  const px = await page.evaluate(async (b64) => {
+    const bitmap = await createImageBitmap(new Blob([Uint8Array.from(atob(b64), (c) => c.charCodeAt(0))]));
+    const c = new OffscreenCanvas(bitmap.width, bitmap.height).getContext('2d');
+    c.drawImage(bitmap, 0, 0);
+    return [...c.getImageData(Math.round(bitmap.width * 0.6), Math.round(bitmap.height * 0.5), 1, 1).data];
+  }, png.toString('base64'));
+  assert(px[0] > 200 && px[2] < 80, `pixel on the line ${px}`);
+  console.log(`   annotated PNG ${w}×${h}, ${(png.length / 1e6).toFixed(1)} MB`);
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await page.close();
+});
+
+test('a full quota is shown and loses nothing; without IndexedDB the app says work is kept for this visit only', async ({ context, url }) => {
+  const { page, errors } = await openApp(context, url);
+  const { bytes } = await fixture('marker');
+  await page.evaluate(() => {
+    IDBObjectStore.prototype.put = function () { throw new DOMException('The quota has been exceeded.', 'QuotaExceededError'); };
+  });
+  await upload(page, 'pier-3.jpg', 'image/jpeg', bytes);
+  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+  const mm = await drawPolyline(page, [[0.1, 0.8], [0.7, 0.65]]);
+  await page.getByTestId('error-message').filter({ hasText: 'QuotaExceededError' }).waitFor({ timeout: 10_000 });
+  const text = await page.getByTestId('error-message').textContent();
+  assert(/could not be kept on the device/.test(text), `message: ${text}`);
+  assert((await page.getByTestId('roi-row').count()) === 1, 'the ROI is still there');
+  assert(parseFloat(await page.getByTestId('roi-size').first().getAttribute('data-value')) === mm, 'and its size');
+  assert((await page.getByTestId('export-json').isEnabled()), 'and can be exported');
+  await page.close();
+
+  const { page: plain } = await openApp(context, url);
+  await plain.close();
+  await context.addInitScript(() => { Object.defineProperty(window, 'indexedDB', { value: undefined }); });
+  const { page: none } = await openApp(context, url);
+  await none.getByTestId('inspections-memory-only').waitFor({ timeout: 10_000 });
+  await upload(none, 'pier-3.jpg', 'image/jpeg', bytes);
+  await none.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+  await drawPolyline(none, [[0.1, 0.8], [0.7, 0.65]]);
+  await saved(none, 1);
+  const pageErrors = errors.filter((e) => !/QuotaExceeded/.test(e));
+  assert(pageErrors.length === 0, `page errors: ${pageErrors.join(' | ')}`);
+  await none.close();
+});
+
+pwaTests(test, { openApp, upload, fixture, assert, settled, saved });
 
 // ---------------------------------------------------------------- run
 
