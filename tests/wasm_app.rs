@@ -432,3 +432,16 @@ async fn the_annotated_png_is_the_photo_with_its_rois_drawn() {
     let px = ctx.get_image_data(200.0, 150.0, 1.0, 1.0).unwrap().data();
     assert!(px[0] > 200 && px[2] < 80, "pixel on the line: {:?}", &px[..]);
 }
+
+#[wasm_bindgen_test]
+fn the_png_footer_names_the_scale_its_source_and_any_downscaling() {
+    use lise::app::annotate::footer_lines;
+    let s = measured_inspection();
+    let lines = footer_lines(&s, 1.0);
+    assert_eq!(lines[0], "Scale 2.000 px/mm from the reference line of 100 mm", "{lines:?}");
+    assert!(lines[1].contains("640 × 480 px"), "{lines:?}");
+    assert_eq!(lines.len(), 2, "no note at full size");
+    let smaller = footer_lines(&s, 0.5);
+    assert!(smaller[2].contains("50 %"), "{smaller:?}");
+    assert!(footer_lines(&AppState::new(94.0), 1.0)[0].starts_with("No scale"));
+}

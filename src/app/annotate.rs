@@ -176,9 +176,11 @@ fn draw_footer(ctx: &CanvasRenderingContext2d, state: &AppState, (cw, ch): (u32,
     }
 }
 
-/// The footer's text, one entry per line.
+/// The footer's text, one entry per line: the range only where the scale
+/// has one (a marker's is exact).
 pub fn footer_lines(state: &AppState, k: f64) -> Vec<String> {
     let scale = match state.scale() {
+        Some((_, s)) if s.low == s.high => format!("Scale {} px/mm from the {}", format_sig(s.px_per_mm, 4), s.source),
         Some((_, s)) => format!(
             "Scale {} px/mm ({}–{}) from the {}",
             format_sig(s.px_per_mm, 4),

@@ -312,7 +312,8 @@ fn close(s: &mut AppState) {
     s.scale_choice = None;
 }
 
-/// Whether `photo` is the one of the open inspection (for the exports).
+/// The photo shown and the file it came from, while an inspection is open
+/// (what the annotated PNG is drawn from).
 pub fn photo_of(s: &AppState) -> Option<(&Rc<PhotoResult>, &Blob)> {
     Some((s.photo.as_ref()?, &s.inspection.as_ref()?.photo))
 }
