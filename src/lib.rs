@@ -21,29 +21,37 @@
 //!   [`dataset`] (labels → a balanced, scene-split patch manifest, and
 //!   cutting its patches); [`train`] (the resumable training loop);
 //!   [`evaluate`] (the accuracy report: the thesis's table and plots);
-//! - browser only: `app` (the Yew components).
+//! - browser only: `app` (the page's Yew components with feature `ui`, and
+//!   the analysis worker's side with feature `net`).
+//!
+//! Feature `net` (the default) brings the network: [`model`], [`model_file`],
+//! [`inference`], training and evaluation. The web page is built without it
+//! and hands that work to its worker.
 
 pub mod estimate;
 pub mod geometry;
+#[cfg(feature = "net")]
 pub mod inference;
 pub mod marker;
 pub mod measure;
+#[cfg(feature = "net")]
 pub mod model;
+#[cfg(feature = "net")]
 pub mod model_file;
 mod parallel;
 pub mod patches;
 pub mod photo;
 pub mod synth;
 
-#[cfg(not(target_arch = "wasm32"))]
+#[cfg(all(not(target_arch = "wasm32"), feature = "net"))]
 pub mod dataset;
-#[cfg(not(target_arch = "wasm32"))]
+#[cfg(all(not(target_arch = "wasm32"), feature = "net"))]
 pub mod evaluate;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod fsutil;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod survey;
-#[cfg(not(target_arch = "wasm32"))]
+#[cfg(all(not(target_arch = "wasm32"), feature = "net"))]
 pub mod train;
 
 #[cfg(target_arch = "wasm32")]

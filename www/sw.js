@@ -47,15 +47,9 @@ self.addEventListener('fetch', (event) => {
   if (request.method !== 'GET' || new URL(request.url).origin !== self.location.origin) return;
   event.respondWith((async () => {
     const cache = await caches.open(CACHE);
-    // ignoreSearch: the analysis worker is started as worker.js?glue=…&wasm=…
-    // and every file here is static, so the query never picks the content.
+    // ignoreSearch: every file here is static, so a query (the page's
+    // ?backend=…) never picks the content.
     const hit = await cache.match(request, { ignoreSearch: true });
-    if (hit && new URL(request.url).search) {
-      // A cached response keeps its own URL (no query), and a worker takes
-      // its self.location from the response: worker.js would lose its
-      // ?glue=… A new Response has no URL, so the request's is kept.
-      return new Response(hit.body, { status: hit.status, statusText: hit.statusText, headers: hit.headers });
-    }
     if (hit) return hit;
     // A single-page app: any page in scope is index.html (also "./" itself).
     if (request.mode === 'navigate') {

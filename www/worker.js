@@ -1,21 +1,19 @@
-// The analysis worker. It runs the app's own wasm module (the page passes the
-// URLs of its wasm-bindgen module and wasm binary as ?glue=...&wasm=...): the
-// module's `main` sees that it is inside a worker and installs the message
-// handler in place of the app.
+// The analysis worker: loads the `lise-worker` wasm module (Trunk builds it
+// beside this file, unhashed: see index.html), whose `main` installs the
+// message handler. Messages that arrive while it loads are kept and handed
+// over once it runs.
+import init from './lise-worker.js';
+
 const queued = [];
 self.onmessage = (event) => queued.push(event);
 
 let started = false;
 try {
-  const params = new URL(self.location.href).searchParams;
-  const glue = params.get('glue');
-  if (!glue) throw new Error('no module URL given');
-  const bindings = await import(glue);
-  await bindings.default({ module_or_path: params.get('wasm') });
+  await init({ module_or_path: new URL('lise-worker_bg.wasm', import.meta.url) });
   started = true;
 } catch (err) {
-  // An uncaught error becomes an `error` event on the page's Worker object;
-  // the page then does the work itself.
+  // An uncaught error becomes an `error` event on the page's Worker object,
+  // which reports it with whatever the page had asked for.
   setTimeout(() => { throw err; });
 }
 

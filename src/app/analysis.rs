@@ -1,6 +1,6 @@
-//! The heavy work on one photo — decoding and marker detection — written once
-//! for both places it can run: the analysis worker (normally) or the page
-//! itself (when no worker could be started).
+//! The work on one photo — decoding and marker detection, which the worker
+//! runs — and the small helpers the page shares with it (reading a file,
+//! the preview's size, times, error text).
 
 use super::protocol::{Analysis, FoundMarker};
 use crate::marker::{Detection, DetectorConfig, detect};

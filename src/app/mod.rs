@@ -1,48 +1,68 @@
-//! The browser app (wasm32 only): Yew function components, one per file,
-//! with the state in one reducer ([`state`]) and the heavy work on each photo
-//! in a dedicated worker ([`analyser`] on the page's side, [`worker`] on the
-//! worker's).
+//! The browser app (wasm32), in two builds of this crate:
+//! - the page (feature `ui`, see [`start`]): Yew function components, one per
+//!   file, with the state in one reducer ([`state`]), and [`analyser`], which
+//!   hands every heavy job to the worker;
+//! - the analysis worker (feature `net`, see [`worker::serve`]): decodes each
+//!   photo, finds its markers, checks model files and runs the texture
+//!   estimate ([`texture`]).
 //!
-//! One wasm module plays both parts: [`start`] renders the app where there is
-//! a window, and serves analysis requests inside the worker.
+//! [`protocol`], [`analysis`] and [`model_cache`] are shared by both. The page
+//! has no network in it, so it is small and starts fast; the worker's module
+//! is fetched and compiled off the main thread.
 
-pub mod analyser;
 pub mod analysis;
-pub mod error_banner;
-pub mod marker_size;
-pub mod model_panel;
-pub mod model_store;
-pub mod photo_picker;
-pub mod photo_view;
-pub mod progress;
+pub mod model_cache;
 pub mod protocol;
-pub mod roi_table;
-pub mod root;
-pub mod scale_readout;
-pub mod state;
-pub mod storage;
+
+#[cfg(feature = "net")]
 pub mod texture;
-pub mod texture_readout;
-pub mod toolbar;
+#[cfg(feature = "net")]
 pub mod worker;
 
-use wasm_bindgen::JsCast;
+#[cfg(feature = "ui")]
+pub mod analyser;
+#[cfg(feature = "ui")]
+pub mod error_banner;
+#[cfg(feature = "ui")]
+pub mod marker_size;
+#[cfg(feature = "ui")]
+pub mod model_panel;
+#[cfg(feature = "ui")]
+pub mod model_store;
+#[cfg(feature = "ui")]
+pub mod photo_picker;
+#[cfg(feature = "ui")]
+pub mod photo_view;
+#[cfg(feature = "ui")]
+pub mod progress;
+#[cfg(feature = "ui")]
+pub mod roi_table;
+#[cfg(feature = "ui")]
+pub mod root;
+#[cfg(feature = "ui")]
+pub mod scale_readout;
+#[cfg(feature = "ui")]
+pub mod state;
+#[cfg(feature = "ui")]
+pub mod storage;
+#[cfg(feature = "ui")]
+pub mod texture_readout;
+#[cfg(feature = "ui")]
+pub mod toolbar;
 
-/// The web entry point, called by `main` of the `lise-web` binary.
+/// The page's entry point, called by `main` of the `lise-web` binary.
+#[cfg(feature = "ui")]
 pub fn start() {
     console_error_panic_hook::set_once();
-    let global = js_sys::global();
-    if global.dyn_ref::<web_sys::Window>().is_none()
-        && let Some(scope) = global.dyn_ref::<web_sys::DedicatedWorkerGlobalScope>()
-    {
-        worker::serve(scope.clone());
-        return;
-    }
     let root = web_sys::window()
         .and_then(|w| w.document())
         .and_then(|d| d.get_element_by_id("app"));
     match root {
-        Some(el) => yew::Renderer::<root::App>::with_root(el).render(),
+        Some(el) => {
+            // The static first view in index.html goes: the app takes its place.
+            el.set_inner_html("");
+            yew::Renderer::<root::App>::with_root(el).render()
+        }
         None => yew::Renderer::<root::App>::new().render(),
     };
 }

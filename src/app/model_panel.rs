@@ -28,23 +28,13 @@ pub fn ModelPanel(props: &ModelPanelProps) -> Html {
     let about = match &props.model {
         None => html! { <p class="detail">{"Loading the bundled model…"}</p> },
         Some(m) => {
-            let accuracy = match (&m.meta.test_error, m.meta.validation_mape) {
-                (Some(t), _) => format!(
-                    "On {} held-out photos: median error {:.1} %, {:.0} % of photos within 20 %.",
-                    t.images,
-                    t.median_aggregated_median,
-                    t.within_20_percent * 100.0
-                ),
-                (None, Some(v)) => format!("Validation error {v:.1} % per patch; not tested on held-out photos."),
-                (None, None) => "No accuracy recorded in the file.".into(),
-            };
             html! {
                 <>
                     <p class="source" data-testid="model-name">
                         {if m.imported { format!("Imported model “{}”", m.name) } else { "Bundled demo model".into() }}
                     </p>
-                    <p class="detail" data-testid="model-meta">{m.meta.summary()}</p>
-                    <p class="detail">{accuracy}</p>
+                    <p class="detail" data-testid="model-meta">{m.summary.clone()}</p>
+                    <p class="detail">{m.accuracy.clone()}</p>
                 </>
             }
         }
@@ -53,7 +43,8 @@ pub fn ModelPanel(props: &ModelPanelProps) -> Html {
     html! {
         <section class="card model" aria-labelledby="model-heading">
             <h2 id="model-heading">{"Texture model"}</h2>
-            {about}
+            // The buttons before the description, which arrives later and
+            // so moves nothing.
             <div class="picker">
                 <label class="button small" for="model-input">{"Import a model file"}</label>
                 <input id="model-input" class="visually-hidden" type="file" accept=".lise,application/octet-stream"
@@ -63,6 +54,7 @@ pub fn ModelPanel(props: &ModelPanelProps) -> Html {
                         onclick={props.on_bundled.reform(|_: MouseEvent| ())}>{"Use the bundled model"}</button>
                 }
             </div>
+            {about}
         </section>
     }
 }

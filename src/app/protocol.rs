@@ -13,6 +13,12 @@
 //! stopped with `{ id, kind: "cancel" }`. Its answers are
 //! `"estimate-progress"` (text: `done/total` patches), `"estimate-done"`
 //! (text: a [`TextureEstimate`] as JSON) and `"estimate-failed"`.
+//!
+//! Models: `{ id, kind: "model-info", model, name, imported }` asks what the
+//! model file at URL `model` is; `{ id, kind: "model-import", model, name,
+//! bytes }` checks an imported file's bytes in full and keeps them under URL
+//! `model`. Both are answered by `"model"` (text: a [`ModelInfo`] as JSON)
+//! or `"model-failed"` (text: why, for the user).
 
 use crate::geometry::Point;
 use serde::{Deserialize, Serialize};
@@ -108,6 +114,7 @@ pub struct TextureEstimate {
     pub ms: f64,
 }
 
+#[cfg(feature = "net")]
 impl From<&crate::inference::ScaleEstimate> for TextureEstimate {
     fn from(s: &crate::inference::ScaleEstimate) -> Self {
         let e = &s.estimate;
@@ -126,5 +133,36 @@ impl From<&crate::inference::ScaleEstimate> for TextureEstimate {
             fallback: s.fallback.clone(),
             ms: s.ms,
         }
+    }
+}
+
+/// A model file as the page describes it: what it is, and how far to trust it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModelInfo {
+    /// The file's name (the bundled one is "demo.lise").
+    pub name: String,
+    /// Absolute URL the worker loads it from.
+    pub url: String,
+    pub imported: bool,
+    /// Network, input, patch size, scale range and training data, in a line.
+    pub summary: String,
+    /// Its error on held-out photos, in a line.
+    pub accuracy: String,
+}
+
+#[cfg(feature = "net")]
+impl ModelInfo {
+    pub fn new(name: &str, url: &str, imported: bool, meta: &crate::model_file::ModelMeta) -> ModelInfo {
+        let accuracy = match (&meta.test_error, meta.validation_mape) {
+            (Some(t), _) => format!(
+                "On {} held-out photos: median error {:.1} %, {:.0} % of photos within 20 %.",
+                t.images,
+                t.median_aggregated_median,
+                t.within_20_percent * 100.0
+            ),
+            (None, Some(v)) => format!("Validation error {v:.1} % per patch; not tested on held-out photos."),
+            (None, None) => "No accuracy recorded in the file.".into(),
+        };
+        ModelInfo { name: name.into(), url: url.into(), imported, summary: meta.summary(), accuracy }
     }
 }

@@ -10,7 +10,7 @@ use super::photo_view::PhotoView;
 use super::progress::Progress;
 use super::scale_readout::ScaleReadout;
 use super::model_panel::ModelPanel;
-use super::model_store::{self, BUNDLED_MODEL, ModelChoice};
+use super::model_store::{self, BUNDLED_MODEL, BUNDLED_NAME};
 use super::roi_table::RoiTable;
 use super::state::{Action, AppState, Texture, Tool};
 use super::toolbar::Toolbar;
@@ -39,6 +39,18 @@ pub fn App() -> Html {
                     Reply::EstimateProgress(id, done, total) => Action::EstimateProgress { id, done, total },
                     Reply::EstimateDone(id, estimate) => Action::EstimateDone { id, estimate },
                     Reply::EstimateFailed(id, message) => Action::EstimateFailed { id, message },
+                    Reply::Model(model) => {
+                        model_store::remember(&model);
+                        Action::Model(model)
+                    }
+                    Reply::ModelFailed { imported: false, message, .. } => Action::ModelUnavailable(message),
+                    Reply::ModelFailed { name, url, message, .. } => {
+                        if model_store::remembered().is_some_and(|(kept, _)| kept == url) {
+                            // The model chosen on an earlier visit is gone.
+                            model_store::forget();
+                        }
+                        Action::ModelRefused { name, message }
+                    }
                 })
             }))
         })
@@ -85,47 +97,37 @@ pub fn App() -> Html {
     let marker_px_per_mm = state.marker_scale().map(|s| s.px_per_mm);
     use_keyboard_shortcuts(state.dispatcher());
     {
-        // The bundled model's description, then the imported model the user
-        // chose on an earlier visit, if any.
-        let dispatcher = state.dispatcher();
+        // The worker describes the bundled model, then the imported model the
+        // user chose on an earlier visit, if any.
+        let analyser = analyser.clone();
         use_effect_with((), move |_| {
-            wasm_bindgen_futures::spawn_local(async move {
-                if let Some(bundled) = bundled_model().await {
-                    dispatcher.dispatch(Action::Model(bundled));
-                }
-                if let Some(imported) = model_store::remembered().await {
-                    dispatcher.dispatch(Action::Model(imported));
-                }
-            });
+            describe_bundled_model(&analyser);
+            if let Some((url, name)) = model_store::remembered() {
+                analyser.describe_model(&url, &name, true);
+            }
         });
     }
     let on_import = {
         let dispatcher = state.dispatcher();
+        let analyser = analyser.clone();
         Callback::from(move |file: File| {
-            let dispatcher = dispatcher.clone();
+            let (dispatcher, analyser) = (dispatcher.clone(), analyser.clone());
             wasm_bindgen_futures::spawn_local(async move {
                 let name = file.name();
-                let result = match super::analysis::read_bytes(&file).await {
-                    Ok(bytes) => model_store::import(&name, &bytes).await,
-                    Err(e) => Err(e),
-                };
-                dispatcher.dispatch(match result {
-                    Ok(model) => Action::Model(model),
-                    Err(message) => Action::ModelRefused { name, message },
-                });
+                match super::analysis::read_bytes(&file).await {
+                    Ok(bytes) => analyser.import_model(&name, &bytes),
+                    Err(message) => dispatcher.dispatch(Action::ModelRefused { name, message }),
+                }
             });
         })
     };
     let on_bundled = {
         let dispatcher = state.dispatcher();
+        let analyser = analyser.clone();
         Callback::from(move |()| {
             model_store::forget();
-            let dispatcher = dispatcher.clone();
-            wasm_bindgen_futures::spawn_local(async move {
-                if let Some(bundled) = bundled_model().await {
-                    dispatcher.dispatch(Action::Model(bundled));
-                }
-            });
+            dispatcher.dispatch(Action::UseBundled);
+            describe_bundled_model(&analyser);
         })
     };
     let act = |f: fn() -> Action| Callback::from(state.dispatcher()).reform(move |_: ()| f());
@@ -243,10 +245,7 @@ fn gloo_events_listener(f: impl FnMut(web_sys::KeyboardEvent) + 'static) -> impl
     Listener(document, closure)
 }
 
-/// The bundled model's description, read from its file's metadata.
-async fn bundled_model() -> Option<ModelChoice> {
-    let url = model_store::app_url(BUNDLED_MODEL);
-    let bytes = super::texture::fetch_bytes(&url).await.ok()?;
-    let meta = crate::model_file::read_meta(&bytes, "demo.lise").ok()?;
-    Some(ModelChoice { name: "demo.lise".into(), url, meta, imported: false })
+/// Asks the worker what the bundled model is.
+fn describe_bundled_model(analyser: &Analyser) {
+    analyser.describe_model(&model_store::app_url(BUNDLED_MODEL), BUNDLED_NAME, false);
 }

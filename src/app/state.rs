@@ -254,8 +254,12 @@ pub enum Action {
     ChooseScale(ScaleChoice),
     /// The model to estimate with from now on.
     Model(super::model_store::ModelChoice),
+    /// Back to the bundled model, whose description follows.
+    UseBundled,
     /// An imported file that is no model: the message; the model in use stays.
     ModelRefused { name: String, message: String },
+    /// The bundled model could not be read: why.
+    ModelUnavailable(String),
 }
 
 impl Reducible for AppState {
@@ -349,6 +353,12 @@ impl Reducible for AppState {
             Action::DeleteRoi(_) => return self,
             Action::ReferenceMm(text) => s.reference_mm_text = text,
             Action::ChooseScale(choice) => s.scale_choice = Some(choice),
+            Action::Model(model) if !model.imported && s.model.as_ref().is_some_and(|m| m.imported) => {
+                // The bundled model's description, arriving after the
+                // imported model the user chose: that one stays.
+                return self;
+            }
+            Action::UseBundled => s.model = None,
             Action::Model(model) => {
                 if model.imported {
                     // A good import replaces the message of a refused one.
@@ -359,6 +369,10 @@ impl Reducible for AppState {
             Action::ModelRefused { name, message } => {
                 let message = message.trim().trim_end_matches('.');
                 s.error = Some(format!("“{name}” was not imported as a model: {message}. The model in use is unchanged."));
+            }
+            Action::ModelUnavailable(message) => {
+                let message = message.trim().trim_end_matches('.');
+                s.error = Some(format!("The texture model could not be read: {message}. Marker and reference scales still work."));
             }
         }
         Rc::new(s)

@@ -1,8 +1,7 @@
-//! The texture estimate as the app runs it, written once for the analysis
-//! worker and the page fallback: the model fetched and started once (WebGPU
-//! if it works, else the CPU), the last photo kept as one grayscale copy
-//! with its markers, and one estimate at a time, cancellable between
-//! batches.
+//! The texture estimate as the analysis worker runs it: the model fetched
+//! and started once (WebGPU if it works, else the CPU), the last photo kept
+//! as one grayscale copy with its markers, and one estimate at a time,
+//! cancellable between batches.
 
 use super::analysis::describe;
 use super::protocol::TextureEstimate;
@@ -26,7 +25,7 @@ pub struct Photo {
     pub markers: Vec<Detection>,
 }
 
-/// What one thread (the worker, or the page) keeps between requests.
+/// What the worker keeps between requests.
 #[derive(Default)]
 pub struct Texture {
     photo: RefCell<Option<Rc<Photo>>>,
@@ -94,17 +93,22 @@ impl Texture {
                 Ok(engine)
             }
             _ => {
-                // An imported model lives in Cache Storage, the bundled one on the server
-                // (or in the service worker's cache, offline).
-                let bytes = match super::model_store::cached_bytes(model_url).await {
-                    Some(bytes) => bytes,
-                    None => fetch_bytes(model_url).await?,
-                };
+                let bytes = model_bytes(model_url).await?;
                 let name = model_url.rsplit('/').next().unwrap_or(model_url);
                 let model = model_file::from_bytes(&bytes, name, &Device::flex()).map_err(|e| e.to_string())?;
                 Ok(Engine::start(model, prefer).await)
             }
         }
+    }
+}
+
+/// The bytes of the model file at `url`: an imported model lives in Cache
+/// Storage, the bundled one on the server (or in the service worker's
+/// cache, offline).
+pub async fn model_bytes(url: &str) -> Result<Vec<u8>, String> {
+    match super::model_cache::cached_bytes(url).await {
+        Some(bytes) => Ok(bytes),
+        None => fetch_bytes(url).await,
     }
 }
 

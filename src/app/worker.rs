@@ -1,11 +1,12 @@
-//! The analysis worker's side: the same wasm module as the page, started by
-//! `www/worker.js` inside a dedicated worker, where `main` finds no window and
-//! calls [`serve`] instead of rendering the app.
+//! The analysis worker's side: the `lise-worker` module, started by
+//! `www/worker.js` inside a dedicated worker, answers the page's requests
+//! (see [`super::protocol`]).
 
 use super::analysis::{self, now_ms};
-use super::protocol::{FoundMarker, Stage};
-use super::texture::{Photo, Texture};
+use super::protocol::{FoundMarker, ModelInfo, Stage};
+use super::texture::{Photo, Texture, model_bytes};
 use crate::inference::Prefer;
+use crate::model_file;
 use js_sys::{Array, Object, Reflect};
 use std::rc::Rc;
 use wasm_bindgen::JsCast;
@@ -18,7 +19,8 @@ thread_local! {
 }
 
 /// Answers every `{ id, file }` message with progress and then a result,
-/// and every estimate request with progress and then an estimate.
+/// every estimate request with progress and then an estimate, and every
+/// model request with what the model is.
 pub fn serve(scope: DedicatedWorkerGlobalScope) {
     let reply_scope = scope.clone();
     let handler = Closure::<dyn FnMut(MessageEvent)>::new(move |event: MessageEvent| {
@@ -35,6 +37,19 @@ pub fn serve(scope: DedicatedWorkerGlobalScope) {
                 let prefer = Prefer::from_setting(&get("prefer").and_then(|v| v.as_string()).unwrap_or_default());
                 wasm_bindgen_futures::spawn_local(async move {
                     estimate(&scope, id, photo, &model, prefer).await;
+                });
+            }
+            "model-info" | "model-import" => {
+                let text = |k: &str| get(k).and_then(|v| v.as_string()).unwrap_or_default();
+                let (url, name) = (text("model"), text("name"));
+                let imported = kind == "model-import" || get("imported").and_then(|v| v.as_bool()).unwrap_or(false);
+                let bytes = get("bytes").filter(|b| !b.is_undefined()).map(|b| js_sys::Uint8Array::new(&b).to_vec());
+                wasm_bindgen_futures::spawn_local(async move {
+                    let info = describe_model(&url, &name, imported, bytes).await;
+                    match info.and_then(|i| serde_json::to_string(&i).map_err(|e| e.to_string())) {
+                        Ok(json) => post(&scope, id, "model", &json, None),
+                        Err(message) => post(&scope, id, "model-failed", &message, None),
+                    }
                 });
             }
             _ => {
@@ -78,6 +93,24 @@ async fn run(scope: &DedicatedWorkerGlobalScope, id: u32, file: &Blob) {
         Ok(json) => post(scope, id, "done", &json, preview.as_ref()),
         Err(e) => post(scope, id, "failed", &e.to_string(), None),
     }
+}
+
+/// What the model at `url` is. With `bytes` (an import) they are checked in
+/// full, as they would be loaded, and kept under `url`; otherwise the file
+/// is read from where it is kept and only its metadata is read.
+async fn describe_model(url: &str, name: &str, imported: bool, bytes: Option<Vec<u8>>) -> Result<ModelInfo, String> {
+    let meta = match bytes {
+        Some(bytes) => {
+            let loaded = model_file::from_bytes(&bytes, name, &burn::tensor::Device::flex()).map_err(|e| e.to_string())?;
+            super::model_cache::keep(url, &bytes).await?;
+            loaded.meta
+        }
+        None => {
+            let bytes = model_bytes(url).await?;
+            model_file::read_meta(&bytes, name).map_err(|e| e.to_string())?
+        }
+    };
+    Ok(ModelInfo::new(name, url, imported, &meta))
 }
 
 async fn estimate(scope: &DedicatedWorkerGlobalScope, id: u32, photo: u32, model: &str, prefer: Prefer) {

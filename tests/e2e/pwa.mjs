@@ -87,7 +87,7 @@ export function pwaTests(test, { openApp, upload, fixture, assert, settled }) {
       await settled(page);
       const text = await page.getByTestId('scale-value').textContent();
       assert(Number.isFinite(parseFloat(text)), `scale-value "${text}"`);
-      // The worker (worker.js?glue=…&wasm=…) came from the cache too.
+      // The worker (worker.js and the lise-worker module) came from the cache too.
       const ranIn = await page.getByTestId('analysis-info').getAttribute('data-ran-in');
       assert(ranIn === 'worker', `analysis ran in "${ranIn}" offline`);
       const model = await pageFetch(page, 'models/demo.lise');

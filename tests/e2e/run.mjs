@@ -388,37 +388,63 @@ test('a new photo chosen while one is being analysed replaces it', async ({ cont
   await page.close();
 });
 
-test('without a worker the page does the work itself and still measures', async ({ context, url }) => {
+test('without a worker the page says why, and keeps what it has', async ({ context, url }) => {
   await context.route('**/worker.js*', (route) => route.abort());
   const { page } = await openApp(context, url);
-  const { bytes, truth } = await fixture('marker');
+  const { bytes } = await fixture('marker');
   await upload(page, 'survey-photo.jpg', 'image/jpeg', bytes);
-  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
-  const ranIn = await page.getByTestId('analysis-info').getAttribute('data-ran-in');
-  assert(ranIn === 'page', `ran in "${ranIn}"`);
-  assert(near(await scaleValue(page), expectedScale(truth).pxPerMm, 0.005), 'same scale on the page');
-  // For the record: how long the page stalls on 20 MP without the worker.
-  const big = await fixture('big');
-  await page.evaluate((b64) => {
-    const bin = Uint8Array.from(atob(b64), (c) => c.charCodeAt(0));
-    window.__bigFile = new File([bin], 'big.jpg', { type: 'image/jpeg' });
-  }, big.bytes.toString('base64'));
-  await page.waitForTimeout(500);
-  await page.evaluate(() => window.__stalls.reset());
-  await page.evaluate(() => {
-    const input = document.querySelector('[data-testid="photo-input"]');
-    const dt = new DataTransfer();
-    dt.items.add(window.__bigFile);
-    input.files = dt.files;
-    input.dispatchEvent(new Event('change', { bubbles: true }));
-  });
-  await page.getByTestId('photo-canvas').and(page.locator('[data-photo-size="5472x3648"]')).waitFor({ timeout: 300_000 });
-  await page.waitForTimeout(300);
-  const stalls = await page.evaluate(() => ({ longTask: window.__stalls.longTask, frameGap: window.__stalls.frameGap }));
-  report.bigOnPage = { longestLongTaskMs: stalls.longTask, longestFrameGapMs: stalls.frameGap };
-  console.log(`   20 MP on the page (no worker): longest task ${stalls.longTask.toFixed(0)} ms, longest frame gap ${stalls.frameGap.toFixed(0)} ms`);
-  assert(near(await scaleValue(page), expectedScale(big.truth).pxPerMm, 0.005), '20 MP scale on the page');
+  const banner = page.getByTestId('error-message');
+  await banner.waitFor({ timeout: 60_000 });
+  const text = await banner.textContent();
+  assert(/analysis worker could not (start|be started)/.test(text), `says the worker did not start: "${text}"`);
+  // The page itself still works: its controls answer.
+  await page.getByTestId('marker-mm-input').fill('75');
+  assert((await page.getByTestId('marker-mm-input').inputValue()) === '75', 'marker field still usable');
   await page.close();
+});
+
+test('first view: the page shows before its module arrives, and the app takes its place without a shift', async ({ browser, url }) => {
+  // Where the first view's parts sit, by their text, at a phone's width.
+  const boxes = (page) => page.evaluate(() => {
+    const app = document.getElementById('app');
+    const out = {};
+    for (const el of app.querySelectorAll('h1, h2, p, label.button')) {
+      const key = `${el.tagName}:${el.textContent.trim().slice(0, 40)}`;
+      if (key in out) continue;
+      const r = el.getBoundingClientRect();
+      out[key] = [r.x, r.y, r.width, r.height].map(Math.round);
+    }
+    return out;
+  });
+  const viewport = { width: 412, height: 823 };
+  const still = await browser.newContext({ javaScriptEnabled: false, viewport });
+  const first = await still.newPage();
+  await first.goto(url);
+  const before = await boxes(first);
+  await still.close();
+  const live = await browser.newContext({ viewport });
+  const page = await live.newPage();
+  await page.addInitScript(() => {
+    window.__shift = 0;
+    new PerformanceObserver((l) => { for (const e of l.getEntries()) if (!e.hadRecentInput) window.__shift += e.value; })
+      .observe({ type: 'layout-shift', buffered: true });
+  });
+  await page.goto(url);
+  await page.getByTestId('photo-input').waitFor({ state: 'attached' });
+  await page.getByTestId('model-meta').waitFor({ timeout: 60_000 });
+  const after = await boxes(page);
+  const shift = await page.evaluate(() => window.__shift);
+  await live.close();
+  const keys = Object.keys(before);
+  assert(keys.length >= 8, `the static first view has its parts (${keys.join(', ')})`);
+  for (const key of keys) {
+    if (key.startsWith('P:Loading the bundled model')) continue; // replaced by the model's description
+    assert(after[key], `"${key}" of the first view is not in the app`);
+    assert(before[key].every((v, i) => Math.abs(v - after[key][i]) <= 1), `"${key}" moved: ${before[key]} → ${after[key]}`);
+  }
+  report.firstView = { layoutShift: shift };
+  console.log(`   first view → app: cumulative layout shift ${shift.toFixed(4)}`);
+  assert(shift < 0.02, `the page shifted by ${shift.toFixed(4)} while starting`);
 });
 
 test('controls are labelled and reachable with the keyboard', async ({ context, url }) => {

@@ -1,6 +1,9 @@
 // A minimal static file server for the built app (dist/), on 127.0.0.1 only.
-// Used by the end-to-end tests; `startServer(dir)` resolves to { url, close }.
+// Used by the end-to-end tests and Lighthouse; `startServer(dir)` resolves to
+// { url, close }. Like any static host it gzips text and wasm for clients
+// that accept it (each file compressed once, kept in memory).
 import { createServer } from 'node:http';
+import { gzipSync } from 'node:zlib';
 import { readFile, stat } from 'node:fs/promises';
 import { extname, join, normalize, resolve, sep } from 'node:path';
 
@@ -25,6 +28,17 @@ const TYPES = {
  */
 export const overrides = new Map();
 
+const COMPRESSIBLE = new Set(['.html', '.js', '.mjs', '.css', '.wasm', '.json', '.webmanifest', '.svg', '.txt']);
+const gzipped = new Map(); // file path → [body it was made from, gzip of it]
+
+function gzipOnce(file, body) {
+  const kept = gzipped.get(file);
+  if (kept && kept[0].equals(body)) return kept[1];
+  const packed = gzipSync(body, { level: 6 });
+  gzipped.set(file, [body, packed]);
+  return packed;
+}
+
 export function startServer(dir, port = 0) {
   const root = resolve(dir);
   const server = createServer(async (req, res) => {
@@ -35,10 +49,16 @@ export function startServer(dir, port = 0) {
       if ((await stat(file)).isDirectory()) file = join(file, 'index.html');
       let body = await readFile(file);
       if (overrides.has(path)) body = Buffer.from(await overrides.get(path)(body));
-      res.writeHead(200, {
+      const headers = {
         'content-type': TYPES[extname(file).toLowerCase()] ?? 'application/octet-stream',
         'cache-control': 'no-cache',
-      });
+        vary: 'accept-encoding',
+      };
+      if (COMPRESSIBLE.has(extname(file).toLowerCase()) && /\bgzip\b/.test(req.headers['accept-encoding'] ?? '')) {
+        body = gzipOnce(file, body);
+        headers['content-encoding'] = 'gzip';
+      }
+      res.writeHead(200, headers);
       res.end(req.method === 'HEAD' ? undefined : body);
     } catch (err) {
       res.writeHead(err.code === 'ENOENT' || err.code === 'ENOTDIR' ? 404 : 500, { 'content-type': 'text/plain' });
