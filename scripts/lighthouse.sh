@@ -40,8 +40,18 @@ for key in ["performance", "accessibility", "best-practices"]:
     lines.append(f"| {cats[key]['title']} | {cats[key]['score']:.2f} | {bars[key]} |")
 lines += ["", "Performance detail: " + "; ".join(
     f"{a[k]['title']} {a[k]['displayValue']}" for k in
-    ["first-contentful-paint", "largest-contentful-paint", "total-blocking-time", "speed-index", "cumulative-layout-shift"]) +
-    ". The app's start waits for its 23 MB wasm module (4.9 MB gzip; the test server does not compress) before it renders.", ""]
+    ["first-contentful-paint", "largest-contentful-paint", "total-blocking-time", "speed-index", "cumulative-layout-shift"]) + ".", ""]
+# What the page itself loads, and the worker's module, as Lighthouse saw them.
+wasm = {}
+for item in a["network-requests"]["details"]["items"]:
+    name = item["url"].rsplit("/", 1)[-1]
+    if name.endswith("_bg.wasm") and item.get("transferSize"):
+        wasm.setdefault(name, (item["resourceSize"], item["transferSize"]))
+for name, (size, sent) in sorted(wasm.items()):
+    lines.append(f"- `{name}`: {size / 1e6:.2f} MB, {sent / 1e6:.2f} MB over the wire")
+lines += ["", "The test server gzips text and wasm, as a static host does. The page's module has no network in it; "
+    "the analysis worker fetches and compiles its own module off the main thread, and the first view is static HTML "
+    "that the app replaces in place.", ""]
 section = "\n".join(lines)
 print(section)
 path = Path("BENCHMARKS.md")
