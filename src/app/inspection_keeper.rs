@@ -57,6 +57,9 @@ pub fn use_kept_inspections(
                 *n += 1;
                 *n
             };
+            // Remembered now, not at its next save: a reload before then
+            // must bring back this one, not the one open before.
+            remember_open(Some(&record.id));
             let file = web_sys::File::new_with_blob_sequence(&js_sys::Array::of1(&photo), &record.photo.name);
             dispatcher.dispatch(Action::Reopen { job, record: Rc::new(record), photo, at_ms: now_ms() });
             match file {
