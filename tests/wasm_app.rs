@@ -445,3 +445,24 @@ fn the_png_footer_names_the_scale_its_source_and_any_downscaling() {
     assert!(smaller[2].contains("50 %"), "{smaller:?}");
     assert!(footer_lines(&AppState::new(94.0), 1.0)[0].starts_with("No scale"));
 }
+
+#[wasm_bindgen_test]
+async fn indexeddb_keeps_the_record_and_its_photo_blob_and_forgets_them_on_delete() {
+    use lise::app::inspection_idb::IdbStore;
+    use lise::app::inspection_store::InspectionStore;
+    let store = IdbStore::open().await.expect("IndexedDB in headless Chromium");
+    let mut record = measured_inspection().inspection_record(5.0).unwrap();
+    record.id = format!("idb-test-{}", js_sys::Date::now());
+    store.save(&record, Some(&photo_blob(b"the photo's bytes"))).await.unwrap();
+    record.name = "renamed".into();
+    store.save(&record, None).await.unwrap();
+    let listed = store.list().await.unwrap();
+    assert!(listed.iter().any(|s| s.id == record.id && s.name == "renamed" && s.roi_count == 1), "{listed:?}");
+    let (loaded, photo) = store.load(&record.id).await.unwrap().expect("kept");
+    assert_eq!(loaded, record);
+    let bytes = lise::app::analysis::read_bytes(&photo).await.unwrap();
+    assert_eq!(bytes, b"the photo's bytes", "the photo kept without a rewrite");
+    store.delete(&record.id).await.unwrap();
+    assert!(store.load(&record.id).await.unwrap().is_none());
+    assert!(!store.list().await.unwrap().iter().any(|s| s.id == record.id));
+}
