@@ -1,7 +1,7 @@
 //! The inspections kept on this device, newest first: each with its name,
 //! date, number of ROIs and scale, to reopen or delete. Deleting asks first,
 //! in the page, so that one slip of a finger loses nothing. The open one can
-//! be renamed here.
+//! be renamed here. On a first visit, with nothing kept, it shows nothing.
 
 use super::inspection::{Summary, local_date_time};
 use yew::prelude::*;
@@ -75,6 +75,11 @@ pub fn InspectionList(props: &InspectionListProps) -> Html {
             </li>
         }
     });
+    if props.items.is_empty() && props.open.is_none() && props.memory_only.is_none() {
+        // Nothing kept and nothing open (a first visit): no card, so that
+        // none appears and then moves while the page starts.
+        return html! {};
+    }
     let rename = props.on_rename.reform(|e: InputEvent| {
         e.target_dyn_into::<web_sys::HtmlInputElement>().map(|i| i.value()).unwrap_or_default()
     });
@@ -93,7 +98,7 @@ pub fn InspectionList(props: &InspectionListProps) -> Html {
                 </p>
             }
             if props.items.is_empty() {
-                <p class="detail">{"None yet: each photo you measure is kept here, with what you drew on it."}</p>
+                <p class="detail">{"Each photo you measure is kept here, with what you drew on it."}</p>
             }
             <ul class="inspection-list" data-testid="inspection-list">{ for items }</ul>
         </section>

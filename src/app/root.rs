@@ -195,11 +195,12 @@ pub fn App() -> Html {
                         <p>{"Everything runs in this browser: the photo is not uploaded anywhere."}</p>
                     </section>
                 }
-                // Below the photo, so that the list arriving late never moves it.
+                // Below the photo, so that its text arriving late never moves it.
+                <ModelPanel model={state.model.clone()} {on_import} {on_bundled} />
+                // At the very foot, after the model card: the list arriving late
+                // moves nothing, neither the photo nor the page's first view.
                 <InspectionList items={kept.items} open={state.inspection.as_ref().map(|c| (c.id.clone(), c.name.clone()))}
                     on_open={kept.on_open} on_delete={kept.on_delete} on_rename={kept.on_rename} memory_only={kept.memory_only} />
-                // Last, so that its text arriving late never moves the photo.
-                <ModelPanel model={state.model.clone()} {on_import} {on_bundled} />
             </main>
         </>
     }
