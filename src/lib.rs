@@ -21,6 +21,8 @@
 //!   [`dataset`] (labels → a balanced, scene-split patch manifest, and
 //!   cutting its patches); [`train`] (the resumable training loop);
 //!   [`evaluate`] (the accuracy report: the thesis's table and plots);
+//! - the photo view's arithmetic: [`view`] (zoom and pan, hit testing of
+//!   ROIs and their vertices, the patch histogram's bins);
 //! - browser only: `app` (the Yew components).
 
 pub mod estimate;
@@ -34,6 +36,7 @@ mod parallel;
 pub mod patches;
 pub mod photo;
 pub mod synth;
+pub mod view;
 
 #[cfg(not(target_arch = "wasm32"))]
 pub mod dataset;
