@@ -1,12 +1,20 @@
-//! The photo, fitted to the screen, with each marker found outlined and
-//! named, the ROIs and the reference line drawn over it, the texture
-//! patches where they were read, and the clicks of the drawing tools.
+//! The photo, fitted to the screen or zoomed into, with each marker found
+//! outlined and named, the ROIs and the reference line drawn over it, the
+//! texture patches where they were read, and what the pointer does there:
+//! the clicks of the drawing tools, selecting a shape and dragging its
+//! vertices, panning with a drag (or the middle button, or two fingers) and
+//! zooming with the wheel or a pinch.
+//!
+//! Every position goes through one mapping, [`Viewport`], so a point lands
+//! on the photo pixel under the pointer at any zoom.
 
 use super::analysis::preview_size;
 use super::protocol::TextureEstimate;
-use super::state::{Drawing, PhotoResult};
+use super::state::{Action, Drawing, PhotoResult};
 use crate::geometry::Point;
 use crate::measure::Roi;
+use crate::view::{Frame, Target, Viewport, hit};
+use std::cell::RefCell;
 use std::f64::consts::TAU;
 use std::rc::Rc;
 use wasm_bindgen::JsCast;
@@ -14,19 +22,62 @@ use wasm_bindgen::prelude::*;
 use web_sys::{CanvasRenderingContext2d, HtmlCanvasElement};
 use yew::prelude::*;
 
+/// How near a vertex or an outline a click must be to hit it, CSS px: a
+/// mouse is precise, a finger is not.
+const MOUSE_TOLERANCE: f64 = 8.0;
+const TOUCH_TOLERANCE: f64 = 18.0;
+/// How far a finger may move and still tap (add a point) rather than pan.
+const TAP_SLOP: f64 = 8.0;
+/// Zoom per pixel of wheel travel: one notch (100 px) is about ×1.22.
+const WHEEL_ZOOM_PER_PX: f64 = 0.002;
+
 #[derive(Properties, PartialEq)]
 pub struct PhotoViewProps {
     pub photo: Rc<PhotoResult>,
     /// Index of the marker the scale comes from.
     pub primary: Option<usize>,
     pub drawing: Drawing,
+    pub view: Viewport,
     /// The texture estimate whose patches are shown.
     pub texture: Option<Rc<TextureEstimate>>,
-    /// A click with a drawing tool, in photo pixels.
-    pub on_point: Callback<Point>,
-    /// A double-click: the path being drawn is done.
-    pub on_finish: Callback<()>,
+    /// Points, selections, vertex moves, zoom and pan, as reducer actions.
+    pub on_action: Callback<Action>,
 }
+
+/// What the pointers on the canvas are doing.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+enum Gesture {
+    #[default]
+    Idle,
+    /// Dragging the photo.
+    Pan,
+    /// Dragging vertex `.1` of a shape.
+    Vertex(Target, usize),
+    /// Two fingers zooming and panning.
+    Pinch,
+    /// A finger down with a drawing tool, from here: a point if it lifts
+    /// without moving, a pan if it moves.
+    Tap(Point),
+}
+
+/// The pointers down on the canvas (id and last position, CSS px) and
+/// their gesture.
+#[derive(Default)]
+struct Pointers {
+    down: Vec<(i32, Point)>,
+    gesture: Gesture,
+}
+
+/// What event handlers need that may be newer than the render that made
+/// them: several wheel or move events can come between two renders.
+struct Live {
+    view: Viewport,
+    photo: (f64, f64),
+    drawing: Drawing,
+    on_action: Callback<Action>,
+}
+
+type Shared<T> = Rc<RefCell<T>>;
 
 #[component]
 pub fn PhotoView(props: &PhotoViewProps) -> Html {
@@ -36,42 +87,22 @@ pub fn PhotoView(props: &PhotoViewProps) -> Html {
         Some(b) => (b.width(), b.height()),
         None => preview_size(a.width, a.height),
     };
+    let photo_size = (f64::from(a.width), f64::from(a.height));
+    let live: Shared<Live> = use_mut_ref(|| Live {
+        view: props.view,
+        photo: photo_size,
+        drawing: props.drawing.clone(),
+        on_action: props.on_action.clone(),
+    });
     {
-        // Draw now, and again when the window's size changes (the outlines
-        // and labels are sized in screen pixels).
-        let canvas_ref = canvas_ref.clone();
-        use_effect_with(
-            (props.photo.clone(), props.primary, props.drawing.clone(), props.texture.clone()),
-            move |(photo, primary, drawing, texture)| {
-                let redraw = {
-                    let (photo, primary, drawing, texture) = (photo.clone(), *primary, drawing.clone(), texture.clone());
-                    move || {
-                        if let Some(canvas) = canvas_ref.cast::<HtmlCanvasElement>() {
-                            draw(&canvas, &photo, primary);
-                            draw_overlay(&canvas, &photo, &drawing, texture.as_deref());
-                        }
-                    }
-                };
-                redraw();
-                let listener = Closure::<dyn Fn()>::new(redraw);
-                let window = web_sys::window();
-                if let Some(w) = &window {
-                    let _ = w.add_event_listener_with_callback(
-                        "resize",
-                        listener.as_ref().unchecked_ref(),
-                    );
-                }
-                move || {
-                    if let Some(w) = &window {
-                        let _ = w.remove_event_listener_with_callback(
-                            "resize",
-                            listener.as_ref().unchecked_ref(),
-                        );
-                    }
-                }
-            },
-        );
+        let mut l = live.borrow_mut();
+        (l.view, l.photo, l.drawing, l.on_action) =
+            (props.view, photo_size, props.drawing.clone(), props.on_action.clone());
     }
+    let pointers: Shared<Pointers> = use_mut_ref(Pointers::default);
+    use_repaint(&canvas_ref, props);
+    use_wheel_zoom(&canvas_ref, &live);
+
     let label = match a.markers.len() {
         0 => format!(
             "Photo {} ({} × {} px), no marker found",
@@ -91,30 +122,50 @@ pub fn PhotoView(props: &PhotoViewProps) -> Html {
                 .join(", ")
         ),
     };
-    let (width, height) = (a.width, a.height);
-    let to_photo = move |e: &MouseEvent| -> Option<Point> {
-        let canvas: HtmlCanvasElement = e.target_dyn_into()?;
-        let (cw, ch) = (f64::from(canvas.client_width()), f64::from(canvas.client_height()));
-        // offsetX/Y as the browser has them, fractional (web-sys rounds to i32).
-        let offset = |name: &str| js_sys::Reflect::get(e, &name.into()).ok().and_then(|v| v.as_f64());
-        let (x, y) = (offset("offsetX")?, offset("offsetY")?);
-        (cw > 0.0 && ch > 0.0).then(|| Point::new(x / cw * f64::from(width), y / ch * f64::from(height)))
-    };
-    let drawing_now = props.drawing.tool.is_some();
-    let onpointerdown = {
-        let on_point = props.on_point.clone();
+    let handler = |f: fn(&PointerEvent, Frame, Point, &Live, &mut Pointers) -> Vec<Action>| {
+        let (canvas_ref, live, pointers) = (canvas_ref.clone(), live.clone(), pointers.clone());
         move |e: PointerEvent| {
-            if drawing_now && let Some(p) = to_photo(&e) {
+            let Some(canvas) = canvas_ref.cast::<HtmlCanvasElement>() else { return };
+            let Some(pos) = offset(&e) else { return };
+            let Some(frame) = css_frame(&canvas, live.borrow().photo) else { return };
+            if e.type_() == "pointerdown" {
                 e.prevent_default();
-                on_point.emit(p);
+                let _ = canvas.set_pointer_capture(e.pointer_id());
+            }
+            // No borrow is held while the actions run: they may re-render.
+            let (actions, on_action) = {
+                let mut l = live.borrow_mut();
+                let actions = f(&e, frame, pos, &l, &mut pointers.borrow_mut());
+                for action in &actions {
+                    if let Action::View(v) = action {
+                        l.view = v.clamped(l.photo);
+                    }
+                }
+                (actions, l.on_action.clone())
+            };
+            for action in actions {
+                on_action.emit(action);
             }
         }
     };
-    let ondblclick = props.on_finish.reform(|_: MouseEvent| ());
+    let onpointerdown = handler(pointer_down);
+    let onpointermove = handler(pointer_move);
+    let onpointerup = handler(pointer_up);
+    let onpointercancel = handler(pointer_up);
+    let ondblclick = props.on_action.reform(|_: MouseEvent| Action::Finish);
+    let drawing_now = props.drawing.tool.is_some();
+    let selected = match props.drawing.selected {
+        Some(Target::Roi(i)) => format!("roi-{i}"),
+        Some(Target::Reference) => "reference".into(),
+        None => String::new(),
+    };
     html! {
-        <figure class={classes!("photo", drawing_now.then_some("drawing"))}>
+        <figure class={classes!("photo", drawing_now.then_some("drawing"), (props.view.zoom > 1.0).then_some("zoomed"))}>
             <canvas
                 {onpointerdown}
+                {onpointermove}
+                {onpointerup}
+                {onpointercancel}
                 {ondblclick}
                 ref={canvas_ref}
                 width={w.to_string()}
@@ -125,26 +176,225 @@ pub fn PhotoView(props: &PhotoViewProps) -> Html {
                 data-markers={a.markers.len().to_string()}
                 data-photo-size={format!("{}x{}", a.width, a.height)}
                 data-rois={props.drawing.rois.len().to_string()}
+                data-zoom={props.view.zoom.to_string()}
+                data-selected={selected}
             />
             <figcaption>{props.photo.name.clone()}</figcaption>
         </figure>
     }
 }
 
+/// A pointer pressed: a point with a drawing tool (on release for a
+/// finger), else a vertex grabbed, a shape selected or a pan begun; a
+/// second finger starts a pinch.
+fn pointer_down(e: &PointerEvent, frame: Frame, pos: Point, live: &Live, p: &mut Pointers) -> Vec<Action> {
+    let mut actions = Vec::new();
+    p.down.retain(|(id, _)| *id != e.pointer_id());
+    p.down.push((e.pointer_id(), pos));
+    if p.down.len() >= 2 {
+        if let Gesture::Vertex(..) = p.gesture {
+            actions.push(Action::EndMove);
+        }
+        p.gesture = Gesture::Pinch;
+        return actions;
+    }
+    let at = live.view.to_photo(frame, pos);
+    let touch = e.pointer_type() == "touch";
+    p.gesture = if e.button() == 1 {
+        Gesture::Pan
+    } else if live.drawing.tool.is_some() {
+        if touch {
+            Gesture::Tap(pos)
+        } else {
+            actions.push(Action::Point(at));
+            Gesture::Idle
+        }
+    } else {
+        let tolerance = live.view.photo_length(frame, if touch { TOUCH_TOLERANCE } else { MOUSE_TOLERANCE });
+        select_or_grab(&live.drawing, at, tolerance, &mut actions)
+    };
+    actions
+}
+
+/// In select mode: a vertex of the selected shape is grabbed; else the
+/// shape under the click is selected (and its vertex grabbed, if the click
+/// is on one); a click on nothing clears the selection and pans.
+fn select_or_grab(d: &Drawing, at: Point, tolerance: f64, actions: &mut Vec<Action>) -> Gesture {
+    let grab = |t: Target| hit::grab(&d.rois, d.reference, t, at, tolerance);
+    if let Some(t) = d.selected
+        && let Some(v) = grab(t)
+    {
+        return Gesture::Vertex(t, v);
+    }
+    match hit::pick(&d.rois, d.reference, at, tolerance) {
+        Some(t) => {
+            actions.push(Action::Select(Some(t)));
+            grab(t).map_or(Gesture::Idle, |v| Gesture::Vertex(t, v))
+        }
+        None => {
+            if d.selected.is_some() {
+                actions.push(Action::Select(None));
+            }
+            Gesture::Pan
+        }
+    }
+}
+
+/// A pointer moved: the gesture goes on (hovering does nothing).
+fn pointer_move(e: &PointerEvent, frame: Frame, pos: Point, live: &Live, p: &mut Pointers) -> Vec<Action> {
+    let Some(i) = p.down.iter().position(|(id, _)| *id == e.pointer_id()) else { return vec![] };
+    let before_all: Vec<Point> = p.down.iter().map(|(_, q)| *q).collect();
+    p.down[i].1 = pos;
+    let view = live.view;
+    let action = match p.gesture {
+        Gesture::Idle => None,
+        Gesture::Pan => Some(Action::View(view.dragged(frame, pos.sub(before_all[i])))),
+        Gesture::Vertex(target, vertex) => Some(Action::MoveVertex { target, vertex, to: view.to_photo(frame, pos) }),
+        Gesture::Pinch if p.down.len() >= 2 => {
+            let after = [p.down[0].1, p.down[1].1];
+            Some(Action::View(view.pinched(frame, [before_all[0], before_all[1]], after)))
+        }
+        Gesture::Pinch => None,
+        Gesture::Tap(start) if pos.distance(start) > TAP_SLOP => {
+            p.gesture = Gesture::Pan;
+            Some(Action::View(view.dragged(frame, pos.sub(start))))
+        }
+        Gesture::Tap(_) => None,
+    };
+    action.into_iter().collect()
+}
+
+/// A pointer lifted (or cancelled): a tap adds its point, a vertex drag
+/// becomes one undo step; a pinch ends when a finger lifts.
+fn pointer_up(e: &PointerEvent, frame: Frame, pos: Point, live: &Live, p: &mut Pointers) -> Vec<Action> {
+    let was_down = p.down.iter().any(|(id, _)| *id == e.pointer_id());
+    p.down.retain(|(id, _)| *id != e.pointer_id());
+    if !was_down {
+        return vec![];
+    }
+    let gesture = std::mem::take(&mut p.gesture);
+    match gesture {
+        Gesture::Vertex(..) => vec![Action::EndMove],
+        Gesture::Tap(_) if e.type_() == "pointerup" => vec![Action::Point(live.view.to_photo(frame, pos))],
+        _ => vec![],
+    }
+}
+
+/// The pointer's position on the canvas, CSS px: offsetX/Y as the browser
+/// has them, fractional (web-sys rounds them to integers).
+fn offset(e: &MouseEvent) -> Option<Point> {
+    let get = |name: &str| js_sys::Reflect::get(e, &name.into()).ok().and_then(|v| v.as_f64());
+    Some(Point::new(get("offsetX")?, get("offsetY")?))
+}
+
+/// The photo in the canvas as laid out on the page, CSS px.
+fn css_frame(canvas: &HtmlCanvasElement, photo: (f64, f64)) -> Option<Frame> {
+    let (cw, ch) = (f64::from(canvas.client_width()), f64::from(canvas.client_height()));
+    (cw > 0.0 && ch > 0.0).then_some(Frame::new(photo, (cw, ch)))
+}
+
+/// Paints the photo and everything over it now, and again when the
+/// window's size changes (outlines and labels are sized in screen pixels).
+#[hook]
+fn use_repaint(canvas_ref: &NodeRef, props: &PhotoViewProps) {
+    let canvas_ref = canvas_ref.clone();
+    use_effect_with(
+        (props.photo.clone(), props.primary, props.drawing.clone(), props.texture.clone(), props.view),
+        move |(photo, primary, drawing, texture, view)| {
+            let redraw = {
+                let (photo, primary, drawing, texture, view) =
+                    (photo.clone(), *primary, drawing.clone(), texture.clone(), *view);
+                move || {
+                    if let Some(canvas) = canvas_ref.cast::<HtmlCanvasElement>() {
+                        draw(&canvas, &photo, primary, view);
+                        draw_overlay(&canvas, &photo, &drawing, texture.as_deref(), view);
+                    }
+                }
+            };
+            redraw();
+            let listener = Closure::<dyn Fn()>::new(redraw);
+            let window = web_sys::window();
+            if let Some(w) = &window {
+                let _ = w.add_event_listener_with_callback("resize", listener.as_ref().unchecked_ref());
+            }
+            move || {
+                if let Some(w) = &window {
+                    let _ = w.remove_event_listener_with_callback("resize", listener.as_ref().unchecked_ref());
+                }
+            }
+        },
+    );
+}
+
+/// The wheel zooms about the pointer. Listened to on the canvas itself, not
+/// through Yew's delegation at the document, where wheel listeners are
+/// passive and could not keep the page from scrolling.
+#[hook]
+fn use_wheel_zoom(canvas_ref: &NodeRef, live: &Shared<Live>) {
+    let (canvas_ref, live) = (canvas_ref.clone(), live.clone());
+    use_effect_with((), move |_| {
+        let canvas = canvas_ref.cast::<HtmlCanvasElement>();
+        let on_wheel = {
+            let canvas = canvas.clone();
+            Closure::<dyn Fn(web_sys::WheelEvent)>::new(move |e: web_sys::WheelEvent| {
+                let (Some(canvas), Some(pos)) = (&canvas, offset(&e)) else { return };
+                e.prevent_default();
+                let px_per_unit = match e.delta_mode() {
+                    1 => 16.0,  // lines
+                    2 => 400.0, // pages
+                    _ => 1.0,
+                };
+                let factor = (-e.delta_y() * px_per_unit * WHEEL_ZOOM_PER_PX).exp();
+                let (action, on_action) = {
+                    let mut l = live.borrow_mut();
+                    let Some(frame) = css_frame(canvas, l.photo) else { return };
+                    let at = l.view.to_photo(frame, pos);
+                    l.view = l.view.zoomed_about(at, factor, l.photo);
+                    (Action::View(l.view), l.on_action.clone())
+                };
+                on_action.emit(action);
+            })
+        };
+        if let Some(c) = &canvas {
+            let _ = c.add_event_listener_with_callback("wheel", on_wheel.as_ref().unchecked_ref());
+        }
+        move || {
+            if let Some(c) = &canvas {
+                let _ = c.remove_event_listener_with_callback("wheel", on_wheel.as_ref().unchecked_ref());
+            }
+        }
+    });
+}
+
 fn context_2d(canvas: &HtmlCanvasElement) -> Option<CanvasRenderingContext2d> {
     canvas.get_context("2d").ok().flatten().and_then(|c| c.dyn_into::<CanvasRenderingContext2d>().ok())
 }
 
-fn draw(canvas: &HtmlCanvasElement, photo: &PhotoResult, primary: Option<usize>) {
+/// The photo in the canvas's own pixels.
+fn canvas_frame(canvas: &HtmlCanvasElement, photo: &PhotoResult) -> Frame {
+    let a = &photo.analysis;
+    Frame::new(
+        (f64::from(a.width.max(1)), f64::from(a.height.max(1))),
+        (f64::from(canvas.width()), f64::from(canvas.height())),
+    )
+}
+
+/// The part of the photo the viewport shows, from the preview, and the
+/// markers over it.
+fn draw(canvas: &HtmlCanvasElement, photo: &PhotoResult, primary: Option<usize>, view: Viewport) {
     let Some(ctx) = context_2d(canvas) else { return };
     let (cw, ch) = (f64::from(canvas.width()), f64::from(canvas.height()));
+    let frame = canvas_frame(canvas, photo);
     ctx.set_fill_style_str("#3a3f44");
     ctx.fill_rect(0.0, 0.0, cw, ch);
     if let Some(bitmap) = &photo.preview {
-        let _ = ctx.draw_image_with_image_bitmap_and_dw_and_dh(bitmap, 0.0, 0.0, cw, ch);
+        draw_visible_part(&ctx, bitmap, frame, view);
     }
     let a = &photo.analysis;
-    let k = cw / f64::from(a.width.max(1));
+    let to = |p: &Point| {
+        let q = view.to_view(frame, *p);
+        (q.x, q.y)
+    };
     // Line widths and text in screen pixels, whatever the photo's size and
     // however much the canvas is shrunk to fit.
     let css_width = f64::from(canvas.client_width());
@@ -156,7 +406,7 @@ fn draw(canvas: &HtmlCanvasElement, photo: &PhotoResult, primary: Option<usize>)
     for (i, m) in a.markers.iter().enumerate() {
         let is_primary = Some(i) == primary;
         let colour = if is_primary { "#ffd400" } else { "#38d9ff" };
-        let pts: Vec<(f64, f64)> = m.corners.iter().map(|p| (p.x * k, p.y * k)).collect();
+        let pts: Vec<(f64, f64)> = m.corners.iter().map(to).collect();
         let outline = |width: f64, style: &str| {
             ctx.begin_path();
             ctx.move_to(pts[0].0, pts[0].1);
@@ -207,23 +457,54 @@ fn draw(canvas: &HtmlCanvasElement, photo: &PhotoResult, primary: Option<usize>)
     }
 }
 
-/// The ROIs (yellow), the reference line (magenta), the shape being drawn
-/// (white, dashed) and the texture patches (cyan squares), over the photo.
-fn draw_overlay(canvas: &HtmlCanvasElement, photo: &PhotoResult, drawing: &Drawing, texture: Option<&TextureEstimate>) {
+/// The visible part of `bitmap` (the preview, photo-shaped) over the whole
+/// canvas. Where one preview pixel spans several canvas pixels it is drawn
+/// as a crisp block, so a point is placed against what the preview really
+/// holds rather than a blur.
+fn draw_visible_part(ctx: &CanvasRenderingContext2d, bitmap: &web_sys::ImageBitmap, frame: Frame, view: Viewport) {
+    let (corner, size) = view.visible(frame.photo);
+    let (kx, ky) = (f64::from(bitmap.width()) / frame.photo.0, f64::from(bitmap.height()) / frame.photo.1);
+    let magnification = frame.view.0 / (size.x * kx);
+    ctx.set_image_smoothing_enabled(magnification < 2.0);
+    let _ = ctx.draw_image_with_image_bitmap_and_sw_and_sh_and_dx_and_dy_and_dw_and_dh(
+        bitmap,
+        corner.x * kx,
+        corner.y * ky,
+        size.x * kx,
+        size.y * ky,
+        0.0,
+        0.0,
+        frame.view.0,
+        frame.view.1,
+    );
+    ctx.set_image_smoothing_enabled(true);
+}
+
+/// The ROIs (yellow; the selected one orange, with square handles on its
+/// vertices), the reference line (magenta), the shape being drawn (white,
+/// dashed) and the texture patches (cyan squares), over the photo.
+fn draw_overlay(
+    canvas: &HtmlCanvasElement,
+    photo: &PhotoResult,
+    drawing: &Drawing,
+    texture: Option<&TextureEstimate>,
+    view: Viewport,
+) {
     let Some(ctx) = context_2d(canvas) else { return };
-    let cw = f64::from(canvas.width());
-    let k = cw / f64::from(photo.analysis.width.max(1));
+    let frame = canvas_frame(canvas, photo);
+    let to = |p: Point| view.to_view(frame, p);
     let css_width = f64::from(canvas.client_width());
-    let unit = if css_width > 0.0 { cw / css_width } else { 1.0 };
-    let path = |points: &[Point], closed: bool, colour: &str| {
-        if points.is_empty() {
-            return;
-        }
-        for (width, style) in [(unit * 4.0, "rgba(0,0,0,0.7)"), (unit * 2.0, colour)] {
+    let unit = if css_width > 0.0 { frame.view.0 / css_width } else { 1.0 };
+    let path = |points: &[Point], closed: bool, colour: &str, handles: bool| {
+        let Some(&first) = points.first() else { return };
+        let grow = if handles { 1.5 } else { 1.0 };
+        for (width, style) in [(unit * 4.0 * grow, "rgba(0,0,0,0.7)"), (unit * 2.0 * grow, colour)] {
             ctx.begin_path();
-            ctx.move_to(points[0].x * k, points[0].y * k);
+            let start = to(first);
+            ctx.move_to(start.x, start.y);
             for p in &points[1..] {
-                ctx.line_to(p.x * k, p.y * k);
+                let q = to(*p);
+                ctx.line_to(q.x, q.y);
             }
             if closed {
                 ctx.close_path();
@@ -233,33 +514,41 @@ fn draw_overlay(canvas: &HtmlCanvasElement, photo: &PhotoResult, drawing: &Drawi
             ctx.stroke();
         }
         for p in points {
-            ctx.begin_path();
-            let _ = ctx.arc(p.x * k, p.y * k, unit * 3.0, 0.0, TAU);
-            ctx.set_fill_style_str(colour);
-            ctx.fill();
+            let q = to(*p);
+            if handles {
+                let r = unit * 5.0;
+                ctx.set_fill_style_str("#ffffff");
+                ctx.fill_rect(q.x - r, q.y - r, 2.0 * r, 2.0 * r);
+                ctx.set_line_width(unit * 1.5);
+                ctx.set_stroke_style_str(colour);
+                ctx.stroke_rect(q.x - r, q.y - r, 2.0 * r, 2.0 * r);
+            } else {
+                ctx.begin_path();
+                let _ = ctx.arc(q.x, q.y, unit * 3.0, 0.0, TAU);
+                ctx.set_fill_style_str(colour);
+                ctx.fill();
+            }
         }
     };
     if let Some(t) = texture {
         ctx.set_line_width(unit);
         ctx.set_stroke_style_str("rgba(56,217,255,0.8)");
+        let k = view.scale(frame);
         for &[x, y, side, _] in &t.per_patch {
-            ctx.stroke_rect((x - side / 2.0) * k, (y - side / 2.0) * k, side * k, side * k);
+            let q = to(Point::new(x - side / 2.0, y - side / 2.0));
+            ctx.stroke_rect(q.x, q.y, side * k.x, side * k.y);
         }
     }
-    for roi in &drawing.rois {
-        match roi {
-            Roi::Line { a, b } | Roi::Width { a, b } => path(&[*a, *b], false, "#ffd400"),
-            Roi::Polyline { points } => path(points, false, "#ffd400"),
-            Roi::Polygon { points } => path(points, true, "#ffd400"),
-            Roi::Rect { a, b } => {
-                path(&[*a, Point::new(b.x, a.y), *b, Point::new(a.x, b.y)], true, "#ffd400")
-            }
-        }
+    for (i, roi) in drawing.rois.iter().enumerate() {
+        let selected = drawing.selected == Some(Target::Roi(i));
+        let colour = if selected { "#ff8a00" } else { "#ffd400" };
+        let closed = matches!(roi, Roi::Polygon { .. } | Roi::Rect { .. });
+        path(&hit::vertices(roi), closed, colour, selected);
     }
     if let Some((a, b)) = drawing.reference {
-        path(&[a, b], false, "#ff4fd8");
+        path(&[a, b], false, "#ff4fd8", drawing.selected == Some(Target::Reference));
     }
     let _ = ctx.set_line_dash(&js_sys::Array::of2(&(unit * 6.0).into(), &(unit * 4.0).into()));
-    path(&drawing.draft, false, "#ffffff");
+    path(&drawing.draft, false, "#ffffff", false);
     let _ = ctx.set_line_dash(&js_sys::Array::new());
 }

@@ -14,6 +14,8 @@ pub struct RoiTableProps {
     pub on_choose: Callback<ScaleChoice>,
     pub on_reference_mm: Callback<String>,
     pub on_delete: Callback<usize>,
+    /// A row clicked: its ROI is selected on the photo.
+    pub on_select: Callback<usize>,
 }
 
 #[component]
@@ -90,7 +92,12 @@ pub fn RoiTable(props: &RoiTableProps) -> Html {
                     </tr></thead>
                     <tbody>
                         { for s.drawing.rois.iter().zip(&rows).enumerate().map(|(i, (roi, row))| {
-                            let delete = props.on_delete.reform(move |_: MouseEvent| i);
+                            let delete = props.on_delete.reform(move |e: MouseEvent| {
+                                e.stop_propagation();
+                                i
+                            });
+                            let select = props.on_select.reform(move |_: MouseEvent| i);
+                            let selected = s.drawing.selected == Some(crate::view::Target::Roi(i));
                             let value = row.as_ref().map(|r| r.value.to_string()).unwrap_or_default();
                             let (size, extra) = match row {
                                 Ok(r) => (r.shown.clone(), r.grade.clone().map(|g| format!("grade {g}")).or_else(|| {
@@ -99,7 +106,8 @@ pub fn RoiTable(props: &RoiTableProps) -> Html {
                                 Err(e) => (e.clone(), String::new()),
                             };
                             html! {
-                                <tr data-testid="roi-row">
+                                <tr data-testid="roi-row" class={classes!(selected.then_some("selected"))}
+                                    data-selected={selected.to_string()} onclick={select}>
                                     <td>{i + 1}</td><td>{roi.kind().name()}</td>
                                     <td data-testid="roi-size" data-value={value}>{size}</td><td>{extra}</td>
                                     <td><button type="button" class="button small" aria-label={format!("Delete ROI {}", i + 1)}

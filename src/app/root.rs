@@ -13,7 +13,8 @@ use super::model_panel::ModelPanel;
 use super::model_store::{self, BUNDLED_MODEL, ModelChoice};
 use super::roi_table::RoiTable;
 use super::state::{Action, AppState, Texture, Tool};
-use super::toolbar::Toolbar;
+use super::toolbar::{Toolbar, ZOOM_STEP};
+use crate::view::Target;
 use super::texture_readout::TextureReadout;
 use super::storage;
 use wasm_bindgen::JsCast;
@@ -128,12 +129,11 @@ pub fn App() -> Html {
             });
         })
     };
-    let act = |f: fn() -> Action| Callback::from(state.dispatcher()).reform(move |_: ()| f());
-    let on_tool = Callback::from(state.dispatcher()).reform(Action::Tool);
-    let on_point = Callback::from(state.dispatcher()).reform(Action::Point);
+    let on_action = Callback::from(state.dispatcher());
     let on_choose = Callback::from(state.dispatcher()).reform(Action::ChooseScale);
     let on_reference_mm = Callback::from(state.dispatcher()).reform(Action::ReferenceMm);
     let on_delete = Callback::from(state.dispatcher()).reform(Action::DeleteRoi);
+    let on_select = Callback::from(state.dispatcher()).reform(|i| Action::Select(Some(Target::Roi(i))));
     let texture_done = match &state.texture {
         Texture::Done { estimate, .. } => Some(estimate.clone()),
         _ => None,
@@ -167,15 +167,14 @@ pub fn App() -> Html {
                 if let Some(photo) = &state.photo {
                     <div class="results">
                         <div class="workspace">
-                            <Toolbar drawing={state.drawing.clone()} {on_tool} on_finish={act(|| Action::Finish)}
-                                on_undo={act(|| Action::Undo)} on_redo={act(|| Action::Redo)} />
+                            <Toolbar drawing={state.drawing.clone()} view={state.view} on_action={on_action.clone()} />
                             <PhotoView photo={photo.clone()} primary={photo.primary_marker()} drawing={state.drawing.clone()}
-                                texture={texture_done} {on_point} on_finish={act(|| Action::Finish)} />
+                                view={state.view} texture={texture_done} {on_action} />
                         </div>
                         <div class="readouts">
                             <ScaleReadout photo={photo.clone()} marker_mm={state.marker_mm} />
                             <TextureReadout texture={state.texture.clone()} {marker_px_per_mm} {on_estimate} {on_cancel} />
-                            <RoiTable state={state.clone()} {on_choose} {on_reference_mm} {on_delete} />
+                            <RoiTable state={state.clone()} {on_choose} {on_reference_mm} {on_delete} {on_select} />
                         </div>
                     </div>
                 } else {
@@ -193,8 +192,9 @@ pub fn App() -> Html {
 }
 
 /// The drawing tools' keys on the whole page, except while typing in a
-/// field: a tool's letter, Enter to finish, Escape to cancel, Ctrl+Z and
-/// Ctrl+Shift+Z (or Ctrl+Y) to undo and redo.
+/// field: a tool's letter (V for select), Enter to finish, Escape to cancel,
+/// Delete or Backspace to remove the selected shape, + − 0 to zoom in, out
+/// and to fit, Ctrl+Z and Ctrl+Shift+Z (or Ctrl+Y) to undo and redo.
 #[hook]
 fn use_keyboard_shortcuts(dispatcher: yew::UseReducerDispatcher<AppState>) {
     use_effect_with((), move |_| {
@@ -213,6 +213,11 @@ fn use_keyboard_shortcuts(dispatcher: yew::UseReducerDispatcher<AppState>) {
                 (true, "y") => Some(Action::Redo),
                 (false, "enter") => Some(Action::Finish),
                 (false, "escape") => Some(Action::Escape),
+                (false, "delete" | "backspace") => Some(Action::DeleteSelected),
+                (false, "v") => Some(Action::Tool(None)),
+                (false, "+" | "=") => Some(Action::ZoomBy(ZOOM_STEP)),
+                (false, "-") => Some(Action::ZoomBy(1.0 / ZOOM_STEP)),
+                (false, "0") => Some(Action::FitView),
                 (false, k) => Tool::ALL.iter().find(|t| t.key().1 == k).map(|&t| Action::Tool(Some(t))),
                 _ => None,
             };

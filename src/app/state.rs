@@ -4,6 +4,7 @@ use super::protocol::{Analysis, Stage, TextureEstimate};
 use crate::geometry::Point;
 use crate::marker::MarkerScale;
 use crate::measure::{Roi, Scale, ScaleSource};
+use crate::view::{Target, Viewport, hit};
 use super::storage::{self, valid_marker_mm};
 use std::rc::Rc;
 use web_sys::ImageBitmap;
@@ -103,16 +104,32 @@ pub enum ScaleChoice {
     Reference,
 }
 
+/// The shapes as undo and redo keep them.
+type Snapshot = (Vec<Roi>, Option<(Point, Point)>);
+
+/// What the user is told in select mode, the mode with no drawing tool.
+pub const SELECT_HINT: &str = "Click a shape to select it, drag its points to move them, Delete removes it. \
+    Drag the photo to pan; wheel, pinch or + and − to zoom.";
+
+/// How to move around the photo while a drawing tool is in use.
+pub const NAVIGATE_HINT: &str = "Wheel or pinch to zoom; drag with the middle button or two fingers to pan.";
+
 /// The shapes drawn on the photo, with their history for undo and redo.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Drawing {
     pub rois: Vec<Roi>,
     pub reference: Option<(Point, Point)>,
+    /// The drawing tool in use; `None`: select mode.
     pub tool: Option<Tool>,
     /// The points of the shape being drawn.
     pub draft: Vec<Point>,
-    undo: Vec<(Vec<Roi>, Option<(Point, Point)>)>,
-    redo: Vec<(Vec<Roi>, Option<(Point, Point)>)>,
+    /// The shape selected in select mode (highlighted, its vertices movable).
+    pub selected: Option<Target>,
+    undo: Vec<Snapshot>,
+    redo: Vec<Snapshot>,
+    /// The shapes as they were when the vertex being dragged was grabbed:
+    /// the whole drag becomes one undo step when it ends.
+    drag_from: Option<Snapshot>,
 }
 
 impl Drawing {
@@ -124,9 +141,66 @@ impl Drawing {
         !self.redo.is_empty()
     }
 
+    fn snapshot(&self) -> Snapshot {
+        (self.rois.clone(), self.reference)
+    }
+
     fn remember(&mut self) {
-        self.undo.push((self.rois.clone(), self.reference));
+        self.undo.push(self.snapshot());
         self.redo.clear();
+    }
+
+    /// Whether `target` names a shape that is there.
+    fn exists(&self, target: Target) -> bool {
+        hit::target_vertices(&self.rois, self.reference, target).is_some()
+    }
+
+    /// Puts vertex `vertex` of `target` at `to`; the first move of a drag
+    /// remembers the shapes as they were.
+    fn move_vertex(&mut self, target: Target, vertex: usize, to: Point) {
+        if !self.exists(target) {
+            return;
+        }
+        if self.drag_from.is_none() {
+            self.drag_from = Some(self.snapshot());
+        }
+        match target {
+            Target::Roi(i) => self.rois[i] = hit::with_vertex(&self.rois[i], vertex, to),
+            Target::Reference => {
+                if let Some((a, b)) = &mut self.reference {
+                    match vertex {
+                        0 => *a = to,
+                        1 => *b = to,
+                        _ => {}
+                    }
+                }
+            }
+        }
+    }
+
+    /// Ends a vertex drag: one undo step, if anything moved.
+    fn end_move(&mut self) {
+        if let Some(before) = self.drag_from.take()
+            && before != self.snapshot()
+        {
+            self.undo.push(before);
+            self.redo.clear();
+        }
+    }
+
+    /// Removes the selected shape (an ROI or the reference line).
+    fn delete_selected(&mut self) {
+        match self.selected.take() {
+            Some(Target::Roi(i)) if i < self.rois.len() => {
+                self.remember();
+                self.rois.remove(i);
+            }
+            Some(Target::Reference) if self.reference.is_some() => {
+                self.remember();
+                self.reference = None;
+            }
+            _ => {}
+        }
     }
 
     fn add_point(&mut self, p: Point) {
@@ -164,6 +238,8 @@ impl Drawing {
             to.push((std::mem::replace(&mut self.rois, rois), std::mem::replace(&mut self.reference, reference)));
         }
         self.draft.clear();
+        self.drag_from = None;
+        self.selected = self.selected.filter(|&t| self.exists(t));
     }
 }
 
@@ -180,6 +256,8 @@ pub struct AppState {
     pub photo_id: u32,
     pub texture: Texture,
     pub drawing: Drawing,
+    /// Zoom and pan of the photo: not part of the drawing, so never undone.
+    pub view: Viewport,
     /// What the reference-length field holds, mm.
     pub reference_mm_text: String,
     /// The scale the user picked; `None`: the best there is.
@@ -199,6 +277,7 @@ impl AppState {
             photo_id: 0,
             texture: Texture::NotRun,
             drawing: Drawing::default(),
+            view: Viewport::FIT,
             reference_mm_text: String::new(),
             scale_choice: None,
             model: None,
@@ -208,6 +287,12 @@ impl AppState {
 
     pub fn marker_mm_valid(&self) -> bool {
         parse_mm(&self.marker_mm_text).is_some()
+    }
+
+    /// The shown photo's size in pixels, as the viewport works in it.
+    pub fn photo_size(&self) -> Option<(f64, f64)> {
+        let a = &self.photo.as_ref()?.analysis;
+        Some((f64::from(a.width), f64::from(a.height)))
     }
 }
 
@@ -250,6 +335,20 @@ pub enum Action {
     Undo,
     Redo,
     DeleteRoi(usize),
+    /// Selects a shape (`None`: nothing); only in select mode.
+    Select(Option<Target>),
+    /// A vertex of a shape dragged to a photo point; the drag's moves make
+    /// one undo step when [`Action::EndMove`] comes.
+    MoveVertex { target: Target, vertex: usize, to: Point },
+    EndMove,
+    /// Removes the selected shape.
+    DeleteSelected,
+    /// A new zoom and pan (kept within the photo).
+    View(Viewport),
+    /// Zooms by this factor about the middle of what is shown.
+    ZoomBy(f64),
+    /// The whole photo again.
+    FitView,
     ReferenceMm(String),
     ChooseScale(ScaleChoice),
     /// The model to estimate with from now on.
@@ -302,6 +401,7 @@ impl Reducible for AppState {
                 s.photo_id = id;
                 s.texture = Texture::NotRun;
                 s.drawing = Drawing::default();
+                s.view = Viewport::FIT;
                 s.scale_choice = None;
                 s.error = None;
             }
@@ -331,22 +431,45 @@ impl Reducible for AppState {
             Action::Tool(tool) => {
                 s.drawing.draft.clear();
                 s.drawing.tool = tool;
+                s.drawing.selected = None;
             }
             Action::Point(p) => s.drawing.add_point(p),
             Action::Finish => s.drawing.finish(),
             Action::Escape => {
-                if s.drawing.draft.is_empty() {
+                if !s.drawing.draft.is_empty() {
+                    s.drawing.draft.clear();
+                } else if s.drawing.tool.is_some() {
                     s.drawing.tool = None;
+                } else {
+                    s.drawing.selected = None;
                 }
-                s.drawing.draft.clear();
             }
             Action::Undo => s.drawing.step(true),
             Action::Redo => s.drawing.step(false),
             Action::DeleteRoi(i) if i < s.drawing.rois.len() => {
                 s.drawing.remember();
                 s.drawing.rois.remove(i);
+                s.drawing.selected = None;
             }
             Action::DeleteRoi(_) => return self,
+            Action::Select(target) => {
+                if s.drawing.tool.is_some() || target.is_some_and(|t| !s.drawing.exists(t)) {
+                    return self;
+                }
+                s.drawing.selected = target;
+            }
+            Action::MoveVertex { target, vertex, to } => s.drawing.move_vertex(target, vertex, to),
+            Action::EndMove => s.drawing.end_move(),
+            Action::DeleteSelected => s.drawing.delete_selected(),
+            Action::View(view) => match s.photo_size() {
+                Some(size) => s.view = view.clamped(size),
+                None => return self,
+            },
+            Action::ZoomBy(factor) => match s.photo_size() {
+                Some(size) => s.view = s.view.zoomed(factor, size),
+                None => return self,
+            },
+            Action::FitView => s.view = Viewport::FIT,
             Action::ReferenceMm(text) => s.reference_mm_text = text,
             Action::ChooseScale(choice) => s.scale_choice = Some(choice),
             Action::Model(model) => {

@@ -1,25 +1,29 @@
-//! The drawing tools above the photo: one toggle button per shape and for
-//! the reference line, undo, redo, and what to do next with the tool in use.
+//! The tools above the photo: select mode and one toggle button per shape
+//! and for the reference line, delete, undo, redo, the zoom (fit, −, the
+//! level, +), and what to do next with the tool in use.
 
-use super::state::{Drawing, Tool};
+use super::state::{Action, Drawing, NAVIGATE_HINT, SELECT_HINT, Tool};
+use crate::view::Viewport;
 use yew::prelude::*;
+
+/// How much one press of + or − zooms.
+pub const ZOOM_STEP: f64 = 1.5;
 
 #[derive(Properties, PartialEq)]
 pub struct ToolbarProps {
     pub drawing: Drawing,
-    pub on_tool: Callback<Option<Tool>>,
-    pub on_finish: Callback<()>,
-    pub on_undo: Callback<()>,
-    pub on_redo: Callback<()>,
+    pub view: Viewport,
+    pub on_action: Callback<Action>,
 }
 
 #[component]
 pub fn Toolbar(props: &ToolbarProps) -> Html {
     let active = props.drawing.tool;
+    let act = |action: Action| props.on_action.reform(move |_: MouseEvent| action.clone());
     let buttons = Tool::ALL.iter().map(|&tool| {
         let (key, shortcut) = tool.key();
         let pressed = active == Some(tool);
-        let onclick = props.on_tool.reform(move |_: MouseEvent| if pressed { None } else { Some(tool) });
+        let onclick = act(Action::Tool(if pressed { None } else { Some(tool) }));
         html! {
             <button type="button" class={classes!("button", "small", pressed.then_some("primary"))}
                 aria-pressed={pressed.to_string()} aria-keyshortcuts={shortcut.to_uppercase()}
@@ -28,24 +32,45 @@ pub fn Toolbar(props: &ToolbarProps) -> Html {
             </button>
         }
     });
+    let selecting = active.is_none();
     let drafting = !props.drawing.draft.is_empty();
     html! {
         <div class="toolbar" role="toolbar" aria-label="Drawing tools">
+            <button type="button" class={classes!("button", "small", selecting.then_some("primary"))}
+                aria-pressed={selecting.to_string()} aria-keyshortcuts="V" title={SELECT_HINT}
+                data-testid="tool-select" onclick={act(Action::Tool(None))}>
+                {"Select"}<kbd>{"V"}</kbd>
+            </button>
             { for buttons }
+            <button type="button" class="button small" disabled={props.drawing.selected.is_none()}
+                aria-keyshortcuts="Delete" data-testid="delete-roi" onclick={act(Action::DeleteSelected)}>{"Delete"}</button>
             <span class="toolbar-gap"></span>
+            <span class="zoom" role="group" aria-label="Zoom">
+                <button type="button" class="button small" aria-keyshortcuts="0" title="Show the whole photo (0)"
+                    data-testid="zoom-fit" onclick={act(Action::FitView)}>{"Fit"}</button>
+                <button type="button" class="button small" aria-label="Zoom out" aria-keyshortcuts="-" title="Zoom out (−)"
+                    data-testid="zoom-out" onclick={act(Action::ZoomBy(1.0 / ZOOM_STEP))}>{"−"}</button>
+                <output class="zoom-level" data-testid="zoom-level" aria-live="polite" aria-label="Zoom level">
+                    {props.view.percent()}
+                </output>
+                <button type="button" class="button small" aria-label="Zoom in" aria-keyshortcuts="+" title="Zoom in (+)"
+                    data-testid="zoom-in" onclick={act(Action::ZoomBy(ZOOM_STEP))}>{"+"}</button>
+            </span>
             <button type="button" class="button small" disabled={!props.drawing.can_undo()} aria-keyshortcuts="Control+Z"
-                data-testid="undo" onclick={props.on_undo.reform(|_: MouseEvent| ())}>{"Undo"}</button>
+                data-testid="undo" onclick={act(Action::Undo)}>{"Undo"}</button>
             <button type="button" class="button small" disabled={!props.drawing.can_redo()} aria-keyshortcuts="Control+Shift+Z"
-                data-testid="redo" onclick={props.on_redo.reform(|_: MouseEvent| ())}>{"Redo"}</button>
+                data-testid="redo" onclick={act(Action::Redo)}>{"Redo"}</button>
             if let Some(tool) = active {
                 <p class="hint" role="status" data-testid="tool-hint">
-                    {tool.hint()}
+                    {tool.hint()}{" "}{NAVIGATE_HINT}
                     if drafting && matches!(tool, Tool::Polyline | Tool::Polygon) {
                         {" "}
                         <button type="button" class="button small" data-testid="finish-shape"
-                            onclick={props.on_finish.reform(|_: MouseEvent| ())}>{"Finish"}</button>
+                            onclick={act(Action::Finish)}>{"Finish"}</button>
                     }
                 </p>
+            } else if props.drawing.selected.is_some() {
+                <p class="hint" role="status" data-testid="tool-hint">{SELECT_HINT}</p>
             }
         </div>
     }
