@@ -1,8 +1,11 @@
 //! The photo's scale read from its surface texture by the model: the button
 //! that starts it, its progress, and the result with its spread, the
-//! backend that ran it and, beside a marker, how far apart the two are.
+//! backend that ran it, beside a marker how far apart the two are, and a
+//! histogram of the patches' estimates with their median and middle half.
 
+use super::protocol::TextureEstimate;
 use super::state::{Texture, format_sig};
+use crate::view::histogram::{Histogram, histogram};
 use yew::prelude::*;
 
 #[derive(Properties, PartialEq)]
@@ -47,6 +50,7 @@ pub fn TextureReadout(props: &TextureReadoutProps) -> Html {
                     if let Some(pct) = against_marker {
                         <p class="detail" data-testid="texture-vs-marker">{format!("{pct:+.1} % from the marker's scale")}</p>
                     }
+                    { patch_histogram(e) }
                     <p class="timing">
                         {format!("{} patches in {} s on ", e.patches, format_sig(e.ms / 1000.0, 2))}
                         <span data-testid="backend-name">{if e.backend == "webgpu" { "WebGPU" } else { "the CPU" }}</span>
@@ -73,4 +77,62 @@ pub fn TextureReadout(props: &TextureReadoutProps) -> Html {
             }
         </section>
     }
+}
+
+/// The chart's drawing box, in SVG user units (it scales to the card).
+const CHART_W: f64 = 280.0;
+const CHART_H: f64 = 72.0;
+/// Room under the bars for the axis labels.
+const AXIS_H: f64 = 14.0;
+
+/// The per-patch estimates as a bar chart: the middle half shaded, the
+/// median as a line, the least and greatest value under the axis.
+fn patch_histogram(e: &TextureEstimate) -> Html {
+    let values: Vec<f64> = e.per_patch.iter().map(|p| p[3]).collect();
+    let Some(h) = histogram(&values) else { return html! {} };
+    let label = histogram_summary(e, &h, values.len());
+    let bars_h = CHART_H - AXIS_H;
+    let tallest = h.counts.iter().copied().max().unwrap_or(1).max(1) as f64;
+    let bin_w = CHART_W / h.counts.len() as f64;
+    let bars = h.counts.iter().enumerate().filter(|(_, c)| **c > 0).map(|(i, &c)| {
+        let bar_h = bars_h * c as f64 / tallest;
+        html! {
+            <rect class="bar" x={fmt(i as f64 * bin_w + 1.0)} y={fmt(bars_h - bar_h)}
+                width={fmt(bin_w - 2.0)} height={fmt(bar_h)} />
+        }
+    });
+    let x = |v: f64| h.position(v) * CHART_W;
+    let (q1, q3, median) = (x(e.p25), x(e.p75), x(e.px_per_mm));
+    html! {
+        <figure class="patch-histogram">
+            <svg data-testid="patch-histogram" data-counts={h.counts_text()} role="img" aria-label={label.clone()}
+                viewBox={format!("0 0 {CHART_W} {CHART_H}")} preserveAspectRatio="none">
+                <title>{label}</title>
+                <rect class="middle-half" x={fmt(q1)} y="0" width={fmt((q3 - q1).max(1.0))} height={fmt(bars_h)} />
+                { for bars }
+                <line class="median" x1={fmt(median)} x2={fmt(median)} y1="0" y2={fmt(bars_h)} />
+                <line class="axis" x1="0" x2={fmt(CHART_W)} y1={fmt(bars_h)} y2={fmt(bars_h)} />
+                <text x="0" y={fmt(CHART_H - 2.0)} text-anchor="start">{format_sig(h.lo, 3)}</text>
+                <text x={fmt(CHART_W)} y={fmt(CHART_H - 2.0)} text-anchor="end">{format!("{} px/mm", format_sig(h.hi, 3))}</text>
+            </svg>
+            <figcaption class="detail">{"Patch estimates: the line is the median, the shaded band the middle half."}</figcaption>
+        </figure>
+    }
+}
+
+/// What the chart shows, in words, for screen readers.
+fn histogram_summary(e: &TextureEstimate, h: &Histogram, n: usize) -> String {
+    format!(
+        "Histogram of {n} patch estimates in {} bins from {} to {} px/mm; median {} px/mm, middle half {}–{} px/mm",
+        h.counts.len(),
+        format_sig(h.lo, 3),
+        format_sig(h.hi, 3),
+        format_sig(e.px_per_mm, 4),
+        format_sig(e.p25, 3),
+        format_sig(e.p75, 3)
+    )
+}
+
+fn fmt(v: f64) -> String {
+    format!("{v:.2}")
 }
