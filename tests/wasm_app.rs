@@ -230,3 +230,109 @@ fn the_reference_line_gives_a_scale_once_its_length_is_typed() {
     assert!((scale.px_per_mm - 2.0).abs() < 1e-12, "{}", scale.px_per_mm);
     assert!(s.reduce(Action::ReferenceMm("zero".into())).scale().is_none());
 }
+
+/// A photo of 640 × 480 shown, with a line drawn and the tool put down.
+fn with_a_line() -> Vec<Action> {
+    use lise::app::state::Tool;
+    vec![
+        Action::Started { id: 1, name: "a.jpg".into(), at_ms: 0.0 },
+        Action::Done { id: 1, analysis: analysis(vec![]), preview: None },
+        Action::Tool(Some(Tool::Line)),
+        Action::Point(Point::new(10.0, 10.0)),
+        Action::Point(Point::new(110.0, 10.0)),
+        Action::Tool(None),
+    ]
+}
+
+#[wasm_bindgen_test]
+fn shapes_are_selected_only_in_select_mode_and_only_if_they_exist() {
+    use lise::app::state::Tool;
+    use lise::view::Target;
+    let s = after(with_a_line());
+    let s = s.clone().reduce(Action::Select(Some(Target::Roi(0))));
+    assert_eq!(s.drawing.selected, Some(Target::Roi(0)));
+    assert_eq!(s.clone().reduce(Action::Select(Some(Target::Roi(3)))).drawing.selected, Some(Target::Roi(0)), "no such ROI");
+    assert_eq!(s.clone().reduce(Action::Select(Some(Target::Reference))).drawing.selected, Some(Target::Roi(0)), "no reference line");
+    assert_eq!(s.clone().reduce(Action::Escape).drawing.selected, None, "Escape clears it");
+    // Picking a drawing tool clears it, and drawing tools select nothing.
+    let s = s.clone().reduce(Action::Tool(Some(Tool::Polyline)));
+    assert_eq!(s.drawing.selected, None);
+    assert_eq!(s.clone().reduce(Action::Select(Some(Target::Roi(0)))).drawing.selected, None);
+}
+
+#[wasm_bindgen_test]
+fn a_vertex_drag_is_one_undo_step() {
+    use lise::measure::Roi;
+    use lise::view::Target;
+    let p = Point::new;
+    let s = after(with_a_line()).reduce(Action::Select(Some(Target::Roi(0))));
+    let drag = |s: Rc<AppState>| {
+        [p(120.0, 12.0), p(140.0, 20.0), p(160.0, 30.0)]
+            .into_iter()
+            .fold(s, |s, to| s.clone().reduce(Action::MoveVertex { target: Target::Roi(0), vertex: 1, to }))
+            .reduce(Action::EndMove)
+    };
+    let moved = drag(s.clone());
+    assert_eq!(moved.drawing.rois, vec![Roi::Line { a: p(10.0, 10.0), b: p(160.0, 30.0) }]);
+    let undone = moved.clone().reduce(Action::Undo);
+    assert_eq!(undone.drawing.rois, vec![Roi::Line { a: p(10.0, 10.0), b: p(110.0, 10.0) }], "the whole drag undone at once");
+    assert_eq!(undone.clone().reduce(Action::Redo).drawing.rois, moved.drawing.rois);
+    // The line's own undo step is still there below the drag's.
+    assert!(undone.clone().reduce(Action::Undo).drawing.rois.is_empty());
+    // A grab without a move leaves no undo step.
+    let still = s
+        .reduce(Action::MoveVertex { target: Target::Roi(0), vertex: 1, to: p(110.0, 10.0) })
+        .reduce(Action::EndMove);
+    assert!(still.clone().reduce(Action::Undo).drawing.rois.is_empty(), "undo goes straight to before the line");
+    // The reference line's ends move the same way, and change its scale.
+    let s = after(vec![
+        Action::Tool(Some(lise::app::state::Tool::Reference)),
+        Action::Point(p(0.0, 0.0)),
+        Action::Point(p(100.0, 0.0)),
+        Action::Tool(None),
+        Action::ReferenceMm("50".into()),
+    ]);
+    assert!((s.reference_scale().unwrap().px_per_mm - 2.0).abs() < 1e-12);
+    let s = s
+        .reduce(Action::MoveVertex { target: Target::Reference, vertex: 1, to: p(200.0, 0.0) })
+        .reduce(Action::EndMove);
+    assert!((s.reference_scale().unwrap().px_per_mm - 4.0).abs() < 1e-12);
+    assert!((s.clone().reduce(Action::Undo).reference_scale().unwrap().px_per_mm - 2.0).abs() < 1e-12);
+}
+
+#[wasm_bindgen_test]
+fn the_selected_shape_is_deleted_in_one_undoable_step() {
+    use lise::view::Target;
+    let s = after(with_a_line());
+    // Nothing selected: nothing deleted.
+    assert_eq!(s.clone().reduce(Action::DeleteSelected).drawing.rois.len(), 1);
+    let s = s.clone().reduce(Action::Select(Some(Target::Roi(0)))).reduce(Action::DeleteSelected);
+    assert!(s.drawing.rois.is_empty() && s.drawing.selected.is_none());
+    let back = s.clone().reduce(Action::Undo);
+    assert_eq!(back.drawing.rois.len(), 1);
+    assert!(back.clone().reduce(Action::Redo).drawing.rois.is_empty());
+    // Undo past a selected ROI's creation drops the selection with it.
+    let s = after(with_a_line()).reduce(Action::Select(Some(Target::Roi(0)))).reduce(Action::Undo);
+    assert!(s.drawing.rois.is_empty() && s.drawing.selected.is_none());
+}
+
+#[wasm_bindgen_test]
+fn zoom_and_pan_stay_out_of_the_undo_history_and_reset_with_a_new_photo() {
+    use lise::view::Viewport;
+    let s = after(with_a_line()).reduce(Action::ZoomBy(4.0));
+    assert_eq!(s.view.zoom, 4.0);
+    let (corner, size) = s.view.visible((640.0, 480.0));
+    assert_eq!((corner.x + size.x / 2.0, corner.y + size.y / 2.0), (320.0, 240.0), "zoomed about the middle");
+    let s = s.clone().reduce(Action::View(Viewport { zoom: 8.0, origin: Point::new(1e6, -5.0) }));
+    assert_eq!(s.view, Viewport { zoom: 8.0, origin: Point::new(560.0, 0.0) }, "kept within the photo");
+    let undone = s.clone().reduce(Action::Undo);
+    assert!(undone.drawing.rois.is_empty());
+    assert_eq!(undone.view, s.view, "undo leaves the view alone");
+    assert_eq!(s.clone().reduce(Action::FitView).view, Viewport::FIT);
+    let s = s
+        .reduce(Action::Started { id: 2, name: "b.jpg".into(), at_ms: 0.0 })
+        .reduce(Action::Done { id: 2, analysis: analysis(vec![]), preview: None });
+    assert_eq!(s.view, Viewport::FIT);
+    // Without a photo there is nothing to zoom.
+    assert_eq!(after(vec![Action::ZoomBy(2.0)]).view, Viewport::FIT);
+}

@@ -506,6 +506,106 @@ test('a polyline drawn along a crack measures its pixel length over the marker s
   await page.close();
 });
 
+/** The length in photo px of a drag from `a` to `b` (CSS px on the canvas) at zoom `z`. */
+function photoLength(a, b, box, truth, z) {
+  return Math.hypot(((b[0] - a[0]) * truth.width) / (box.width * z), ((b[1] - a[1]) * truth.height) / (box.height * z));
+}
+
+async function roiMm(page, i = 0) {
+  return parseFloat(await page.getByTestId('roi-size').nth(i).getAttribute('data-value'));
+}
+
+test('zoomed in with the wheel, a line still measures its pixel length over the scale (within 0.5 %); a dragged vertex, undo, delete', async ({ context, url }) => {
+  const { page, errors } = await openApp(context, url);
+  const { truth, bytes } = await fixture('marker');
+  await upload(page, 'marker.jpg', 'image/jpeg', bytes);
+  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+  const scale = await scaleValue(page);
+  const canvas = page.getByTestId('photo-canvas');
+  const box = await canvas.boundingBox();
+  assert((await page.getByTestId('zoom-level').textContent()).trim() === '100 %', 'starts fitted');
+  // Zoom in about a point left of the middle, a few wheel notches.
+  const anchor = [box.x + 0.4 * box.width, box.y + 0.45 * box.height];
+  await page.mouse.move(...anchor);
+  for (let i = 0; i < 4; i++) await page.mouse.wheel(0, -300);
+  await page.waitForFunction(() => Number(document.querySelector('[data-testid="photo-canvas"]').dataset.zoom) > 4);
+  const z = Number(await canvas.getAttribute('data-zoom'));
+  const level = (await page.getByTestId('zoom-level').textContent()).trim();
+  assert(level === `${Math.round(z * 100)} %`, `zoom level shown: ${level} at ${z}`);
+  // A line from the anchor, 180 × 110 CSS px on screen.
+  const a = anchor;
+  const b = [anchor[0] + 180, anchor[1] + 110];
+  await page.getByTestId('tool-line').click();
+  await page.mouse.click(...a);
+  await page.mouse.click(...b);
+  await page.getByTestId('roi-row').first().waitFor({ timeout: 5_000 });
+  const px = photoLength(a, b, box, truth, z);
+  const mm = await roiMm(page);
+  console.log(`   at zoom ${level}: a line of ${px.toFixed(2)} px measures ${mm.toFixed(3)} mm, expected ${(px / scale).toFixed(3)}`);
+  assert(near(mm, px / scale, 0.005), `${mm} mm, expected ${px / scale}`);
+  // Select mode: click the line to select it, drag its far end 90 px right.
+  await page.keyboard.press('v');
+  await page.mouse.click((a[0] + b[0]) / 2, (a[1] + b[1]) / 2);
+  await page.waitForFunction(() => document.querySelector('[data-testid="photo-canvas"]').dataset.selected === 'roi-0');
+  assert((await page.getByTestId('roi-row').first().getAttribute('data-selected')) === 'true', 'its row is highlighted');
+  const c = [b[0] + 90, b[1]];
+  await page.mouse.move(...b);
+  await page.mouse.down();
+  await page.mouse.move(b[0] + 30, b[1], { steps: 3 });
+  await page.mouse.move(...c, { steps: 5 });
+  await page.mouse.up();
+  const moved = photoLength(a, c, box, truth, z) / scale;
+  await page.waitForFunction((want) => {
+    const v = parseFloat(document.querySelector('[data-testid="roi-size"]').dataset.value);
+    return Math.abs(v - want) <= 0.005 * want;
+  }, moved, { timeout: 5_000 }).catch(async () => {
+    throw new Error(`after the drag ${await roiMm(page)} mm, expected ${moved}`);
+  });
+  // The whole drag is one undo step.
+  await page.keyboard.press('Control+z');
+  assert(near(await roiMm(page), mm, 1e-9), `undo: ${await roiMm(page)} mm, before the drag ${mm}`);
+  await page.keyboard.press('Control+Shift+z');
+  assert(near(await roiMm(page), moved, 0.005), 'redo');
+  // Delete with the key; undo; then select its row and delete with the button.
+  await page.keyboard.press('Delete');
+  await page.waitForFunction(() => document.querySelectorAll('[data-testid="roi-row"]').length === 0);
+  await page.keyboard.press('Control+z');
+  await page.getByTestId('roi-row').first().click();
+  assert((await canvas.getAttribute('data-selected')) === 'roi-0', 'a row click selects its ROI');
+  await page.getByTestId('delete-roi').click();
+  await page.waitForFunction(() => document.querySelectorAll('[data-testid="roi-row"]').length === 0);
+  // The zoom buttons and keys; Fit shows the whole photo again.
+  await page.getByTestId('zoom-fit').click();
+  assert((await page.getByTestId('zoom-level').textContent()).trim() === '100 %', 'fit');
+  await page.getByTestId('zoom-in').click();
+  assert((await page.getByTestId('zoom-level').textContent()).trim() === '150 %', 'zoom in');
+  await page.keyboard.press('-');
+  assert((await page.getByTestId('zoom-level').textContent()).trim() === '100 %', 'zoom out with the key');
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await page.close();
+});
+
+test('the patch estimates are shown as a histogram whose counts add up to the patches', async ({ context, url }) => {
+  const { page, errors } = await openApp(context, `${url}?backend=cpu`);
+  const { bytes } = await fixture('marker');
+  await upload(page, 'marker.jpg', 'image/jpeg', bytes);
+  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+  assert((await page.getByTestId('patch-histogram').count()) === 0, 'no histogram before an estimate');
+  const got = await textureEstimate(page);
+  const chart = page.getByTestId('patch-histogram');
+  const counts = (await chart.getAttribute('data-counts')).split(',').map(Number);
+  const patches = Number(/(\d+) patches/.exec(got.timing)[1]);
+  const label = await chart.getAttribute('aria-label');
+  console.log(`   histogram of ${patches} patches: [${counts.join(', ')}]; "${label}"`);
+  assert(counts.length >= 4 && counts.every(Number.isInteger), `counts ${counts}`);
+  assert(counts.reduce((x, y) => x + y, 0) === patches, `counts ${counts} add up to ${patches}`);
+  assert(label.includes(`${patches} patch estimates`) && /median/.test(label) && /middle half/.test(label), label);
+  assert((await chart.locator('rect.bar').count()) === counts.filter((n) => n > 0).length, 'one bar per non-empty bin');
+  assert((await chart.locator('line.median').count()) === 1 && (await chart.locator('rect.middle-half').count()) === 1, 'median and middle half marked');
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await page.close();
+});
+
 test('a reference line over a known length gives the scale, named as such', async ({ context, url }) => {
   const { page, errors } = await openApp(context, url);
   const { truth, bytes } = await fixture('blank');
