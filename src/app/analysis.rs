@@ -137,14 +137,48 @@ async fn await_bitmap(promise: Option<Promise>) -> Option<ImageBitmap> {
 
 /// `createImageBitmap` of whichever global this runs in (window or worker).
 fn create_image_bitmap(source: &JsValue, options: Option<&ImageBitmapOptions>) -> Option<Promise> {
+    create_image_bitmap_of(source, None, options)
+}
+
+/// `createImageBitmap`, of the rectangle `crop` (x, y, width, height) of
+/// `source` if given.
+fn create_image_bitmap_of(
+    source: &JsValue,
+    crop: Option<[f64; 4]>,
+    options: Option<&ImageBitmapOptions>,
+) -> Option<Promise> {
     let global = js_sys::global();
     let f = js_sys::Reflect::get(&global, &JsValue::from_str("createImageBitmap")).ok()?;
     let f: js_sys::Function = f.dyn_into().ok()?;
     let args = Array::of1(source);
+    for v in crop.into_iter().flatten() {
+        args.push(&JsValue::from_f64(v));
+    }
     if let Some(o) = options {
         args.push(o.as_ref());
     }
     f.apply(&global, &args).ok()?.dyn_into::<Promise>().ok()
+}
+
+/// A part of the photo at up to its full resolution, for a deep zoom: the
+/// rectangle `crop` (x, y, width, height, photo px) of `file` decoded by the
+/// browser, resized to `out` px. `None` if the browser's decode is not of
+/// `photo_size` (turned differently than ours), so the part always lines up
+/// with the outlines. The full decode is let go at once: a 20 MP bitmap
+/// holds 80 MB.
+pub async fn photo_part(file: &Blob, photo_size: (u32, u32), crop: [f64; 4], out: (u32, u32)) -> Option<ImageBitmap> {
+    let full = await_bitmap(create_image_bitmap(file.as_ref(), None)).await?;
+    if (full.width(), full.height()) != photo_size {
+        full.close();
+        return None;
+    }
+    let options = ImageBitmapOptions::new();
+    options.set_resize_width(out.0.max(1));
+    options.set_resize_height(out.1.max(1));
+    options.set_resize_quality(ResizeQuality::High);
+    let part = await_bitmap(create_image_bitmap_of(full.as_ref(), Some(crop), Some(&options))).await;
+    full.close();
+    part
 }
 
 /// A short text for a JS exception or value.

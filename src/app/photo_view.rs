@@ -40,6 +40,9 @@ pub struct PhotoViewProps {
     pub view: Viewport,
     /// The texture estimate whose patches are shown.
     pub texture: Option<Rc<TextureEstimate>>,
+    /// The photo's file, read again at full resolution when zoomed in far.
+    #[prop_or_default]
+    pub source: Option<web_sys::File>,
     /// Points, selections, vertex moves, zoom and pan, as reducer actions.
     pub on_action: Callback<Action>,
 }
@@ -100,7 +103,8 @@ pub fn PhotoView(props: &PhotoViewProps) -> Html {
             (props.view, photo_size, props.drawing.clone(), props.on_action.clone());
     }
     let pointers: Shared<Pointers> = use_mut_ref(Pointers::default);
-    use_repaint(&canvas_ref, props);
+    let detail = use_detail(&canvas_ref, props);
+    use_repaint(&canvas_ref, props, detail.clone());
     use_wheel_zoom(&canvas_ref, &live);
 
     let label = match a.markers.len() {
@@ -177,6 +181,7 @@ pub fn PhotoView(props: &PhotoViewProps) -> Html {
                 data-photo-size={format!("{}x{}", a.width, a.height)}
                 data-rois={props.drawing.rois.len().to_string()}
                 data-zoom={props.view.zoom.to_string()}
+                data-detail={detail.as_ref().map_or("preview", |_| "full").to_string()}
                 data-selected={selected}
             />
             <figcaption>{props.photo.name.clone()}</figcaption>
@@ -296,17 +301,17 @@ fn css_frame(canvas: &HtmlCanvasElement, photo: (f64, f64)) -> Option<Frame> {
 /// Paints the photo and everything over it now, and again when the
 /// window's size changes (outlines and labels are sized in screen pixels).
 #[hook]
-fn use_repaint(canvas_ref: &NodeRef, props: &PhotoViewProps) {
+fn use_repaint(canvas_ref: &NodeRef, props: &PhotoViewProps, detail: Option<Rc<Detail>>) {
     let canvas_ref = canvas_ref.clone();
     use_effect_with(
-        (props.photo.clone(), props.primary, props.drawing.clone(), props.texture.clone(), props.view),
-        move |(photo, primary, drawing, texture, view)| {
+        (props.photo.clone(), props.primary, props.drawing.clone(), props.texture.clone(), props.view, detail),
+        move |(photo, primary, drawing, texture, view, detail)| {
             let redraw = {
-                let (photo, primary, drawing, texture, view) =
-                    (photo.clone(), *primary, drawing.clone(), texture.clone(), *view);
+                let (photo, primary, drawing, texture, view, detail) =
+                    (photo.clone(), *primary, drawing.clone(), texture.clone(), *view, detail.clone());
                 move || {
                     if let Some(canvas) = canvas_ref.cast::<HtmlCanvasElement>() {
-                        draw(&canvas, &photo, primary, view);
+                        draw(&canvas, &photo, primary, view, detail.as_deref());
                         draw_overlay(&canvas, &photo, &drawing, texture.as_deref(), view);
                     }
                 }
@@ -324,6 +329,105 @@ fn use_repaint(canvas_ref: &NodeRef, props: &PhotoViewProps) {
             }
         },
     );
+}
+
+/// A part of the photo at (up to) full resolution, and where it is.
+#[derive(Debug, PartialEq)]
+struct Detail {
+    corner: Point,
+    size: Point,
+    bitmap: web_sys::ImageBitmap,
+}
+
+impl Drop for Detail {
+    fn drop(&mut self) {
+        self.bitmap.close();
+    }
+}
+
+impl Detail {
+    /// Whether it holds all of the photo the viewport shows.
+    fn covers(&self, view: Viewport, photo: (f64, f64)) -> bool {
+        let (corner, size) = view.visible(photo);
+        let end = corner.add(size);
+        corner.x >= self.corner.x - 0.5
+            && corner.y >= self.corner.y - 0.5
+            && end.x <= self.corner.x + self.size.x + 0.5
+            && end.y <= self.corner.y + self.size.y + 0.5
+    }
+}
+
+/// How far the preview may be magnified on the canvas before the shown part
+/// is read again from the file at full resolution.
+const DETAIL_AFTER: f64 = 1.5;
+/// Quiet time after the last zoom or pan before that read starts, ms.
+const DETAIL_DELAY_MS: u32 = 250;
+
+/// The part of the photo around what is shown, read from the file at up to
+/// full resolution once the zoom magnifies the 2048 px preview beyond
+/// [`DETAIL_AFTER`]: enough to place a point on a single pixel of a 20 MP
+/// photo. Read when zoom and pan have rested, with a margin of a quarter of
+/// the view on each side, so small pans need no new read.
+#[hook]
+fn use_detail(canvas_ref: &NodeRef, props: &PhotoViewProps) -> Option<Rc<Detail>> {
+    let detail = use_state(|| None::<Rc<Detail>>);
+    let generation = use_mut_ref(|| 0u32);
+    let (canvas_ref, photo, view, source) = (canvas_ref.clone(), props.photo.clone(), props.view, props.source.clone());
+    {
+        let detail = detail.clone();
+        use_effect_with((photo, view, source), move |(photo, view, source)| {
+            *generation.borrow_mut() += 1;
+            let run = *generation.borrow();
+            let a = &photo.analysis;
+            let size = (f64::from(a.width), f64::from(a.height));
+            let canvas_w = canvas_ref.cast::<HtmlCanvasElement>().map_or(0.0, |c| f64::from(c.width()));
+            let preview_w = photo.preview.as_ref().map_or(size.0, |b| f64::from(b.width()));
+            let (_, shown) = view.visible(size);
+            let magnified = canvas_w / (shown.x * preview_w / size.0) > DETAIL_AFTER;
+            let current = (*detail).clone();
+            if !magnified || photo.preview.is_none() {
+                if current.is_some() {
+                    detail.set(None);
+                }
+            }
+            let wanted = magnified && current.as_ref().is_none_or(|d| !d.covers(*view, size));
+            let timer = (wanted && canvas_w > 0.0).then(|| source.clone()).flatten().map(|file| {
+                let (view, dims) = (*view, (a.width, a.height));
+                gloo_timers::callback::Timeout::new(DETAIL_DELAY_MS, move || {
+                    wasm_bindgen_futures::spawn_local(async move {
+                        let (crop, out) = detail_request(view, size, canvas_w);
+                        let part = super::analysis::photo_part(&file, dims, crop, out).await;
+                        if *generation.borrow() != run {
+                            if let Some(b) = part {
+                                b.close();
+                            }
+                            return;
+                        }
+                        if let Some(bitmap) = part {
+                            let (corner, size) = (Point::new(crop[0], crop[1]), Point::new(crop[2], crop[3]));
+                            detail.set(Some(Rc::new(Detail { corner, size, bitmap })));
+                        }
+                    });
+                })
+            });
+            move || drop(timer)
+        });
+    }
+    (*detail).clone().filter(|d| d.covers(props.view, (f64::from(props.photo.analysis.width), f64::from(props.photo.analysis.height))))
+}
+
+/// The rectangle to read (x, y, width, height, photo px: what is shown and a
+/// quarter more on each side, within the photo) and the bitmap's size: the
+/// photo's own pixels, or fewer where the canvas has fewer pixels than that.
+fn detail_request(view: Viewport, photo: (f64, f64), canvas_w: f64) -> ([f64; 4], (u32, u32)) {
+    let (corner, size) = view.visible(photo);
+    let x0 = (corner.x - size.x / 4.0).max(0.0).floor();
+    let y0 = (corner.y - size.y / 4.0).max(0.0).floor();
+    let x1 = (corner.x + size.x * 1.25).min(photo.0).ceil();
+    let y1 = (corner.y + size.y * 1.25).min(photo.1).ceil();
+    let (w, h) = (x1 - x0, y1 - y0);
+    let k = (canvas_w / size.x).min(1.0);
+    ([x0, y0, w, h], ((w * k).round().max(1.0) as u32, (h * k).round().max(1.0) as u32))
 }
 
 /// The wheel zooms about the pointer. Listened to on the canvas itself, not
@@ -381,14 +485,18 @@ fn canvas_frame(canvas: &HtmlCanvasElement, photo: &PhotoResult) -> Frame {
 
 /// The part of the photo the viewport shows, from the preview, and the
 /// markers over it.
-fn draw(canvas: &HtmlCanvasElement, photo: &PhotoResult, primary: Option<usize>, view: Viewport) {
+fn draw(canvas: &HtmlCanvasElement, photo: &PhotoResult, primary: Option<usize>, view: Viewport, detail: Option<&Detail>) {
     let Some(ctx) = context_2d(canvas) else { return };
     let (cw, ch) = (f64::from(canvas.width()), f64::from(canvas.height()));
     let frame = canvas_frame(canvas, photo);
     ctx.set_fill_style_str("#3a3f44");
     ctx.fill_rect(0.0, 0.0, cw, ch);
-    if let Some(bitmap) = &photo.preview {
-        draw_visible_part(&ctx, bitmap, frame, view);
+    match (detail, &photo.preview) {
+        (Some(d), _) => draw_visible_part(&ctx, &d.bitmap, (d.corner, d.size), frame, view),
+        (None, Some(bitmap)) => {
+            draw_visible_part(&ctx, bitmap, (Point::new(0.0, 0.0), Point::new(frame.photo.0, frame.photo.1)), frame, view)
+        }
+        (None, None) => {}
     }
     let a = &photo.analysis;
     let to = |p: &Point| {
@@ -457,19 +565,26 @@ fn draw(canvas: &HtmlCanvasElement, photo: &PhotoResult, primary: Option<usize>,
     }
 }
 
-/// The visible part of `bitmap` (the preview, photo-shaped) over the whole
-/// canvas. Where one preview pixel spans several canvas pixels it is drawn
-/// as a crisp block, so a point is placed against what the preview really
-/// holds rather than a blur.
-fn draw_visible_part(ctx: &CanvasRenderingContext2d, bitmap: &web_sys::ImageBitmap, frame: Frame, view: Viewport) {
+/// The visible part of `bitmap` over the whole canvas; `bitmap` holds the
+/// photo's rectangle `holds` (corner and size, photo px): the whole photo
+/// for the preview, a part for a deep zoom. Where one bitmap pixel spans
+/// several canvas pixels it is drawn as a crisp block, so a point is placed
+/// against what the bitmap really holds rather than a blur.
+fn draw_visible_part(
+    ctx: &CanvasRenderingContext2d,
+    bitmap: &web_sys::ImageBitmap,
+    holds: (Point, Point),
+    frame: Frame,
+    view: Viewport,
+) {
     let (corner, size) = view.visible(frame.photo);
-    let (kx, ky) = (f64::from(bitmap.width()) / frame.photo.0, f64::from(bitmap.height()) / frame.photo.1);
+    let (kx, ky) = (f64::from(bitmap.width()) / holds.1.x, f64::from(bitmap.height()) / holds.1.y);
     let magnification = frame.view.0 / (size.x * kx);
     ctx.set_image_smoothing_enabled(magnification < 2.0);
     let _ = ctx.draw_image_with_image_bitmap_and_sw_and_sh_and_dx_and_dy_and_dw_and_dh(
         bitmap,
-        corner.x * kx,
-        corner.y * ky,
+        (corner.x - holds.0.x) * kx,
+        (corner.y - holds.0.y) * ky,
         size.x * kx,
         size.y * ky,
         0.0,

@@ -21,10 +21,17 @@ use wasm_bindgen::JsCast;
 use web_sys::File;
 use yew::prelude::*;
 
+/// How many chosen files are kept: the shown photo's, with room for a few
+/// later ones that failed or are still being read.
+const KEPT_FILES: usize = 4;
+
 #[component]
 pub fn App() -> Html {
     let state = use_reducer(|| AppState::new(storage::load_marker_mm()));
     let next_id = use_mut_ref(|| 1u32);
+    // The files of the last few photos chosen, by analysis id: the shown
+    // photo's is read again at full resolution for a deep zoom.
+    let files = use_mut_ref(Vec::<(u32, File)>::new);
     let analyser = {
         let dispatcher = state.dispatcher();
         use_memo((), move |_| {
@@ -49,12 +56,19 @@ pub fn App() -> Html {
         let dispatcher = state.dispatcher();
         let analyser = analyser.clone();
         let next_id = next_id.clone();
+        let files = files.clone();
         Callback::from(move |file: File| {
             let id = {
                 let mut n = next_id.borrow_mut();
                 *n += 1;
                 *n
             };
+            {
+                let mut kept = files.borrow_mut();
+                kept.push((id, file.clone()));
+                let excess = kept.len().saturating_sub(KEPT_FILES);
+                kept.drain(..excess);
+            }
             dispatcher.dispatch(Action::Started {
                 id,
                 name: file.name(),
@@ -138,6 +152,7 @@ pub fn App() -> Html {
         Texture::Done { estimate, .. } => Some(estimate.clone()),
         _ => None,
     };
+    let source = files.borrow().iter().find(|(id, _)| *id == state.photo_id).map(|(_, f)| f.clone());
     let on_marker_mm = Callback::from(state.dispatcher()).reform(Action::MarkerMmInput);
     let on_dismiss = Callback::from(state.dispatcher()).reform(|_: ()| Action::DismissError);
 
@@ -169,7 +184,7 @@ pub fn App() -> Html {
                         <div class="workspace">
                             <Toolbar drawing={state.drawing.clone()} view={state.view} on_action={on_action.clone()} />
                             <PhotoView photo={photo.clone()} primary={photo.primary_marker()} drawing={state.drawing.clone()}
-                                view={state.view} texture={texture_done} {on_action} />
+                                view={state.view} texture={texture_done} {source} {on_action} />
                         </div>
                         <div class="readouts">
                             <ScaleReadout photo={photo.clone()} marker_mm={state.marker_mm} />
