@@ -585,6 +585,39 @@ test('zoomed in with the wheel, a line still measures its pixel length over the 
   await page.close();
 });
 
+test('zoomed far into a 20 MP photo, the view is redrawn from the full-resolution photo and a short line still measures right', async ({ context, url }) => {
+  const { page, errors } = await openApp(context, url);
+  const { truth, bytes } = await fixture('big');
+  await upload(page, 'big.jpg', 'image/jpeg', bytes);
+  await page.getByTestId('scale-value').waitFor({ timeout: 300_000 });
+  await settled(page);
+  const scale = await scaleValue(page);
+  const canvas = page.getByTestId('photo-canvas');
+  const box = await canvas.boundingBox();
+  assert((await canvas.getAttribute('data-detail')) === 'preview', 'fitted: the preview');
+  const anchor = [box.x + 0.6 * box.width, box.y + 0.3 * box.height];
+  await page.mouse.move(...anchor);
+  for (let i = 0; i < 6; i++) await page.mouse.wheel(0, -300);
+  await page.waitForFunction(() => document.querySelector('[data-testid="photo-canvas"]').dataset.detail === 'full', null, { timeout: 30_000 });
+  const z = Number(await canvas.getAttribute('data-zoom'));
+  const photoPxPerCss = truth.width / (box.width * z);
+  await page.getByTestId('tool-line').click();
+  const b = [anchor[0] + 150, anchor[1] - 40];
+  await page.mouse.click(...anchor);
+  await page.mouse.click(...b);
+  await page.getByTestId('roi-row').first().waitFor({ timeout: 5_000 });
+  const px = photoLength(anchor, b, box, truth, z);
+  const mm = await roiMm(page);
+  console.log(`   20 MP at ${(await page.getByTestId('zoom-level').textContent()).trim()}: ${photoPxPerCss.toFixed(3)} photo px per CSS px, full-resolution part shown; ` +
+    `a line of ${px.toFixed(2)} px = ${mm.toFixed(3)} mm (expected ${(px / scale).toFixed(3)})`);
+  assert(photoPxPerCss < 1, `a photo pixel is larger than a CSS pixel (${photoPxPerCss})`);
+  assert(near(mm, px / scale, 0.005), `${mm} mm, expected ${px / scale}`);
+  await page.getByTestId('zoom-fit').click();
+  await page.waitForFunction(() => document.querySelector('[data-testid="photo-canvas"]').dataset.detail === 'preview');
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await page.close();
+});
+
 test('the patch estimates are shown as a histogram whose counts add up to the patches', async ({ context, url }) => {
   const { page, errors } = await openApp(context, `${url}?backend=cpu`);
   const { bytes } = await fixture('marker');
