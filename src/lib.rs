@@ -21,6 +21,8 @@
 //!   [`dataset`] (labels → a balanced, scene-split patch manifest, and
 //!   cutting its patches); [`train`] (the resumable training loop);
 //!   [`evaluate`] (the accuracy report: the thesis's table and plots);
+//! - the photo view's arithmetic: [`view`] (zoom and pan, hit testing of
+//!   ROIs and their vertices, the patch histogram's bins);
 //! - browser only: `app` (the page's Yew components with feature `ui`, and
 //!   the analysis worker's side with feature `net`).
 //!
@@ -42,6 +44,7 @@ mod parallel;
 pub mod patches;
 pub mod photo;
 pub mod synth;
+pub mod view;
 
 #[cfg(all(not(target_arch = "wasm32"), feature = "net"))]
 pub mod dataset;
