@@ -3,7 +3,7 @@
 // tests/e2e/run.mjs registers them with its harness:
 //
 //   import { pwaTests } from './pwa.mjs';
-//   pwaTests(test, { openApp, upload, fixture, assert, settled, saved });
+//   pwaTests(test, { openApp, upload, fixture, assert, settled, saved, textureEstimate });
 //
 // Each test gets a fresh browser context, so no service worker is left over
 // from another test.
@@ -23,7 +23,7 @@ const pageFetch = (page, path) => page.evaluate(async (p) => {
   return { status: r.status, type: r.headers.get('content-type'), bytes: (await r.arrayBuffer()).byteLength };
 }, path);
 
-export function pwaTests(test, { openApp, upload, fixture, assert, settled, saved }) {
+export function pwaTests(test, { openApp, upload, fixture, assert, settled, saved, textureEstimate }) {
   test('the web manifest is linked and valid: name, start_url, scope, fetchable icons (192, 512, maskable)', async ({ context, url }) => {
     const { page, errors } = await openApp(context, url);
     const href = await page.locator('link[rel="manifest"]').getAttribute('href');
@@ -70,8 +70,10 @@ export function pwaTests(test, { openApp, upload, fixture, assert, settled, save
     await page.close();
   });
 
-  test('after one visit the app works offline: it renders, measures a photo in the worker, serves the model and keeps the inspection', async ({ context, url }) => {
-    const { page, errors } = await openApp(context, url);
+  test('after one visit the app works offline: it renders, measures a photo in the worker, estimates from the texture, and keeps the inspection', async ({ context, url }) => {
+    // The CPU backend: the estimate's model and code come from the cache
+    // either way, and the CPU is the quick one here.
+    const { page, errors } = await openApp(context, `${url}?backend=cpu`);
     const script = await controlled(page);
     assert(script === new URL('sw.js', url).href, `controlled by ${script}`);
     assert((await page.getByTestId('update-banner').count()) === 0, 'a first install is no update');
@@ -92,6 +94,8 @@ export function pwaTests(test, { openApp, upload, fixture, assert, settled, save
       assert(ranIn === 'worker', `analysis ran in "${ranIn}" offline`);
       const model = await pageFetch(page, 'models/demo.lise');
       assert(model.status === 200 && model.bytes === modelBytes, `model offline: ${JSON.stringify(model)}, want ${modelBytes} bytes`);
+      const estimate = await textureEstimate(page, 120_000);
+      assert(Number.isFinite(estimate.value) && estimate.value > 0, `a texture estimate offline: ${JSON.stringify(estimate)}`);
       assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
       // The control: the network really is off (a file not in the cache fails).
       const reached = await page.evaluate(() => fetch('not-in-the-build.txt').then(() => true, () => false));

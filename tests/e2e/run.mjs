@@ -888,7 +888,7 @@ test('a full quota is shown and loses nothing; without IndexedDB the app says wo
   await none.close();
 });
 
-pwaTests(test, { openApp, upload, fixture, assert, settled, saved });
+pwaTests(test, { openApp, upload, fixture, assert, settled, saved, textureEstimate });
 
 // ---------------------------------------------------------------- run
 
