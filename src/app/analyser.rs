@@ -92,9 +92,8 @@ impl Analyser {
                 gpu_failed: false,
             })),
         };
-        // Start the worker now, so that its module is compiled before the
-        // first photo arrives; if it cannot start, the first request says why.
-        let _ = analyser.ensure_worker();
+        // The worker starts with the first request (the model's description,
+        // asked for just after the first render), not during that render.
         analyser
     }
 

@@ -121,13 +121,18 @@ pub fn App() -> Html {
     use_keyboard_shortcuts(state.dispatcher());
     {
         // The worker describes the bundled model, then the imported model the
-        // user chose on an earlier visit, if any.
+        // user chose on an earlier visit, if any. In a task of its own after
+        // the first render: starting the worker there would lengthen the
+        // page's first long task.
         let analyser = analyser.clone();
         use_effect_with((), move |_| {
-            describe_bundled_model(&analyser);
-            if let Some((url, name)) = model_store::remembered() {
-                analyser.describe_model(&url, &name, true);
-            }
+            gloo_timers::callback::Timeout::new(0, move || {
+                describe_bundled_model(&analyser);
+                if let Some((url, name)) = model_store::remembered() {
+                    analyser.describe_model(&url, &name, true);
+                }
+            })
+            .forget();
         });
     }
     let on_import = {
