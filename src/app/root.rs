@@ -56,10 +56,16 @@ pub fn App() -> Html {
                     Reply::ModelFailed { imported: false, message, .. } => Action::ModelUnavailable(message),
                     Reply::ModelFailed { name, url, message, .. } => {
                         if model_store::remembered().is_some_and(|(kept, _)| kept == url) {
-                            // The model chosen on an earlier visit is gone.
+                            // The model chosen on an earlier visit is gone:
+                            // not a refused import, so not its message.
                             model_store::forget();
+                            let message = message.trim().trim_end_matches('.');
+                            Action::ShowError(format!(
+                                "The imported model “{name}” could not be read from this device ({message}); the bundled model is used."
+                            ))
+                        } else {
+                            Action::ModelRefused { name, message }
                         }
-                        Action::ModelRefused { name, message }
                     }
                 })
             }))
