@@ -6,6 +6,10 @@
 //    a file init-<hash>.js and the tag becomes <script type="module" src=…>.
 //    Any other inline script left in index.html fails the build: it would be
 //    blocked in the browser, silently.
+//    The page's module is also fetched only after the first paint, not
+//    preloaded from <head>: the static first view in index.html is all a
+//    phone needs to paint, and on a slow link the module's 0.4 MB would
+//    otherwise share the bandwidth with the stylesheets that paint waits for.
 // 2. The staged sw.js gets the list of every file of the build and a VERSION
 //    hashed from their contents (sw.js's own text included), so each build
 //    that changes anything gets a new cache, and an unchanged one keeps it.
@@ -25,15 +29,52 @@ const sha256 = (data) => createHash('sha256').update(data).digest('hex');
 const indexPath = join(dir, 'index.html');
 let html = await readFile(indexPath, 'utf8');
 const moved = []; // [path, text] of each start-up script taken out
-html = html.replace(/<script type="module"(\s+nonce="[^"]*")?>([\s\S]*?)<\/script>/g, (_all, _nonce, code) => {
+const deferred = []; // the files whose <head> preloads go
+html = html.replace(/<script type="module"(\s+nonce="[^"]*")?>([\s\S]*?)<\/script>/g, (_all, _nonce, inline) => {
+  const { code, files } = startAfterFirstPaint(inline);
+  deferred.push(...files);
   const name = `init-${sha256(code).slice(0, 16)}.js`;
   moved.push([join(dir, name), code]);
   return `<script type="module" src="${publicUrl}${name}"></script>`;
 });
+for (const url of deferred) {
+  const preload = new RegExp(`<link rel="(?:modulepreload|preload)" href="${url.replace(/[.*+?^${}()|[\]\\]/g, '\\$&')}"[^>]*>`);
+  if (!preload.test(html)) throw new Error(`index.html has no preload of ${url} to remove`);
+  html = html.replace(preload, '');
+}
 const leftInline = html.match(/<script(?![^>]*\bsrc=)[^>]*>/g);
 if (leftInline) throw new Error(`index.html still has inline scripts the CSP blocks: ${leftInline.join(' ')}`);
 for (const [path, text] of moved) await writeFile(path, text);
 await writeFile(indexPath, html);
+
+/**
+ * Trunk's start-up script with its static import of the page's module made a
+ * dynamic one that waits for the first contentful paint (or 2 s, for a page
+ * opened in the background); `files` are the module and its wasm, whose
+ * <head> preloads go. Fails the build when Trunk's script no longer has the
+ * shape this expects, rather than leaving the preloads in silently.
+ */
+function startAfterFirstPaint(code) {
+  const staticImport = /^import init, \* as bindings from '([^']+)';$/m;
+  const found = code.match(staticImport);
+  if (!found) throw new Error(`Trunk's start-up script has no "import init, * as bindings from '…';" line:\n${code}`);
+  const js = found[1];
+  const wasm = code.match(/module_or_path: '([^']+)'/)?.[1];
+  if (!wasm) throw new Error(`Trunk's start-up script names no wasm file (module_or_path):\n${code}`);
+  const wait = [
+    'await new Promise((painted) => {',
+    "  if (typeof PerformanceObserver === 'function' && PerformanceObserver.supportedEntryTypes?.includes('paint')) {",
+    "    new PerformanceObserver((list, observer) => {",
+    "      if (list.getEntriesByName('first-contentful-paint').length) { observer.disconnect(); setTimeout(painted, 0); }",
+    "    }).observe({ type: 'paint', buffered: true });",
+    '  }',
+    '  setTimeout(painted, 2000);',
+    '});',
+    `const bindings = await import('${js}');`,
+    'const init = bindings.default;',
+  ].join('\n');
+  return { code: code.replace(staticImport, wait), files: [js, wasm] };
+}
 
 // ---- 2. the precache list and version in sw.js
 async function walk(d) {
