@@ -48,7 +48,8 @@ pub fn use_kept_inspections(
     user_chose: Rc<Cell<bool>>,
 ) -> Kept {
     let store = use_state(|| None::<Rc<Store>>);
-    let items = use_state(Vec::<Summary>::new);
+    // Only a list that differs redraws the app (a first visit reads an empty one).
+    let items = use_state_eq(Vec::<Summary>::new);
     let open_job = {
         let (dispatcher, analyser, next_id) = (state.dispatcher(), analyser, next_id);
         Rc::new(move |record: Inspection, photo: Blob| {

@@ -62,10 +62,19 @@ pub mod texture_readout;
 #[cfg(feature = "ui")]
 pub mod toolbar;
 
-/// The page's entry point, called by `main` of the `lise-web` binary.
+/// The page's entry point, called by `main` of the `lise-web` binary. The
+/// first render runs in a task of its own, after the one that instantiated
+/// the module: two shorter tasks keep the page responsive where one long one
+/// would not.
 #[cfg(feature = "ui")]
 pub fn start() {
     console_error_panic_hook::set_once();
+    gloo_timers::callback::Timeout::new(0, render).forget();
+}
+
+/// Renders the app in place of the static first view.
+#[cfg(feature = "ui")]
+fn render() {
     let root = web_sys::window()
         .and_then(|w| w.document())
         .and_then(|d| d.get_element_by_id("app"));

@@ -108,7 +108,9 @@ pub fn App() -> Html {
         let analyser = analyser.clone();
         let next_id = next_id;
         let photo_id = state.photo_id;
-        let model_url = state.model.as_ref().map_or_else(|| model_store::app_url(BUNDLED_MODEL), |m| m.url.clone());
+        // The URL is resolved on the click, not on every render: resolving
+        // it against the page's base costs more than the rest of a render.
+        let model_url = state.model.as_ref().map(|m| m.url.clone());
         Callback::from(move |()| {
             let id = {
                 let mut n = next_id.borrow_mut();
@@ -116,7 +118,8 @@ pub fn App() -> Html {
                 *n
             };
             dispatcher.dispatch(Action::EstimateStarted { id });
-            analyser.estimate(id, photo_id, model_url.clone());
+            let url = model_url.clone().unwrap_or_else(|| model_store::app_url(BUNDLED_MODEL));
+            analyser.estimate(id, photo_id, url);
         })
     };
     let on_cancel = {
