@@ -181,6 +181,7 @@ pub fn PhotoView(props: &PhotoViewProps) -> Html {
                 data-photo-size={format!("{}x{}", a.width, a.height)}
                 data-rois={props.drawing.rois.len().to_string()}
                 data-zoom={props.view.zoom.to_string()}
+                data-origin={format!("{:.2},{:.2}", props.view.origin.x, props.view.origin.y)}
                 data-detail={detail.as_ref().map_or("preview", |_| "full").to_string()}
                 data-selected={selected}
             />

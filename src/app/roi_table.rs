@@ -89,6 +89,18 @@ pub fn RoiTable(props: &RoiTableProps) -> Html {
                                 i
                             });
                             let select = props.on_select.reform(move |_: MouseEvent| i);
+                            // A row is reached with Tab and selected with Enter or Space, as by a click.
+                            let select_by_key = {
+                                let on_select = props.on_select.clone();
+                                Callback::from(move |e: KeyboardEvent| {
+                                    // Not a key meant for the row's Delete button.
+                                    let on_row = e.target().and_then(|t| t.dyn_into::<web_sys::Element>().ok()).is_some_and(|el| el.tag_name() == "TR");
+                                    if on_row && matches!(e.key().as_str(), "Enter" | " ") {
+                                        e.prevent_default();
+                                        on_select.emit(i);
+                                    }
+                                })
+                            };
                             let selected = s.drawing.selected == Some(crate::view::Target::Roi(i));
                             let value = row.as_ref().map(|r| r.value.to_string()).unwrap_or_default();
                             let (size, extra) = match row {
@@ -99,7 +111,7 @@ pub fn RoiTable(props: &RoiTableProps) -> Html {
                             };
                             html! {
                                 <tr data-testid="roi-row" class={classes!(selected.then_some("selected"))}
-                                    data-selected={selected.to_string()} onclick={select}>
+                                    data-selected={selected.to_string()} tabindex="0" onclick={select} onkeydown={select_by_key}>
                                     <td>{i + 1}</td><td>{roi.kind().name()}</td>
                                     <td data-testid="roi-size" data-value={value}>{size}</td><td>{extra}</td>
                                     <td><button type="button" class="button small" aria-label={format!("Delete ROI {}", i + 1)}

@@ -249,7 +249,7 @@ fn use_keyboard_shortcuts(dispatcher: yew::UseReducerDispatcher<AppState>) {
                 .target()
                 .and_then(|t| t.dyn_into::<web_sys::Element>().ok())
                 .is_some_and(|el| matches!(el.tag_name().as_str(), "INPUT" | "TEXTAREA" | "SELECT"));
-            if typing || e.alt_key() || e.meta_key() {
+            if typing || e.alt_key() || e.meta_key() || e.default_prevented() {
                 return;
             }
             let key = e.key().to_lowercase();

@@ -541,6 +541,62 @@ async function roiMm(page, i = 0) {
   return parseFloat(await page.getByTestId('roi-size').nth(i).getAttribute('data-value'));
 }
 
+test('touch: a pinch zooms about the fingers, two fingers pan, and taps draw a line that measures its pixel length over the scale (within 0.5 %)', async ({ browser, url }) => {
+  const context = await browser.newContext({ viewport: { width: 412, height: 823 }, deviceScaleFactor: 2, isMobile: true, hasTouch: true });
+  const { page, errors } = await openApp(context, url);
+  const { truth, bytes } = await fixture('marker');
+  await upload(page, 'marker.jpg', 'image/jpeg', bytes);
+  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+  const scale = await scaleValue(page);
+  const canvas = page.getByTestId('photo-canvas');
+  await canvas.scrollIntoViewIfNeeded();
+  const box = await canvas.boundingBox();
+  // Real touch input (CDP), so the browser makes the pointer events itself.
+  const cdp = await context.newCDPSession(page);
+  const touch = (type, points) => cdp.send('Input.dispatchTouchEvent', { type, touchPoints: points.map(([x, y], id) => ({ x, y, id })) });
+  const [cx, cy] = [box.x + 0.5 * box.width, box.y + 0.5 * box.height];
+  const fingers = (half, dx = 0, dy = 0) => [[cx - half + dx, cy + dy], [cx + half + dx, cy + dy]];
+  const origin = async () => (await canvas.getAttribute('data-origin')).split(',').map(Number);
+  // Photo px under a screen point, at zoom z from origin o.
+  const toPhoto = ([x, y], z, o) => [o[0] + ((x - box.x) * truth.width) / (box.width * z), o[1] + ((y - box.y) * truth.height) / (box.height * z)];
+  // A pinch from 40 to 80 px apart doubles the zoom, about the fingers' midpoint.
+  const under = toPhoto([cx, cy], 1, await origin());
+  await touch('touchStart', fingers(20));
+  for (let half = 22; half <= 40; half += 2) await touch('touchMove', fingers(half));
+  await touch('touchEnd', []);
+  const z = Number(await canvas.getAttribute('data-zoom'));
+  assert(Math.abs(z - 2) < 0.02, `a pinch from 40 to 80 px apart zooms to ${z}, expected 2`);
+  const still = toPhoto([cx, cy], z, await origin());
+  assert(Math.hypot(still[0] - under[0], still[1] - under[1]) < 2, `the photo point under the fingers moved: ${under} → ${still}`);
+  // Two fingers moved together 60 px left and 30 px up pan the photo with them.
+  const before = await origin();
+  await touch('touchStart', fingers(30));
+  for (let s = 1; s <= 10; s++) await touch('touchMove', fingers(30, -6 * s, -3 * s));
+  await touch('touchEnd', []);
+  const after = await origin();
+  const want = [(60 * truth.width) / (box.width * z), (30 * truth.height) / (box.height * z)];
+  const got = [after[0] - before[0], after[1] - before[1]];
+  console.log(`   touch: pinch to ${z.toFixed(3)}×; a 60 × 30 px two-finger pan moved the view ${got.map((v) => v.toFixed(1)).join(' × ')} photo px, expected ${want.map((v) => v.toFixed(1)).join(' × ')}`);
+  assert(got.every((v, i) => Math.abs(v - want[i]) < 0.02 * want[i] + 0.5), `pan moved ${got}, expected ${want}`);
+  // The line tool, then two taps: a line whose size is its photo length over the scale.
+  await page.getByTestId('tool-line').tap();
+  const a = [box.x + 0.3 * box.width, box.y + 0.4 * box.height];
+  const b = [box.x + 0.7 * box.width, box.y + 0.65 * box.height];
+  for (const p of [a, b]) {
+    await touch('touchStart', [p]);
+    await touch('touchEnd', []);
+  }
+  await page.getByTestId('roi-row').first().waitFor({ timeout: 5_000 });
+  const o = await origin();
+  const [pa, pb] = [toPhoto(a, z, o), toPhoto(b, z, o)];
+  const px = Math.hypot(pb[0] - pa[0], pb[1] - pa[1]);
+  const mm = await roiMm(page);
+  console.log(`   touch: a tapped line of ${px.toFixed(2)} px measures ${mm.toFixed(3)} mm, expected ${(px / scale).toFixed(3)}`);
+  assert(near(mm, px / scale, 0.005), `${mm} mm, expected ${px / scale}`);
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await context.close();
+});
+
 test('zoomed in with the wheel, a line still measures its pixel length over the scale (within 0.5 %); a dragged vertex, undo, delete', async ({ context, url }) => {
   const { page, errors } = await openApp(context, url);
   const { truth, bytes } = await fixture('marker');
@@ -596,6 +652,14 @@ test('zoomed in with the wheel, a line still measures its pixel length over the 
   await page.keyboard.press('Delete');
   await page.waitForFunction(() => document.querySelectorAll('[data-testid="roi-row"]').length === 0);
   await page.keyboard.press('Control+z');
+  // A row is reached by keyboard too: focused, Enter selects its ROI.
+  await page.keyboard.press('Escape');
+  await page.waitForFunction(() => !document.querySelector('[data-testid="photo-canvas"]').dataset.selected);
+  await page.getByTestId('roi-row').first().focus();
+  await page.keyboard.press('Enter');
+  await page.waitForFunction(() => document.querySelector('[data-testid="photo-canvas"]').dataset.selected === 'roi-0', null, { timeout: 5_000 })
+    .catch(() => { throw new Error('Enter on a focused row did not select its ROI'); });
+  await page.keyboard.press('Escape');
   await page.getByTestId('roi-row').first().click();
   assert((await canvas.getAttribute('data-selected')) === 'roi-0', 'a row click selects its ROI');
   await page.getByTestId('delete-roi').click();
