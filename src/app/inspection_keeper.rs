@@ -48,11 +48,16 @@ pub fn use_kept_inspections(
     user_chose: Rc<Cell<bool>>,
 ) -> Kept {
     let store = use_state(|| None::<Rc<Store>>);
+    // The [`content`] of the record as the store holds it: set when one is
+    // written or reopened, so a reopened inspection nobody changed is not
+    // written again with a new "updated" time.
+    let written = use_mut_ref(|| None::<Inspection>);
     // Only a list that differs redraws the app (a first visit reads an empty one).
     let items = use_state_eq(Vec::<Summary>::new);
     let open_job = {
-        let (dispatcher, analyser, next_id) = (state.dispatcher(), analyser, next_id);
+        let (dispatcher, analyser, next_id, written) = (state.dispatcher(), analyser, next_id, written.clone());
         Rc::new(move |record: Inspection, photo: Blob| {
+            *written.borrow_mut() = Some(content(&record));
             let job = {
                 let mut n = next_id.borrow_mut();
                 *n += 1;
@@ -86,7 +91,7 @@ pub fn use_kept_inspections(
             });
         });
     }
-    use_autosave(state, store.as_ref().cloned(), items.clone());
+    use_autosave(state, store.as_ref().cloned(), items.clone(), written);
 
     let open_id = state.inspection.as_ref().map(|c| c.id.clone());
     let on_open = {
@@ -134,21 +139,28 @@ pub fn use_kept_inspections(
 
 /// Writes the open inspection `SAVE_AFTER_MS` after its last change.
 #[hook]
-fn use_autosave(state: &UseReducerHandle<AppState>, store: Option<Rc<Store>>, items: UseStateHandle<Vec<Summary>>) {
+fn use_autosave(
+    state: &UseReducerHandle<AppState>,
+    store: Option<Rc<Store>>,
+    items: UseStateHandle<Vec<Summary>>,
+    written: Rc<RefCell<Option<Inspection>>>,
+) {
     let pending = use_mut_ref(Pending::default);
     let timer = use_mut_ref(|| None::<Timeout>);
     // The photo is written once per inspection; then only the record.
     let photo_kept_for = use_mut_ref(|| None::<String>);
     let save = {
-        let (store, dispatcher, photo_kept_for) = (store.clone(), state.dispatcher(), photo_kept_for.clone());
+        let (store, dispatcher, photo_kept_for, written) = (store.clone(), state.dispatcher(), photo_kept_for.clone(), written.clone());
         Rc::new(move |(mut record, photo): (Inspection, Option<Blob>)| {
             let Some(store) = store.clone() else { return };
-            let (dispatcher, items, photo_kept_for) = (dispatcher.clone(), items.clone(), photo_kept_for.clone());
+            let (dispatcher, items, photo_kept_for, written) = (dispatcher.clone(), items.clone(), photo_kept_for.clone(), written.clone());
+            let unstamped = content(&record);
             record.updated_ms = now_ms();
             wasm_bindgen_futures::spawn_local(async move {
                 let photo = photo.filter(|_| photo_kept_for.borrow().as_deref() != Some(record.id.as_str()));
                 match store.save(&record, photo.as_ref()).await {
                     Ok(()) => {
+                        *written.borrow_mut() = Some(unstamped);
                         *photo_kept_for.borrow_mut() = Some(record.id.clone());
                         remember_open(Some(&record.id));
                         refresh(&store, &items, &dispatcher).await;
@@ -171,7 +183,8 @@ fn use_autosave(state: &UseReducerHandle<AppState>, store: Option<Rc<Store>>, it
             if waiting_other && let Some(p) = pending.borrow_mut().take() {
                 save(p);
             }
-            if let (Some(record), true) = (record.clone(), *ready) {
+            let unchanged = record.as_ref().map(content) == *written.borrow();
+            if let (Some(record), true, false) = (record.clone(), *ready, unchanged) {
                 *pending.borrow_mut() = Some((record, photo));
                 let (pending, save) = (pending.clone(), save.clone());
                 *timer.borrow_mut() = Some(Timeout::new(SAVE_AFTER_MS, move || {
@@ -214,6 +227,16 @@ fn use_flush_when_hidden(pending: Rc<RefCell<Pending>>, save: Rc<dyn Fn((Inspect
             }
         }
     });
+}
+
+/// What a save would change: the record less its time stamp and the times
+/// the photo's analysis took (they differ each time it is analysed again).
+fn content(record: &Inspection) -> Inspection {
+    let mut r = record.clone();
+    r.updated_ms = 0.0;
+    r.analysis.decode_ms = 0.0;
+    r.analysis.detect_ms = 0.0;
+    r
 }
 
 /// Reads the list again; a failure is shown, the old list stays.

@@ -47,7 +47,8 @@ pub fn InspectionList(props: &InspectionListProps) -> Html {
             })
         };
         html! {
-            <li class={classes!("inspection", is_open.then_some("open"))} data-testid="inspection-item" data-id={id.clone()}>
+            <li class={classes!("inspection", is_open.then_some("open"))} data-testid="inspection-item" data-id={id.clone()}
+                data-updated={item.updated_ms.to_string()}>
                 <div class="inspection-text">
                     <strong data-testid="inspection-item-name">{&item.name}</strong>
                     <span class="detail">

@@ -815,9 +815,14 @@ test('an inspection survives a reload: the same photo, polyline and mm, without 
   const name = await page.getByTestId('inspection-name').inputValue();
   assert(/^pier-3 \d{4}-\d\d-\d\d \d\d:\d\d$/.test(name), `default name "${name}"`);
   await saved(page, 1);
+  const updated = () => page.locator('[data-testid="inspection-item"].open').getAttribute('data-updated');
+  const written = await updated();
   await page.reload();
   await page.getByTestId('roi-row').first().waitFor({ timeout: 60_000 });
   await settled(page);
+  // Reopened and left alone, it is not written again: its "updated" time stays.
+  await page.waitForTimeout(1_500);
+  assert((await updated()) === written, `reopening rewrote the inspection: updated ${written} → ${await updated()}`);
   const size = await page.getByTestId('photo-canvas').getAttribute('data-photo-size');
   assert(size === `${truth.width}x${truth.height}`, `the photo is back (${size})`);
   assert((await page.getByTestId('roi-row').count()) === 1, 'one ROI back');
