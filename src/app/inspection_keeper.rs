@@ -1,28 +1,21 @@
 //! The app's side of keeping inspections: opens the store, reopens the
-//! inspection that was open on the last visit, saves the open one a moment
-//! after each change, and opens, renames and deletes from the list.
+//! inspection that was open on the last visit, saves the open one as soon
+//! as it changes, and opens, renames and deletes from the list.
 //!
-//! Saving is debounced (`SAVE_AFTER_MS` after the last change) so that a
-//! burst of clicks is one write; a change still waiting is written at once
-//! when another inspection takes its place or the page is hidden, so
-//! switching inspections or leaving the app loses nothing. A failed save is
-//! shown and loses nothing in memory: the next change tries again.
+//! Each change is written at once, one write at a time (see
+//! [`use_autosave`]), so a crash or a closed tab loses at most the write
+//! under way. A failed save is shown and loses nothing in memory: the next
+//! change tries again.
 
 use super::analyser::Analyser;
 use super::analysis::now_ms;
 use super::inspection::{Inspection, Summary};
 use super::inspection_store::{InspectionStore, Store, last_open, remember_open};
 use super::state::{Action, AppState};
-use gloo_timers::callback::Timeout;
 use std::cell::{Cell, RefCell};
 use std::rc::Rc;
-use wasm_bindgen::JsCast;
-use wasm_bindgen::closure::Closure;
 use web_sys::Blob;
 use yew::prelude::*;
-
-/// How long after the last change the open inspection is written.
-pub const SAVE_AFTER_MS: u32 = 500;
 
 /// What the page needs to show and work the list.
 pub struct Kept {
@@ -32,10 +25,6 @@ pub struct Kept {
     pub on_delete: Callback<String>,
     pub on_rename: Callback<String>,
 }
-
-/// A save waiting for its moment: the record and, for a new inspection,
-/// its photo.
-type Pending = Option<(Inspection, Option<Blob>)>;
 
 /// Keeps the open inspection on the device, and the list up to date.
 /// `user_chose` is set once the user picked a photo: then the last visit's
@@ -137,7 +126,10 @@ pub fn use_kept_inspections(
     }
 }
 
-/// Writes the open inspection `SAVE_AFTER_MS` after its last change.
+/// Writes the open inspection as soon as it changes. One write runs at a
+/// time: changes made meanwhile wait, the latest of each inspection only,
+/// and are written when it ends, so a burst of changes (a vertex dragged)
+/// costs one write per round trip to the store, not one per change.
 #[hook]
 fn use_autosave(
     state: &UseReducerHandle<AppState>,
@@ -145,88 +137,93 @@ fn use_autosave(
     items: UseStateHandle<Vec<Summary>>,
     written: Rc<RefCell<Option<Inspection>>>,
 ) {
-    let pending = use_mut_ref(Pending::default);
-    let timer = use_mut_ref(|| None::<Timeout>);
-    // The photo is written once per inspection; then only the record.
-    let photo_kept_for = use_mut_ref(|| None::<String>);
-    let save = {
-        let (store, dispatcher, photo_kept_for, written) = (store.clone(), state.dispatcher(), photo_kept_for.clone(), written.clone());
-        Rc::new(move |(mut record, photo): (Inspection, Option<Blob>)| {
-            let Some(store) = store.clone() else { return };
-            let (dispatcher, items, photo_kept_for, written) = (dispatcher.clone(), items.clone(), photo_kept_for.clone(), written.clone());
-            let unstamped = content(&record);
-            record.updated_ms = now_ms();
-            wasm_bindgen_futures::spawn_local(async move {
-                let photo = photo.filter(|_| photo_kept_for.borrow().as_deref() != Some(record.id.as_str()));
-                match store.save(&record, photo.as_ref()).await {
-                    Ok(()) => {
-                        *written.borrow_mut() = Some(unstamped);
-                        *photo_kept_for.borrow_mut() = Some(record.id.clone());
-                        remember_open(Some(&record.id));
-                        refresh(&store, &items, &dispatcher).await;
-                    }
-                    Err(e) => dispatcher.dispatch(Action::ShowError(format!(
-                        "This inspection could not be kept on the device ({e}). Nothing is lost while the page stays open; export it to keep a copy."
-                    ))),
-                }
-            });
-        })
-    };
+    let queue = use_mut_ref(SaveQueue::default);
     // The record as it would be written, less its time stamp: a change of
     // it is a change worth saving.
     let record = state.inspection_record(0.0);
     let photo = state.inspection.as_ref().filter(|c| !c.photo_kept).map(|c| c.photo.clone());
-    {
-        let (pending, timer, save) = (pending.clone(), timer.clone(), save.clone());
-        use_effect_with((record, store.is_some()), move |(record, ready)| {
-            let waiting_other = pending.borrow().as_ref().is_some_and(|(p, _)| record.as_ref().is_none_or(|r| r.id != p.id));
-            if waiting_other && let Some(p) = pending.borrow_mut().take() {
-                save(p);
-            }
-            let unchanged = record.as_ref().map(content) == *written.borrow();
-            if let (Some(record), true, false) = (record.clone(), *ready, unchanged) {
-                *pending.borrow_mut() = Some((record, photo));
-                let (pending, save) = (pending.clone(), save.clone());
-                *timer.borrow_mut() = Some(Timeout::new(SAVE_AFTER_MS, move || {
-                    if let Some(p) = pending.borrow_mut().take() {
-                        save(p);
-                    }
-                }));
-            }
-        });
-    }
-    use_flush_when_hidden(pending, save);
+    let writer = Writer { queue, store, items, dispatcher: state.dispatcher(), written };
+    use_effect_with((record, writer.store.is_some()), move |(record, _ready)| {
+        if let Some(record) = record.clone().filter(|r| Some(content(r)) != *writer.written.borrow()) {
+            writer.queue.borrow_mut().wait(record, photo);
+        }
+        writer.write_next();
+    });
 }
 
-/// Writes a waiting save at once when the page is hidden or left (a phone
-/// switching apps may never come back to run the timer).
-#[hook]
-fn use_flush_when_hidden(pending: Rc<RefCell<Pending>>, save: Rc<dyn Fn((Inspection, Option<Blob>))>) {
-    let save_ref = use_mut_ref(|| save.clone());
-    *save_ref.borrow_mut() = save;
-    use_effect_with((), move |_| {
-        let flush = Closure::<dyn Fn()>::new(move || {
-            if let Some(p) = pending.borrow_mut().take() {
-                (save_ref.borrow())(p);
+/// Records waiting to be written, the latest of each inspection, oldest
+/// change first.
+#[derive(Default)]
+struct SaveQueue {
+    waiting: Vec<(Inspection, Option<Blob>)>,
+    writing: bool,
+    /// The photo is written once per inspection; then only the record.
+    photo_kept_for: Option<String>,
+}
+
+impl SaveQueue {
+    fn wait(&mut self, record: Inspection, photo: Option<Blob>) {
+        match self.waiting.iter_mut().find(|(r, _)| r.id == record.id) {
+            Some(slot) => *slot = (record, photo.or(slot.1.take())),
+            None => self.waiting.push((record, photo)),
+        }
+    }
+}
+
+/// What a write needs, cloned into each one.
+#[derive(Clone)]
+struct Writer {
+    queue: Rc<RefCell<SaveQueue>>,
+    store: Option<Rc<Store>>,
+    items: UseStateHandle<Vec<Summary>>,
+    dispatcher: UseReducerDispatcher<AppState>,
+    written: Rc<RefCell<Option<Inspection>>>,
+}
+
+impl Writer {
+    /// Writes the oldest waiting record, unless a write is under way (then
+    /// that one's end starts the next) or the store is not open yet.
+    fn write_next(&self) {
+        let Some(store) = self.store.clone() else { return };
+        let (mut record, photo) = {
+            let mut q = self.queue.borrow_mut();
+            if q.writing || q.waiting.is_empty() {
+                return;
             }
+            q.writing = true;
+            let (record, photo) = q.waiting.remove(0);
+            let photo = photo.filter(|_| q.photo_kept_for.as_deref() != Some(record.id.as_str()));
+            (record, photo)
+        };
+        let this = self.clone();
+        wasm_bindgen_futures::spawn_local(async move {
+            let unstamped = content(&record);
+            record.updated_ms = now_ms();
+            let result = store.save(&record, photo.as_ref()).await;
+            let more = {
+                let mut q = this.queue.borrow_mut();
+                q.writing = false;
+                if result.is_ok() {
+                    q.photo_kept_for = Some(record.id.clone());
+                }
+                !q.waiting.is_empty()
+            };
+            match result {
+                Ok(()) => {
+                    *this.written.borrow_mut() = Some(unstamped);
+                    remember_open(Some(&record.id));
+                    // The list is read again once the burst is written.
+                    if !more {
+                        refresh(&store, &this.items, &this.dispatcher).await;
+                    }
+                }
+                Err(e) => this.dispatcher.dispatch(Action::ShowError(format!(
+                    "This inspection could not be kept on the device ({e}). Nothing is lost while the page stays open; export it to keep a copy."
+                ))),
+            }
+            this.write_next();
         });
-        let window = web_sys::window();
-        let document = window.as_ref().and_then(|w| w.document());
-        if let Some(d) = &document {
-            let _ = d.add_event_listener_with_callback("visibilitychange", flush.as_ref().unchecked_ref());
-        }
-        if let Some(w) = &window {
-            let _ = w.add_event_listener_with_callback("pagehide", flush.as_ref().unchecked_ref());
-        }
-        move || {
-            if let Some(d) = &document {
-                let _ = d.remove_event_listener_with_callback("visibilitychange", flush.as_ref().unchecked_ref());
-            }
-            if let Some(w) = &window {
-                let _ = w.remove_event_listener_with_callback("pagehide", flush.as_ref().unchecked_ref());
-            }
-        }
-    });
+    }
 }
 
 /// What a save would change: the record less its time stamp and the times

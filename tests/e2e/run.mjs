@@ -790,6 +790,8 @@ async function saved(page, rois, timeout = 15_000) {
 /** Draws a polyline through `at` (fractions of the shown photo); returns its mm as measured. */
 async function drawPolyline(page, at) {
   await page.getByTestId('tool-polyline').click();
+  // In view, whatever banner sits above it: clicks outside the viewport go nowhere.
+  await page.getByTestId('photo-canvas').scrollIntoViewIfNeeded();
   const box = await page.getByTestId('photo-canvas').boundingBox();
   for (const [fx, fy] of at) await page.mouse.click(box.x + fx * box.width, box.y + fy * box.height);
   await page.keyboard.press('Enter');
@@ -832,6 +834,33 @@ test('an inspection survives a reload: the same photo, polyline and mm, without 
   console.log(`   reopened after a reload: polyline ${again.toFixed(2)} mm (${mm.toFixed(2)} before)`);
   assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
   await page.close();
+});
+
+test('each change is kept at once: the page crashing 150 ms after a line is drawn loses nothing', async ({ context, url }) => {
+  const { page } = await openApp(context, url);
+  const { bytes } = await fixture('marker');
+  await upload(page, 'crash-test.jpg', 'image/jpeg', bytes);
+  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+  await saved(page, 0);
+  const box = await page.getByTestId('photo-canvas').boundingBox();
+  await page.getByTestId('tool-line').click();
+  await page.mouse.click(box.x + 0.2 * box.width, box.y + 0.3 * box.height);
+  await page.mouse.click(box.x + 0.6 * box.width, box.y + 0.5 * box.height);
+  await page.getByTestId('roi-row').first().waitFor({ timeout: 5_000 });
+  const mm = await roiMm(page);
+  await page.waitForTimeout(150);
+  // The renderer dies: no pagehide, no unload, nothing more runs.
+  const crashed = new Promise((done) => page.once('crash', done));
+  const cdp = await context.newCDPSession(page);
+  cdp.send('Page.crash').catch(() => {});
+  await crashed;
+  const { page: again, errors } = await openApp(context, url);
+  await again.getByTestId('roi-row').first().waitFor({ timeout: 60_000 });
+  const back = await roiMm(again);
+  console.log(`   after a crash 150 ms after drawing: the line is back, ${back.toFixed(3)} mm (${mm.toFixed(3)} before)`);
+  assert(Math.abs(back - mm) < 1e-9 * mm, `${back} mm after the crash, ${mm} before`);
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await again.close();
 });
 
 test('the list shows kept inspections newest first, reopens one, and deletes after asking (gone after a reload)', async ({ context, url }) => {
@@ -934,8 +963,9 @@ test('a full quota is shown and loses nothing; without IndexedDB the app says wo
   });
   await upload(page, 'pier-3.jpg', 'image/jpeg', bytes);
   await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
-  const mm = await drawPolyline(page, [[0.1, 0.8], [0.7, 0.65]]);
+  // The first write (the new inspection) fails at once; the work goes on.
   await page.getByTestId('error-message').filter({ hasText: 'QuotaExceededError' }).waitFor({ timeout: 10_000 });
+  const mm = await drawPolyline(page, [[0.1, 0.8], [0.7, 0.65]]);
   const text = await page.getByTestId('error-message').textContent();
   assert(/could not be kept on the device/.test(text), `message: ${text}`);
   assert((await page.getByTestId('roi-row').count()) === 1, 'the ROI is still there');
