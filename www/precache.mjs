@@ -62,6 +62,20 @@ function startAfterFirstPaint(code) {
   const wasm = code.match(/module_or_path: '([^']+)'/)?.[1];
   if (!wasm) throw new Error(`Trunk's start-up script names no wasm file (module_or_path):\n${code}`);
   const wait = [
+    // Every wasm module of the app uses SIMD instructions: a browser without
+    // them is told so, rather than left with the inert first view (the note
+    // goes outside it, where screen readers announce it). The probe is the
+    // smallest module that uses one (i8x16.splat, i8x16.popcnt).
+    "if (typeof WebAssembly !== 'object' || !WebAssembly.validate(new Uint8Array([0, 97, 115, 109, 1, 0, 0, 0, 1, 5, 1, 96, 0, 1, 123, 3, 2, 1, 0, 10, 10, 1, 8, 0, 65, 0, 253, 15, 253, 98, 11]))) {",
+    "  const note = document.createElement('p');",
+    "  note.className = 'error';",
+    "  note.setAttribute('role', 'alert');",
+    "  note.dataset.testid = 'unsupported';",
+    "  note.textContent = 'This browser cannot run LISE: it needs WebAssembly with SIMD (Chrome or Edge 91, Firefox 89, Safari 16.4 or later).';",
+    "  const app = document.getElementById('app');",
+    "  if (app) app.before(note); else document.body.prepend(note);",
+    "  throw new Error('WebAssembly SIMD is not supported by this browser');",
+    '}',
     'await new Promise((painted) => {',
     "  if (typeof PerformanceObserver === 'function' && PerformanceObserver.supportedEntryTypes?.includes('paint')) {",
     "    new PerformanceObserver((list, observer) => {",

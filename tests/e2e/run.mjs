@@ -447,6 +447,21 @@ test('first view: the page shows before its module arrives, and the app takes it
   assert(shift < 0.02, `the page shifted by ${shift.toFixed(4)} while starting`);
 });
 
+test('a browser without WebAssembly SIMD is told so, and the app does not start', async ({ browser, url }) => {
+  const context = await browser.newContext();
+  await context.addInitScript(() => { WebAssembly.validate = () => false; });
+  const page = await context.newPage();
+  await page.goto(url);
+  const note = page.getByTestId('unsupported');
+  await note.waitFor({ timeout: 10_000 });
+  const text = await note.textContent();
+  assert(/needs WebAssembly with SIMD/.test(text), `message: ${text}`);
+  assert((await note.getAttribute('role')) === 'alert', 'announced');
+  await page.waitForTimeout(1_000);
+  assert((await page.getByTestId('photo-input').count()) === 0, 'the app did not start');
+  await context.close();
+});
+
 test('controls are labelled and reachable with the keyboard', async ({ context, url }) => {
   const { page } = await openApp(context, url);
   for (const label of ['Take photo', 'Choose file', 'Marker side (mm)']) {
