@@ -10,6 +10,7 @@
 //    preloaded from <head>: the static first view in index.html is all a
 //    phone needs to paint, and on a slow link the module's 0.4 MB would
 //    otherwise share the bandwidth with the stylesheets that paint waits for.
+//    A browser without WebAssembly SIMD gets a note saying so instead.
 // 2. The staged sw.js gets the list of every file of the build and a VERSION
 //    hashed from their contents (sw.js's own text included), so each build
 //    that changes anything gets a new cache, and an unchanged one keeps it.
@@ -49,8 +50,9 @@ await writeFile(indexPath, html);
 
 /**
  * Trunk's start-up script with its static import of the page's module made a
- * dynamic one that waits for the first contentful paint (or 2 s, for a page
- * opened in the background); `files` are the module and its wasm, whose
+ * dynamic one, run once the browser is known to have WebAssembly SIMD and
+ * the first contentful paint is done (or 2 s have passed, for a page opened
+ * in the background); `files` are the module and its wasm, whose
  * <head> preloads go. Fails the build when Trunk's script no longer has the
  * shape this expects, rather than leaving the preloads in silently.
  */
