@@ -594,16 +594,28 @@ test('touch: a pinch zooms about the fingers, two fingers pan, and taps draw a l
   console.log(`   touch: pinch to ${z.toFixed(3)}×; a 60 × 30 px two-finger pan moved the view ${got.map((v) => v.toFixed(1)).join(' × ')} photo px, expected ${want.map((v) => v.toFixed(1)).join(' × ')}`);
   assert(got.every((v, i) => Math.abs(v - want[i]) < 0.02 * want[i] + 0.5), `pan moved ${got}, expected ${want}`);
   // The line tool, then two taps: a line whose size is its photo length over the scale.
+  // Later than a double tap after the pan's fingers lift, or the browser may
+  // take the tool's tap for the second half of one and make no click.
+  await page.waitForTimeout(400);
   await page.getByTestId('tool-line').tap();
-  const a = [box.x + 0.3 * box.width, box.y + 0.4 * box.height];
-  const b = [box.x + 0.7 * box.width, box.y + 0.65 * box.height];
+  await page.waitForFunction(() => document.querySelector('[data-testid="tool-line"]').getAttribute('aria-pressed') === 'true', null, { timeout: 5_000 })
+    .catch(() => { throw new Error('a tap on the line tool did not choose it'); });
+  // Where the canvas is now: tapping the tool may have scrolled the page.
+  await canvas.scrollIntoViewIfNeeded();
+  const now = await canvas.boundingBox();
+  const a = [now.x + 0.3 * now.width, now.y + 0.4 * now.height];
+  const b = [now.x + 0.7 * now.width, now.y + 0.65 * now.height];
   for (const p of [a, b]) {
+    // A finger's tap: down a moment, then up; the next one later than a double tap.
     await touch('touchStart', [p]);
+    await page.waitForTimeout(60);
     await touch('touchEnd', []);
+    await page.waitForTimeout(400);
   }
   await page.getByTestId('roi-row').first().waitFor({ timeout: 5_000 });
   const o = await origin();
-  const [pa, pb] = [toPhoto(a, z, o), toPhoto(b, z, o)];
+  const shift = [now.x - box.x, now.y - box.y];
+  const [pa, pb] = [a, b].map(([x, y]) => toPhoto([x - shift[0], y - shift[1]], z, o));
   const px = Math.hypot(pb[0] - pa[0], pb[1] - pa[1]);
   const mm = await roiMm(page);
   console.log(`   touch: a tapped line of ${px.toFixed(2)} px measures ${mm.toFixed(3)} mm, expected ${(px / scale).toFixed(3)}`);
