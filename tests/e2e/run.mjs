@@ -556,14 +556,18 @@ async function roiMm(page, i = 0) {
   return parseFloat(await page.getByTestId('roi-size').nth(i).getAttribute('data-value'));
 }
 
-test('touch: a pinch zooms about the fingers, two fingers pan, and taps draw a line that measures its pixel length over the scale (within 0.5 %)', async ({ browser, url }) => {
-  const context = await browser.newContext({ viewport: { width: 412, height: 823 }, deviceScaleFactor: 2, isMobile: true, hasTouch: true });
+/** The app in `context` with the marker photo measured: its page, truth, scale and canvas. */
+async function openMarkerPhoto(context, url) {
   const { page, errors } = await openApp(context, url);
   const { truth, bytes } = await fixture('marker');
   await upload(page, 'marker.jpg', 'image/jpeg', bytes);
   await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
-  const scale = await scaleValue(page);
-  const canvas = page.getByTestId('photo-canvas');
+  return { page, errors, truth, scale: await scaleValue(page), canvas: page.getByTestId('photo-canvas') };
+}
+
+test('touch: a pinch zooms about the fingers, two fingers pan, and taps draw a line that measures its pixel length over the scale (within 0.5 %)', async ({ browser, url }) => {
+  const context = await browser.newContext({ viewport: { width: 412, height: 823 }, deviceScaleFactor: 2, isMobile: true, hasTouch: true });
+  const { page, errors, truth, scale, canvas } = await openMarkerPhoto(context, url);
   await canvas.scrollIntoViewIfNeeded();
   const box = await canvas.boundingBox();
   // Real touch input (CDP), so the browser makes the pointer events itself.
@@ -625,12 +629,7 @@ test('touch: a pinch zooms about the fingers, two fingers pan, and taps draw a l
 });
 
 test('zoomed in with the wheel, a line still measures its pixel length over the scale (within 0.5 %); a dragged vertex, undo, delete', async ({ context, url }) => {
-  const { page, errors } = await openApp(context, url);
-  const { truth, bytes } = await fixture('marker');
-  await upload(page, 'marker.jpg', 'image/jpeg', bytes);
-  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
-  const scale = await scaleValue(page);
-  const canvas = page.getByTestId('photo-canvas');
+  const { page, errors, truth, scale, canvas } = await openMarkerPhoto(context, url);
   const box = await canvas.boundingBox();
   assert((await page.getByTestId('zoom-level').textContent()).trim() === '100 %', 'starts fitted');
   // Zoom in about a point left of the middle, a few wheel notches.
