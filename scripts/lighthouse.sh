@@ -39,7 +39,8 @@ from pathlib import Path
 runs = [json.load(open(f"{os.environ['REPORTS']}/report-{i}.json")) for i in range(1, int(os.environ["RUNS"]) + 1)]
 keys = ["performance", "accessibility", "best-practices"]
 score = lambda r, key: r["categories"][key]["score"]
-# The run whose performance score is the median stands for the others in the detail below.
+# The run whose performance score is the median (the upper one of an even count, as
+# in the table) stands for the others in the detail below.
 r = sorted(runs, key=lambda r: score(r, "performance"))[len(runs) // 2]
 cats, a = r["categories"], r["audits"]
 s = r["configSettings"]
@@ -51,7 +52,7 @@ lines = ["## Lighthouse", "",
 bars = {"performance": 0.9, "accessibility": 0.95, "best-practices": 0.95}
 for key in keys:
     each = [score(x, key) for x in runs]
-    lines.append(f"| {cats[key]['title']} | {statistics.median(each):.2f} | {', '.join(f'{v:.2f}' for v in each)} | {bars[key]} |")
+    lines.append(f"| {cats[key]['title']} | {statistics.median_high(each):.2f} | {', '.join(f'{v:.2f}' for v in each)} | {bars[key]} |")
 metric = lambda x, k: x["audits"][k]["numericValue"]
 lines += ["", "Total blocking time in each run: " + ", ".join(f"{metric(x, 'total-blocking-time'):.0f} ms" for x in runs)
     + "; largest contentful paint: " + ", ".join(f"{metric(x, 'largest-contentful-paint') / 1000:.1f} s" for x in runs) + ".", "",
