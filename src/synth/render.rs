@@ -35,6 +35,10 @@ pub struct SceneSpec {
     pub texture: TextureKind,
     /// Seed of the surface: the same seed is the same piece of surface.
     pub texture_seed: u64,
+    /// Seed of the surface's mix (grading, palette, unit sizes) where it is
+    /// not drawn from `texture_seed`: scenes of one structure share it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mix_seed: Option<u64>,
     /// Markers and decoys on the surface, drawn in order (later ones on top).
     pub markers: Vec<MarkerSpec>,
     pub effects: Effects,
@@ -55,6 +59,7 @@ impl Default for SceneSpec {
             camera: CameraPose::default(),
             texture: TextureKind::Concrete,
             texture_seed: 0,
+            mix_seed: None,
             markers: vec![MarkerSpec::code("ARUCO_ORIGINAL", 0, 94.0, Point::new(320.0, 240.0), 0.0)],
             effects: Effects::default(),
             seed: 0,
@@ -76,7 +81,7 @@ pub fn render(spec: &SceneSpec) -> Result<Rendered, SynthError> {
     let view = plane_view(spec)?;
     let prints = spec.markers.iter().map(|m| place_print(m, &view)).collect::<Result<Vec<_>, _>>()?;
     let (area, finest) = visible_surface(&view, spec.width, spec.height);
-    let surface = texture::build(spec.texture, spec.texture_seed, area.grown(2.0), finest);
+    let surface = texture::build(spec.texture, spec.texture_seed, spec.mix_seed, area.grown(2.0), finest);
     let tones = rasterise(spec, &view, surface.as_ref(), &prints);
     let image = effects::develop(tones, spec.width, spec.height, &spec.effects, spec.seed);
     let truth = ground_truth(spec, &view, &prints);
@@ -262,6 +267,7 @@ fn ground_truth(spec: &SceneSpec, view: &PlaneView, prints: &[Print]) -> GroundT
         ],
         texture: spec.texture,
         texture_seed: spec.texture_seed,
+        mix_seed: spec.mix_seed,
         seed: spec.seed,
         markers,
         camera: CameraTruth {

@@ -149,6 +149,13 @@ pub struct SurveyOptions {
     /// Nominal px/mm, drawn log-uniformly.
     pub px_per_mm: Span,
     pub texture: TextureChoice,
+    /// Structures the scenes belong to (scene `s` to structure `s % structures`).
+    /// All scenes of a structure share its mix — grading, palette, unit sizes —
+    /// as the locations of one bridge or wall do, and differ in layout; with
+    /// `mixed` the structures take the families in turn. 0: every scene has a
+    /// mix of its own.
+    #[serde(default)]
+    pub structures: usize,
     /// Real markers per image.
     pub markers: usize,
     /// Decoys per image (a whole number drawn from the range).
@@ -189,6 +196,7 @@ impl Default for SurveyOptions {
             height: 1728,
             px_per_mm: Span::new(2.0, 10.0),
             texture: TextureChoice::Mixed,
+            structures: 0,
             markers: 1,
             decoys: Span::fixed(0.0),
             cut_probability: 0.0,
@@ -256,16 +264,28 @@ impl SurveyOptions {
 /// How often a random placement is retried before giving up.
 const PLACEMENT_TRIES: usize = 500;
 
-/// Surface family and texture seed of scene `scene`.
-pub fn scene_surface(options: &SurveyOptions, scene: usize) -> (TextureKind, u64) {
+/// The surface of one scene: its family, the seed of its layout, and the
+/// seed of its mix where the scene's structure sets one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SceneSurface {
+    pub kind: TextureKind,
+    pub seed: u64,
+    pub mix_seed: Option<u64>,
+}
+
+/// The surface of scene `scene`.
+pub fn scene_surface(options: &SurveyOptions, scene: usize) -> SceneSurface {
     let mut rng = ChaCha8Rng::seed_from_u64(derive(options.seed, 0x5CE0_0000 + scene as u64));
-    let kind = match options.texture {
-        TextureChoice::Concrete => TextureKind::Concrete,
-        TextureChoice::Asphalt => TextureKind::Asphalt,
-        TextureChoice::Masonry => TextureKind::Masonry,
-        TextureChoice::Mixed => TextureKind::ALL[rng.random_range(0..TextureKind::ALL.len())],
+    let structure = (options.structures > 0).then(|| scene % options.structures);
+    let kind = match (options.texture, structure) {
+        (TextureChoice::Concrete, _) => TextureKind::Concrete,
+        (TextureChoice::Asphalt, _) => TextureKind::Asphalt,
+        (TextureChoice::Masonry, _) => TextureKind::Masonry,
+        (TextureChoice::Mixed, Some(k)) => TextureKind::ALL[k % TextureKind::ALL.len()],
+        (TextureChoice::Mixed, None) => TextureKind::ALL[rng.random_range(0..TextureKind::ALL.len())],
     };
-    (kind, rng.random())
+    let mix_seed = structure.map(|k| derive(options.seed, 0x57C0_0000 + k as u64));
+    SceneSurface { kind, seed: rng.random(), mix_seed }
 }
 
 /// The seed of image `image` of scene `scene`.
@@ -277,7 +297,7 @@ pub fn image_seed(options: &SurveyOptions, scene: usize, image: usize) -> u64 {
 pub fn scene_spec(options: &SurveyOptions, scene: usize, image: usize) -> Result<SceneSpec, SynthError> {
     let seed = image_seed(options, scene, image);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let (texture, texture_seed) = scene_surface(options, scene);
+    let surface = scene_surface(options, scene);
     let mut spec = SceneSpec {
         width: options.width,
         height: options.height,
@@ -288,8 +308,9 @@ pub fn scene_spec(options: &SurveyOptions, scene: usize, image: usize) -> Result
             rotation_deg: options.rotation_deg.uniform(&mut rng),
             focal_px: Some(options.focal_factor * options.width as f64),
         },
-        texture,
-        texture_seed,
+        texture: surface.kind,
+        texture_seed: surface.seed,
+        mix_seed: surface.mix_seed,
         markers: Vec::new(),
         effects: draw_effects(options, &mut rng),
         seed,
@@ -471,6 +492,22 @@ mod tests {
         assert_eq!((a.texture, a.texture_seed), (b.texture, b.texture_seed));
         assert_ne!(a.seed, b.seed);
         assert_ne!(scene_spec(&o, 0, 0).unwrap().texture_seed, a.texture_seed);
+    }
+
+    #[test]
+    fn scenes_of_one_structure_share_a_mix_not_a_layout() {
+        let o = SurveyOptions { structures: 3, scenes: 7, ..small() };
+        let surfaces: Vec<_> = (0..7).map(|s| scene_surface(&o, s)).collect();
+        assert_eq!(surfaces[0].mix_seed, surfaces[3].mix_seed);
+        assert_eq!(surfaces[0].kind, surfaces[6].kind);
+        assert_ne!(surfaces[0].seed, surfaces[3].seed);
+        assert_ne!(surfaces[0].mix_seed, surfaces[1].mix_seed);
+        let kinds: std::collections::HashSet<_> = surfaces.iter().map(|s| s.kind).collect();
+        assert_eq!(kinds.len(), 3, "mixed structures take every family in turn");
+        let spec = scene_spec(&o, 3, 1).unwrap();
+        assert_eq!((spec.texture, spec.mix_seed), (surfaces[3].kind, surfaces[3].mix_seed));
+        assert!(surfaces.iter().all(|s| s.mix_seed.is_some()));
+        assert_eq!(scene_surface(&small(), 0).mix_seed, None);
     }
 
     #[test]

@@ -37,6 +37,9 @@ pub struct GroundTruth {
     pub texture: TextureKind,
     /// Seed of the surface (shared by all images of a scene).
     pub texture_seed: u64,
+    /// Seed of the surface's mix, where the scene's structure sets it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mix_seed: Option<u64>,
     /// Seed of this image (sensor noise and, in a survey, every per-image choice).
     pub seed: u64,
     pub markers: Vec<MarkerTruth>,

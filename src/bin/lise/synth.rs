@@ -45,6 +45,11 @@ pub struct Args {
     /// Surface family: concrete, asphalt, masonry, or mixed (a family drawn per scene).
     #[arg(long, default_value = "mixed", value_name = "FAMILY")]
     pub texture: TextureChoice,
+    /// Structures the scenes belong to, in turn: the scenes of one structure share its mix (grading, palette, brick size)
+    /// and differ in layout, as locations on one bridge do; with `mixed` the structures take the families in turn.
+    /// 0: every scene has a mix of its own.
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    pub structures: usize,
     /// Real markers per image (0 for none; several get distinct ids).
     #[arg(long, default_value_t = 1, value_name = "N")]
     pub markers: usize,
@@ -124,6 +129,7 @@ impl Args {
             height: self.size.1,
             px_per_mm: self.px_per_mm,
             texture: self.texture,
+            structures: self.structures,
             markers: self.markers,
             decoys: self.decoys,
             cut_probability: self.cut_probability,

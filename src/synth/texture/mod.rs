@@ -71,18 +71,20 @@ pub trait Surface: Sync {
     fn tone(&self, x: f64, y: f64, mm_per_px: f64) -> f32;
 }
 
-/// Builds the surface of `kind` from `seed`, with its features prepared over
-/// `area` (world mm) at detail down to `finest_mm_per_px`, the smallest pixel
-/// footprint that will sample it.
-pub fn build(kind: TextureKind, seed: u64, area: Rect, finest_mm_per_px: f64) -> Box<dyn Surface> {
+/// Builds the surface of `kind` laid out from `seed`, its mix drawn from
+/// `mix_seed` (or from `seed` when there is none), with its features prepared
+/// over `area` (world mm) at detail down to `finest_mm_per_px`, the smallest
+/// pixel footprint that will sample it.
+pub fn build(kind: TextureKind, seed: u64, mix_seed: Option<u64>, area: Rect, finest_mm_per_px: f64) -> Box<dyn Surface> {
+    let mix = mix_seed.unwrap_or(seed);
     match kind {
         TextureKind::Concrete => {
-            Box::new(aggregate::AggregateSurface::new(aggregate::Recipe::concrete(seed), seed, area, finest_mm_per_px))
+            Box::new(aggregate::AggregateSurface::new(aggregate::Recipe::concrete(mix), seed, area, finest_mm_per_px))
         }
         TextureKind::Asphalt => {
-            Box::new(aggregate::AggregateSurface::new(aggregate::Recipe::asphalt(seed), seed, area, finest_mm_per_px))
+            Box::new(aggregate::AggregateSurface::new(aggregate::Recipe::asphalt(mix), seed, area, finest_mm_per_px))
         }
-        TextureKind::Masonry => Box::new(masonry::MasonrySurface::new(masonry::Recipe::random(seed), seed)),
+        TextureKind::Masonry => Box::new(masonry::MasonrySurface::new(masonry::Recipe::random(mix), seed)),
     }
 }
 
