@@ -32,6 +32,9 @@ pub struct Texture {
     /// The started model with the URL it came from and the backend asked
     /// for; out of its cell while an estimate runs.
     engine: RefCell<Option<(String, Prefer, Engine)>>,
+    /// The bytes of the model file described last, with its URL, so that
+    /// starting that model does not read the file a second time.
+    described: RefCell<Option<(String, Vec<u8>)>>,
     /// The estimate that should stop at its next batch.
     cancelled: Cell<Option<u32>>,
 }
@@ -40,6 +43,12 @@ impl Texture {
     /// Keeps `photo` for later estimates, dropping the one before.
     pub fn keep_photo(&self, photo: Photo) {
         *self.photo.borrow_mut() = Some(Rc::new(photo));
+    }
+
+    /// Keeps the bytes of the model file at `url`, read to describe it,
+    /// until that model is started (replacing any kept before).
+    pub fn keep_described(&self, url: &str, bytes: Vec<u8>) {
+        *self.described.borrow_mut() = Some((url.to_owned(), bytes));
     }
 
     pub fn cancel(&self, id: u32) {
@@ -93,7 +102,11 @@ impl Texture {
                 Ok(engine)
             }
             _ => {
-                let bytes = model_bytes(model_url).await?;
+                let described = self.described.borrow_mut().take();
+                let bytes = match described {
+                    Some((url, bytes)) if url == model_url => bytes,
+                    _ => model_bytes(model_url).await?,
+                };
                 let name = model_url.rsplit('/').next().unwrap_or(model_url);
                 let model = model_file::from_bytes(&bytes, name, &Device::flex()).map_err(|e| e.to_string())?;
                 Ok(Engine::start(model, prefer).await)

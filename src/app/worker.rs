@@ -97,19 +97,21 @@ async fn run(scope: &DedicatedWorkerGlobalScope, id: u32, file: &Blob) {
 
 /// What the model at `url` is. With `bytes` (an import) they are checked in
 /// full, as they would be loaded, and kept under `url`; otherwise the file
-/// is read from where it is kept and only its metadata is read.
+/// is read from where it is kept and only its metadata is read. Either way
+/// the bytes stay in the worker for the estimate that usually follows.
 async fn describe_model(url: &str, name: &str, imported: bool, bytes: Option<Vec<u8>>) -> Result<ModelInfo, String> {
-    let meta = match bytes {
+    let (meta, bytes) = match bytes {
         Some(bytes) => {
             let loaded = model_file::from_bytes(&bytes, name, &burn::tensor::Device::flex()).map_err(|e| e.to_string())?;
             super::model_cache::keep(url, &bytes).await?;
-            loaded.meta
+            (loaded.meta, bytes)
         }
         None => {
             let bytes = model_bytes(url).await?;
-            model_file::read_meta(&bytes, name).map_err(|e| e.to_string())?
+            (model_file::read_meta(&bytes, name).map_err(|e| e.to_string())?, bytes)
         }
     };
+    TEXTURE.with(|t| t.keep_described(url, bytes));
     Ok(ModelInfo::new(name, url, imported, &meta))
 }
 
