@@ -161,6 +161,12 @@ pub enum TrainError {
     Io { path: PathBuf, source: std::io::Error },
     #[error("training diverged at epoch {epoch}: the loss is {loss}")]
     Diverged { epoch: usize, loss: f64 },
+    #[error(
+        "the network's output collapsed to 0 at epoch {epoch} (every validation patch predicted 0 px/mm, a MAPE of 100 %): \
+         its last layer has stopped learning and cannot recover. The learning rate is probably too high; start a new run \
+         with a lower --lr. {kept}"
+    )]
+    Collapsed { epoch: usize, kept: String },
 }
 
 /// What a run reports as it goes, for a progress display.
@@ -266,7 +272,15 @@ pub fn train(
             return Err(TrainError::Diverged { epoch, loss: train_mape });
         }
         observer.validating();
-        let validation_mape = mean_mape(&net.valid(), &validation_set, device);
+        let predicted = predict(&net.valid(), &validation_set, device);
+        if output_collapsed(&predicted, &validation_set.labels) {
+            let kept = match state.best {
+                Some((e, mape)) => format!("The best model so far, epoch {e} ({mape:.2} %), is kept in best.lise."),
+                None => "No epoch was good enough to keep.".to_owned(),
+            };
+            return Err(TrainError::Collapsed { epoch, kept });
+        }
+        let validation_mape = mape(&predicted, &validation_set.labels);
         let metrics = EpochMetrics {
             epoch,
             train_mape,
@@ -327,10 +341,20 @@ fn train_epoch(
 
 /// MAPE of `net` over a whole set, unaugmented, in batches.
 pub fn mean_mape(net: &ScaleNet, set: &PatchSet, device: &Device) -> f64 {
-    let predicted = predict(net, set, device);
-    let sum: f64 =
-        predicted.iter().zip(&set.labels).map(|(p, &y)| (p - f64::from(y)).abs() / f64::from(y) * 100.0).sum();
-    sum / set.len().max(1) as f64
+    mape(&predict(net, set, device), &set.labels)
+}
+
+fn mape(predicted: &[f64], labels: &[f32]) -> f64 {
+    let sum: f64 = predicted.iter().zip(labels).map(|(p, &y)| (p - f64::from(y)).abs() / f64::from(y) * 100.0).sum();
+    sum / labels.len().max(1) as f64
+}
+
+/// Whether every prediction is (nearly) 0: the output's softplus has been
+/// pushed so far negative that its gradient vanishes, which no later step
+/// undoes, so training on would only burn hours.
+fn output_collapsed(predicted: &[f64], labels: &[f32]) -> bool {
+    let smallest = labels.iter().copied().fold(f32::INFINITY, f32::min);
+    !predicted.is_empty() && predicted.iter().all(|&p| p < 0.001 * f64::from(smallest))
 }
 
 /// The network's scale for every patch of `set`, in set order.

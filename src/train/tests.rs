@@ -40,6 +40,15 @@ fn learning_rate_decays_with_steps() {
 }
 
 #[test]
+fn an_output_stuck_at_zero_is_a_collapse() {
+    let labels = [2.0f32, 5.0, 9.5];
+    assert!(output_collapsed(&[0.0, 1e-7, 0.0], &labels));
+    assert!(!output_collapsed(&[0.0, 0.0, 0.5], &labels), "one live prediction is not a collapse");
+    assert!(!output_collapsed(&[], &[]));
+    assert!((mape(&[0.0, 0.0, 0.0], &labels) - 100.0).abs() < 1e-9);
+}
+
+#[test]
 fn zoom_in_the_trainer_is_refused() {
     let cfg = TrainConfig { augment: AugmentConfig::default(), ..config() };
     assert!(cfg.validate().unwrap_err().to_string().contains("zoom"));
