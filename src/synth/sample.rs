@@ -156,6 +156,11 @@ pub struct SurveyOptions {
     /// mix of its own.
     #[serde(default)]
     pub structures: usize,
+    /// Seed of the structures' mixes (the survey's `seed` when `None`): a
+    /// survey with another seed and the same structure seed photographs the
+    /// same structures at new locations.
+    #[serde(default)]
+    pub structure_seed: Option<u64>,
     /// Real markers per image.
     pub markers: usize,
     /// Decoys per image (a whole number drawn from the range).
@@ -197,6 +202,7 @@ impl Default for SurveyOptions {
             px_per_mm: Span::new(2.0, 10.0),
             texture: TextureChoice::Mixed,
             structures: 0,
+            structure_seed: None,
             markers: 1,
             decoys: Span::fixed(0.0),
             cut_probability: 0.0,
@@ -284,7 +290,8 @@ pub fn scene_surface(options: &SurveyOptions, scene: usize) -> SceneSurface {
         (TextureChoice::Mixed, Some(k)) => TextureKind::ALL[k % TextureKind::ALL.len()],
         (TextureChoice::Mixed, None) => TextureKind::ALL[rng.random_range(0..TextureKind::ALL.len())],
     };
-    let mix_seed = structure.map(|k| derive(options.seed, 0x57C0_0000 + k as u64));
+    let structure_seed = options.structure_seed.unwrap_or(options.seed);
+    let mix_seed = structure.map(|k| derive(structure_seed, 0x57C0_0000 + k as u64));
     SceneSurface { kind, seed: rng.random(), mix_seed }
 }
 
@@ -508,6 +515,11 @@ mod tests {
         assert_eq!((spec.texture, spec.mix_seed), (surfaces[3].kind, surfaces[3].mix_seed));
         assert!(surfaces.iter().all(|s| s.mix_seed.is_some()));
         assert_eq!(scene_surface(&small(), 0).mix_seed, None);
+
+        let revisit = SurveyOptions { seed: o.seed + 1, structure_seed: Some(o.seed), ..o.clone() };
+        let again = scene_surface(&revisit, 4);
+        assert_eq!((again.kind, again.mix_seed), (surfaces[4].kind, surfaces[4].mix_seed), "the same structure");
+        assert_ne!(again.seed, surfaces[4].seed, "at a new location");
     }
 
     #[test]

@@ -50,6 +50,10 @@ pub struct Args {
     /// 0: every scene has a mix of its own.
     #[arg(long, default_value_t = 0, value_name = "N")]
     pub structures: usize,
+    /// Seed of the structures' mixes (default: --seed): another --seed with the same structure seed photographs the
+    /// same structures at new locations, e.g. photos to test a model on.
+    #[arg(long, value_name = "SEED")]
+    pub structure_seed: Option<u64>,
     /// Real markers per image (0 for none; several get distinct ids).
     #[arg(long, default_value_t = 1, value_name = "N")]
     pub markers: usize,
@@ -130,6 +134,7 @@ impl Args {
             px_per_mm: self.px_per_mm,
             texture: self.texture,
             structures: self.structures,
+            structure_seed: self.structure_seed,
             markers: self.markers,
             decoys: self.decoys,
             cut_probability: self.cut_probability,
