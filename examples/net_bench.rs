@@ -28,15 +28,17 @@ use lise::model::{STAGES, ScaleNetConfig, make_divisible};
 use lise::train::mape_loss;
 use std::time::Instant;
 
-/// CPU time of every thread of this process so far, in ns (Linux).
+/// CPU time of this process so far, threads that have ended included (a
+/// training step on replicas runs on threads of its own), in ns (Linux:
+/// user + system time from `/proc/self/stat`, in clock ticks of 10 ms).
 fn process_cpu_ns() -> f64 {
-    let Ok(tasks) = std::fs::read_dir("/proc/self/task") else {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
         return f64::NAN;
     };
-    tasks
-        .filter_map(|t| std::fs::read_to_string(t.ok()?.path().join("schedstat")).ok())
-        .filter_map(|s| s.split_whitespace().next()?.parse::<f64>().ok())
-        .sum()
+    // Fields after the command name, which is in parentheses: utime and stime are the 12th and 13th.
+    let fields: Vec<&str> = stat.rsplit_once(')').map_or(vec![], |(_, rest)| rest.split_whitespace().collect());
+    let ticks = |i: usize| fields.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
+    (ticks(11) + ticks(12)) * 1e7
 }
 
 /// Median of `runs` timed calls of `f` in ms, after `warmup` untimed ones,
@@ -60,8 +62,9 @@ fn median_ms(warmup: usize, runs: usize, mut f: impl FnMut()) -> (f64, f64) {
     (median, cores)
 }
 
-/// (name, runs, quick runs).
-const CASES: [(&str, usize, usize); 7] = [
+/// (name, runs, quick runs). `-rN`: the training step on N replicas
+/// (`lise train --replicas N`).
+const CASES: [(&str, usize, usize); 9] = [
     ("infer-299-b1", 30, 5),
     ("infer-299-b1-unfused", 30, 5),
     ("infer-299-b16", 10, 2),
@@ -69,18 +72,22 @@ const CASES: [(&str, usize, usize); 7] = [
     ("infer-128-b16", 15, 3),
     ("train-128-b32", 8, 2),
     ("train-299-b32", 3, 1),
+    ("train-128-b32-r2", 8, 2),
+    ("train-299-b32-r2", 3, 1),
 ];
 
-fn parse(case: &str) -> (bool, usize, usize, bool) {
+/// (training, input px, batch, batch norms unfused, replicas).
+fn parse(case: &str) -> (bool, usize, usize, bool, usize) {
     let parts: Vec<&str> = case.split('-').collect();
     let train = parts[0] == "train";
     let px = parts[1].parse().expect("case: size");
     let batch = parts[2].trim_start_matches('b').parse().expect("case: batch");
-    (train, px, batch, parts.get(3) == Some(&"unfused"))
+    let replicas = parts.get(3).and_then(|p| p.strip_prefix('r')).map_or(1, |r| r.parse().expect("case: replicas"));
+    (train, px, batch, parts.get(3) == Some(&"unfused"), replicas)
 }
 
 fn run_case(case: &str, runs: usize) -> (f64, f64) {
-    let (train, px, batch, unfused) = parse(case);
+    let (train, px, batch, unfused, replicas) = parse(case);
     let cfg = ScaleNetConfig::new().with_input_px(px);
     if train {
         let device = Device::flex().autodiff();
@@ -93,9 +100,13 @@ fn run_case(case: &str, runs: usize) -> (f64, f64) {
         let warmup = if px > 200 { 1 } else { 2 };
         median_ms(warmup, runs, || {
             let current = net.take().expect("network");
-            let loss = mape_loss(current.forward(x.clone()), y.clone());
-            let _ = loss.clone().into_data();
-            let grads = GradientsParams::from_grads(loss.backward(), &current);
+            let grads = if replicas > 1 {
+                lise::train::replicas::step_gradients(&current, x.clone(), y.clone(), replicas).1
+            } else {
+                let loss = mape_loss(current.forward(x.clone()), y.clone());
+                let _ = loss.clone().into_data();
+                GradientsParams::from_grads(loss.backward(), &current)
+            };
             // flex computes eagerly: the step is done when `step` returns.
             net = Some(optim.step(1e-4, current, grads));
         })

@@ -148,6 +148,8 @@ def paired_ratio(case, torch_case):
 
 notes = {
     "infer-299-b1-unfused": "Burn with its batch norms unfolded; PyTorch the same as infer-299-b1",
+    "-r2": "Burn on 2 replicas (`lise train --replicas 2`: each half of the batch forward and backward on its own "
+           "thread, the gradients averaged); PyTorch the same as the case without `-r2`",
 }
 
 
@@ -176,7 +178,7 @@ lines = [
     "|---|---:|---:|---:|---:|---:|",
 ]
 for case, b in burn.items():
-    torch_case = case if case in torch or not case.endswith("-unfused") else case.removesuffix("-unfused")
+    torch_case = case if case in torch else re.sub(r"-(unfused|r\d+)$", "", case)
     t = torch.get(torch_case)
     r = paired_ratio(case, torch_case)
     ratio = f"{r:.2f}" if r is not None else "–"
@@ -185,6 +187,7 @@ for case, b in burn.items():
     lines.append(f"| {case} | {fmt(b['ms'])} | {tms} | {ratio} | {b['runs']} | {b['cores']:.2f} / {tcores} |")
 lines += [""]
 lines += [f"`infer-299-b1-unfused`: {notes['infer-299-b1-unfused']}." if "infer-299-b1-unfused" in burn else ""]
+lines += [f"`-r2` rows: {notes['-r2']}." if any(c.endswith("-r2") for c in burn) else ""]
 if int(env["ROUNDS"]) > 1:
     worst = lambda sp: max(sp.values(), default=1.0)
     lines += [

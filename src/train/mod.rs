@@ -17,6 +17,7 @@
 
 pub mod checkpoint;
 pub mod data;
+pub mod replicas;
 
 pub use data::PatchSet;
 
@@ -27,7 +28,7 @@ use crate::model_file::{self, ModelMeta};
 use crate::patches::AugmentConfig;
 use burn::module::Module;
 use burn::optim::momentum::MomentumConfig;
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, SgdConfig, decay::WeightDecayConfig};
+use burn::optim::{AdamConfig, ModuleOptimizer, SgdConfig, decay::WeightDecayConfig};
 use burn::tensor::{Device, Tensor};
 use checkpoint::{Checkpoint, RunState};
 use serde::{Deserialize, Serialize};
@@ -54,6 +55,10 @@ pub struct TrainConfig {
     /// The method's SGD, or Adam (faster to converge on small budgets).
     #[serde(default)]
     pub optimizer: OptimizerKind,
+    /// Copies of the network that share each batch, side by side on threads
+    /// (see [`replicas`]); 1: the whole batch in one.
+    #[serde(default = "one")]
+    pub replicas: usize,
     /// Seeds initialisation, epoch order and augmentation.
     pub seed: u64,
     /// Per-epoch augmentation of training patches. Zoom is not redrawn here:
@@ -79,6 +84,7 @@ impl TrainConfig {
             momentum: 0.9,
             weight_decay: 0.0,
             optimizer: OptimizerKind::Sgd,
+            replicas: 1,
             seed: 1,
             augment: AugmentConfig { zoom: None, ..AugmentConfig::default() },
             half_precision: false,
@@ -91,6 +97,9 @@ impl TrainConfig {
         self.network.check().map_err(TrainError::Config)?;
         if self.epochs == 0 || self.batch_size == 0 {
             return bad("epochs and batch size must be at least 1".into());
+        }
+        if self.replicas == 0 || self.replicas > self.batch_size {
+            return bad(format!("replicas must be between 1 and the batch size ({}), not {}", self.batch_size, self.replicas));
         }
         if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
             return bad(format!("learning rate {} must be positive", self.learning_rate));
@@ -118,6 +127,10 @@ impl TrainConfig {
         let momentum = MomentumConfig { momentum: self.momentum, dampening: 0.0, nesterov: false };
         SgdConfig::new().with_momentum((self.momentum > 0.0).then_some(momentum)).with_weight_decay(decay).init()
     }
+}
+
+fn one() -> usize {
+    1
 }
 
 /// Which optimiser updates the weights.
@@ -327,9 +340,7 @@ fn train_epoch(
     let (mut sum, mut seen) = (0.0, 0usize);
     for (i, members) in batches.into_iter().enumerate() {
         let (x, y) = set.batch(members, &cfg.augment, cfg.seed, epoch, device);
-        let loss = mape_loss(net.forward(x), y);
-        let value = f64::from(loss.clone().into_scalar::<f32>());
-        let grads = GradientsParams::from_grads(loss.backward(), &net);
+        let (value, grads) = replicas::step_gradients(&net, x, y, cfg.replicas);
         net = optim.step(cfg.learning_rate_at(*steps), net, grads);
         *steps += 1;
         sum += value * members.len() as f64;

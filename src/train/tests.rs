@@ -1,5 +1,6 @@
 use super::checkpoint::{Checkpoint, RunState};
 use super::*;
+use burn::optim::GradientsParams;
 use burn::tensor::{Distribution, TensorData, Tolerance};
 use image::{GrayImage, Luma};
 

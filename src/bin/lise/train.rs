@@ -45,6 +45,10 @@ pub struct Args {
     /// L2 weight penalty.
     #[arg(long, default_value_t = 0.0)]
     pub weight_decay: f64,
+    /// Copies of the network that share each batch, one thread each, their gradients averaged (data-parallel): uses
+    /// cores one copy leaves idle. Batch norm then sees batch-size / replicas patches at a time.
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    pub replicas: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Switch off the brightness ×[0.8, 1.2] augmentation.
@@ -99,6 +103,7 @@ fn config(args: &Args, network: ScaleNetConfig) -> Result<TrainConfig> {
     cfg.weight_decay = args.weight_decay;
     cfg.optimizer = args.optimizer;
     cfg.seed = args.seed;
+    cfg.replicas = args.replicas;
     cfg.half_precision = args.half;
     cfg.trained_on = args.trained_on.clone();
     if args.no_brightness {
