@@ -32,7 +32,11 @@ cargo build --release --bin lise >"$OUT/cargo.log" 2>&1 || { tail -n 40 "$OUT/ca
 LISE="$TARGET/release/lise"
 FIX="$OUT/fixtures"
 rm -rf "$FIX"
-synth() { "$LISE" synth "$FIX/$1" --scenes 1 --images-per-scene 1 "${@:2}" >/dev/null || fail "lise synth $1 failed"; }
+# Photos of the demo model's structures (scripts/make-demo-model.sh) at new locations.
+synth() {
+  "$LISE" synth "$FIX/$1" --scenes 1 --images-per-scene 1 --structures 3 --structure-seed 2027 "${@:2}" >/dev/null ||
+    fail "lise synth $1 failed"
+}
 synth marker --size 1600x1200 --px-per-mm 2:5 --tilt-deg 0:15 --seed 11
 synth blank --size 1200x900 --px-per-mm 2:5 --markers 0 --seed 12
 synth big --size 5472x3648 --px-per-mm 3:8 --tilt-deg 0:15 --seed 13

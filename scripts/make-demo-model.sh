@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Makes the bundled demo model, static/models/demo.lise, and its evaluation
-# report (docs/demo-model/), from a synthetic survey: every texture family,
-# a 5× range of scales (2–10 px/mm), the camera effects of `lise synth`.
+# report (docs/demo-model/), from a synthetic survey of three structures (one
+# concrete, one asphalt, one masonry, each with one mix that its 20 scenes
+# share, as an engineer's survey of a structure has), a 5× range of scales
+# (2–10 px/mm), the camera effects of `lise synth`.
 #
 # Resumable: rerun it after an interruption and training continues from its
 # last checkpoint (the survey and patches are kept in $WORK).
@@ -10,31 +12,31 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 REPO="$PWD"
-WORK="${WORK:-$PWD/.cache/data/demo}"
-EPOCHS="${EPOCHS:-40}"
+WORK="${WORK:-$PWD/.cache/data/demo2}"
+EPOCHS="${EPOCHS:-45}"
 mkdir -p "$WORK"
 cargo build --release --bin lise
 LISE="${CARGO_TARGET_DIR:-$PWD/target}/release/lise"
 cd "$WORK"
 
 if [ ! -f survey/survey.json ]; then
-  "$LISE" synth survey --seed 2026 --scenes 60 --images-per-scene 6 --size 2000x1500 \
-    --px-per-mm 2:10 --marker-mm 50 --texture mixed
+  "$LISE" synth survey --seed 2027 --scenes 60 --images-per-scene 6 --size 2000x1500 \
+    --px-per-mm 2:10 --marker-mm 50 --texture mixed --structures 3
 fi
 if [ ! -f labels.csv ]; then
   "$LISE" label survey --marker-mm 50 -d ARUCO_ORIGINAL --out labels.csv
 fi
 if [ ! -f patches/manifest.json ]; then
   "$LISE" patches --labels labels.csv --out patches --out-px 128 \
-    --train-per-bin 300 --validation-per-bin 60 --test-per-photo 50
+    --train-per-bin 400 --validation-per-bin 100 --test-per-photo 50
 fi
 
 TRAIN=(--patches patches --out run --epochs "$EPOCHS")
 if [ -f run/run.json ]; then
   "$LISE" train --resume "${TRAIN[@]}"
 else
-  "$LISE" train "${TRAIN[@]}" --width 0.35 --lr 3e-4 --lr-decay 1e-4 --half \
-    --trained-on "synthetic concrete, asphalt and masonry (lise synth, seed 2026), 2-10 px/mm"
+  "$LISE" train "${TRAIN[@]}" --width 0.35 --lr 1e-3 --lr-decay 2e-4 --half \
+    --trained-on "three synthetic structures: concrete, asphalt and masonry, one mix each (lise synth --structures 3, seed 2027), 2-10 px/mm"
 fi
 
 "$LISE" evaluate --model run/best.lise --patches patches --out "$REPO/docs/demo-model" --record

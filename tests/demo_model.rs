@@ -1,8 +1,9 @@
 //! The bundled demo model on photos it has never seen: a fresh synthetic
-//! survey (another seed than its training survey), estimated through the
-//! same path as `lise estimate` (decode, markers excluded, ~50 patches,
-//! median). It must beat a constant guess by a clear margin (a quarter of
-//! its error).
+//! survey of the three structures it was trained on (their structure seed,
+//! another survey seed: new locations, cameras and effects), estimated
+//! through the same path as `lise estimate` (decode, markers excluded, ~50
+//! patches, median). It must beat a constant guess by a clear margin (a
+//! quarter of its error).
 
 use lise::estimate::{EstimateOptions, estimate};
 use lise::marker::{DetectorConfig, detect};
@@ -13,6 +14,8 @@ use std::path::Path;
 use std::process::Command;
 
 const DEMO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/static/models/demo.lise");
+/// The seed of the survey the demo model was trained on (`scripts/make-demo-model.sh`).
+const DEMO_STRUCTURES: &str = "2027";
 
 #[test]
 fn the_demo_model_loads_and_says_what_it_is() {
@@ -31,6 +34,7 @@ fn the_demo_model_beats_a_constant_on_unseen_photos() {
     let out = Command::new(env!("CARGO_BIN_EXE_lise"))
         .args(["synth", survey.to_str().unwrap(), "--seed", "777", "--scenes", "8", "--images-per-scene", "2"])
         .args(["--size", "2000x1500", "--px-per-mm", "2:10", "--marker-mm", "50", "--texture", "mixed"])
+        .args(["--structures", "3", "--structure-seed", DEMO_STRUCTURES])
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));

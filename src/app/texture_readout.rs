@@ -22,7 +22,7 @@ pub fn TextureReadout(props: &TextureReadoutProps) -> Html {
     let start = props.on_estimate.reform(|_: MouseEvent| ());
     let body = match &props.texture {
         Texture::NotRun => html! {
-            <p class="detail">{"Reads the scale from the surface itself, with the bundled demo model (trained on synthetic concrete, asphalt and masonry, not on your structure)."}</p>
+            <p class="detail">{"Reads the scale from the surface itself, with the bundled demo model (trained on three synthetic structures, one concrete, one asphalt and one masonry, not on yours)."}</p>
         },
         Texture::Running { id, done, total } => {
             let id = *id;
