@@ -50,7 +50,7 @@ fi
 
 echo "[bench] building examples/net_bench (release)" >&2
 cargo build --release --quiet --example net_bench
-BIN=target/release/examples/net_bench
+BIN="${CARGO_TARGET_DIR:-target}/release/examples/net_bench"
 
 OUT=bench/out/net
 mkdir -p "$OUT"
@@ -73,7 +73,8 @@ for round in $(seq 1 "$ROUNDS"); do
   for case in "${CASE_LIST[@]}"; do
     RAYON_NUM_THREADS=$THREADS "$BIN" "${QUICK[@]}" --cases "$case" >> "$OUT/burn.$round.jsonl" < /dev/null
     tail -1 "$OUT/burn.$round.jsonl" | sed 's/^/burn:  /' >&2
-    OMP_NUM_THREADS=$THREADS "$PY" bench/net_bench.py --threads $THREADS "${QUICK[@]}" --cases "$case" \
+    # PyTorch has no replicas: an `-rN` case is compared with its one-replica step.
+    OMP_NUM_THREADS=$THREADS "$PY" bench/net_bench.py --threads $THREADS "${QUICK[@]}" --cases "${case%-r[0-9]*}" \
       >> "$OUT/torch.$round.jsonl" < /dev/null
     tail -1 "$OUT/torch.$round.jsonl" | sed 's/^/torch: /' >&2
   done
