@@ -20,12 +20,12 @@ use burn::module::Module;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{BatchNorm, BatchNormConfig, PaddingConfig2d};
 use burn::optim::momentum::MomentumConfig;
-use burn::optim::{GradientsParams, SgdConfig};
+use burn::optim::SgdConfig;
 use burn::tensor::activation::{relu, relu6};
 use burn::tensor::ops::PadMode;
 use burn::tensor::{Device, Distribution, Slice, Tensor, Tolerance};
 use lise::model::{STAGES, ScaleNetConfig, make_divisible};
-use lise::train::mape_loss;
+use lise::train::replicas::step_gradients;
 use std::time::Instant;
 
 /// CPU time of this process so far, threads that have ended included (a
@@ -100,13 +100,8 @@ fn run_case(case: &str, runs: usize) -> (f64, f64) {
         let warmup = if px > 200 { 1 } else { 2 };
         median_ms(warmup, runs, || {
             let current = net.take().expect("network");
-            let grads = if replicas > 1 {
-                lise::train::replicas::step_gradients(&current, x.clone(), y.clone(), replicas).1
-            } else {
-                let loss = mape_loss(current.forward(x.clone()), y.clone());
-                let _ = loss.clone().into_data();
-                GradientsParams::from_grads(loss.backward(), &current)
-            };
+            // The loss is read back inside, as `lise train` does.
+            let (_, grads) = step_gradients(&current, x.clone(), y.clone(), replicas);
             // flex computes eagerly: the step is done when `step` returns.
             net = Some(optim.step(1e-4, current, grads));
         })

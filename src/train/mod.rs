@@ -350,11 +350,7 @@ fn train_epoch(
     (net, sum / seen.max(1) as f64)
 }
 
-/// MAPE of `net` over a whole set, unaugmented, in batches.
-pub fn mean_mape(net: &ScaleNet, set: &PatchSet, device: &Device) -> f64 {
-    mape(&predict(net, set, device), &set.labels)
-}
-
+/// MAPE (%) of `predicted` against `labels`.
 fn mape(predicted: &[f64], labels: &[f32]) -> f64 {
     let sum: f64 = predicted.iter().zip(labels).map(|(p, &y)| (p - f64::from(y)).abs() / f64::from(y) * 100.0).sum();
     sum / labels.len().max(1) as f64
