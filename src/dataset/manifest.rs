@@ -87,7 +87,12 @@ pub struct PatchEntry {
     pub zoom: f64,
     /// The photo's scale from its marker.
     pub photo_px_per_mm: f64,
-    /// What the network is trained to read from this patch: `photo_px_per_mm / zoom`.
+    /// The surface's scale at the patch's centre, when patches are labelled
+    /// locally ([`PatchLabel::Local`](super::PatchLabel::Local)).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub local_px_per_mm: Option<f64>,
+    /// What the network is trained to read from this patch: the local scale
+    /// (or the photo's) divided by `zoom`.
     pub label_px_per_mm: f64,
     /// The seed of the stream that drew its zoom and placement.
     pub seed: u64,

@@ -10,8 +10,9 @@ use super::labels::{LabelRow, check_labelled};
 use super::manifest::{MANIFEST_FORMAT, MANIFEST_VERSION, Manifest, PatchEntry, PhotoEntry, SkippedPhoto};
 use super::patch_size::PhotoRoom;
 use super::split::{Split, split_scenes};
-use super::{DatasetConfig, DatasetError};
+use super::{DatasetConfig, DatasetError, PatchLabel};
 use crate::geometry::Point;
+use crate::marker::SurfaceScale;
 use crate::patches::{AugmentConfig, Patch, PatchSampler, grow_marker, mix_seed};
 use crate::survey::LabelStatus;
 use rand::SeedableRng;
@@ -29,10 +30,19 @@ const PLACEMENT_STREAM: u64 = 4;
 struct Planned<'a> {
     row: &'a LabelRow,
     px_per_mm: f64,
+    /// The plane's scale field, when patches are labelled locally.
+    surface: Option<SurfaceScale>,
     exclusions: Vec<Vec<Point>>,
     seed: u64,
     split: Split,
     bin: usize,
+}
+
+impl Planned<'_> {
+    /// The scale a patch centred at `p` is labelled with, before zoom.
+    fn scale_at(&self, p: Point) -> f64 {
+        self.surface.and_then(|s| s.px_per_mm_at(p)).unwrap_or(self.px_per_mm)
+    }
 }
 
 /// Plans the dataset: see the [module](super) doc for what each split gets.
@@ -41,15 +51,22 @@ pub fn plan_dataset(labels: &[LabelRow], cfg: &DatasetConfig) -> Result<Manifest
     let (rows, skipped) = usable_rows(labels)?;
     let mut photos: Vec<Planned> = rows
         .into_iter()
-        .map(|row| Planned {
-            row,
-            px_per_mm: row.px_per_mm.unwrap_or_default(),
-            exclusions: vec![grown_marker(row, cfg.marker_margin)],
-            seed: mix_seed(mix_seed(cfg.seed, PHOTO_STREAM), path_hash(&row.path)),
-            split: Split::Train,
-            bin: 0,
+        .map(|row| {
+            let surface = match cfg.patch_label {
+                PatchLabel::Local => Some(surface_of(row)?),
+                PatchLabel::Photo => None,
+            };
+            Ok(Planned {
+                row,
+                px_per_mm: row.px_per_mm.unwrap_or_default(),
+                surface,
+                exclusions: vec![grown_marker(row, cfg.marker_margin)],
+                seed: mix_seed(mix_seed(cfg.seed, PHOTO_STREAM), path_hash(&row.path)),
+                split: Split::Train,
+                bin: 0,
+            })
         })
-        .collect();
+        .collect::<Result<_, DatasetError>>()?;
 
     let rooms: Vec<PhotoRoom> = photos
         .iter()
@@ -174,6 +191,36 @@ fn status_summary(labels: &[LabelRow]) -> String {
     format!("{} rows: {}", labels.len(), parts.join(", "))
 }
 
+/// How far the local scale may stray from the marker's within a photo
+/// before the plane its corners give is taken for a misread: 4× is a tilt
+/// of about 60° across a phone's field of view, far beyond a usable photo.
+const MAX_LOCAL_SCALE_RATIO: f64 = 4.0;
+
+/// The plane of a labelled row's marker, checked at the photo's corners:
+/// it must lie on the visible side of the plane's horizon everywhere, and
+/// not stray implausibly far from the marker's scale.
+fn surface_of(row: &LabelRow) -> Result<SurfaceScale, DatasetError> {
+    let bad = |reason: String| DatasetError::BadLabel { photo: row.path.clone(), reason };
+    let corners = row.corners.unwrap_or_default();
+    let px_per_mm = row.px_per_mm.unwrap_or_default();
+    let side_mm = crate::marker::scale::side_lengths(&corners).iter().sum::<f64>() / 4.0 / px_per_mm;
+    let surface = SurfaceScale::from_marker(&corners, side_mm)
+        .ok_or_else(|| bad("its marker's corners are degenerate: no plane fits them".into()))?;
+    let (w, h) = (f64::from(row.width), f64::from(row.height));
+    for p in [Point::new(0.0, 0.0), Point::new(w, 0.0), Point::new(w, h), Point::new(0.0, h)] {
+        let ratio = surface.px_per_mm_at(p).map(|s| s / px_per_mm);
+        if !ratio.is_some_and(|r| (1.0 / MAX_LOCAL_SCALE_RATIO..=MAX_LOCAL_SCALE_RATIO).contains(&r)) {
+            let found = ratio.map_or("beyond the horizon".to_owned(), |r| format!("{r:.2}× the marker's scale"));
+            return Err(bad(format!(
+                "the plane its marker's corners give is implausible: at the photo's corner ({:.0}, {:.0}) it is {found}; \
+                 relabel the photo, or label patches with the photo's scale (--photo-labels)",
+                p.x, p.y
+            )));
+        }
+    }
+    Ok(surface)
+}
+
 /// The photo's marker grown by `margin` of its mean side.
 fn grown_marker(row: &LabelRow, margin: f64) -> Vec<Point> {
     grow_marker(&row.corners.unwrap_or_default(), margin)
@@ -236,6 +283,7 @@ impl<'a> Placer<'a> {
         self.next_slot += 1;
         match replay_patch(&self.sampler, self.base_size_px, self.zoom, seed, self.max_tries) {
             (zoom, Some(patch)) => {
+                let scale = self.photo.scale_at(patch.centre);
                 self.placed.push(PatchEntry {
                     photo: self.photo.row.path.clone(),
                     scene: self.photo.row.scene.clone(),
@@ -245,7 +293,8 @@ impl<'a> Placer<'a> {
                     size_px: patch.size_px,
                     zoom,
                     photo_px_per_mm: self.photo.px_per_mm,
-                    label_px_per_mm: crate::patches::augment::zoomed_label(self.photo.px_per_mm, zoom),
+                    local_px_per_mm: self.photo.surface.is_some().then_some(scale),
+                    label_px_per_mm: crate::patches::augment::zoomed_label(scale, zoom),
                     seed,
                 });
                 true
@@ -303,6 +352,7 @@ fn fill_bin(placers: &mut [Placer], members: &[usize], total: usize, seed: u64) 
 mod tests {
     use super::*;
     use crate::dataset::PatchSizeRule;
+    use crate::geometry::Homography;
     use crate::marker::scale::side_lengths;
     use crate::patches::region::{distance_to_polygon, inside_image};
 
@@ -413,7 +463,10 @@ mod tests {
                 }
             }
             assert!((p.size_px - 300.0 * p.zoom).abs() < 1e-9);
-            assert!((p.label_px_per_mm - p.photo_px_per_mm / p.zoom).abs() < 1e-12);
+            // A square marker facing the camera: its plane has one scale.
+            let local = p.local_px_per_mm.unwrap();
+            assert!((local - p.photo_px_per_mm).abs() < 1e-9 * local);
+            assert!((p.label_px_per_mm - local / p.zoom).abs() < 1e-12);
             if p.split == Split::Train {
                 assert!((0.8..=1.25).contains(&p.zoom));
             } else {
@@ -421,6 +474,61 @@ mod tests {
             }
         }
         assert!(m.patches.iter().any(|p| p.zoom > 1.1) && m.patches.iter().any(|p| p.zoom < 0.9));
+    }
+
+    /// A survey like [`survey`]'s, photographed at a tilt: each marker is the
+    /// image of the 50 mm square under a perspective map, so the scale falls
+    /// off across the photo.
+    fn tilted_survey(scenes: usize, per_scene: usize) -> Vec<LabelRow> {
+        survey(scenes, per_scene)
+            .into_iter()
+            .map(|mut row| {
+                // Photo px → plane mm, the scale growing 1.8× from left to right.
+                let s = row.px_per_mm.unwrap();
+                let to_plane = Homography([1.0 / s, 0.0, -200.0 / s, 0.0, 1.0 / s, -150.0 / s, 3e-4, 0.0, 1.0]);
+                let h = to_plane.inverse().unwrap();
+                let corners = [(0.0, 0.0), (50.0, 0.0), (50.0, 50.0), (0.0, 50.0)].map(|(x, y)| h.apply(Point::new(x, y)));
+                row.px_per_mm = Some(side_lengths(&corners).iter().sum::<f64>() / 4.0 / 50.0);
+                row.corners = Some(corners);
+                row
+            })
+            .collect()
+    }
+
+    #[test]
+    fn patches_of_a_tilted_photo_are_labelled_where_they_lie() {
+        let rows = tilted_survey(6, 4);
+        let cfg = small_config();
+        let m = plan_dataset(&rows, &cfg).unwrap();
+        let mut spread: f64 = 1.0;
+        for p in &m.patches {
+            let row = rows.iter().find(|r| r.path == p.photo).unwrap();
+            let surface = SurfaceScale::from_marker(&row.corners.unwrap(), 50.0).unwrap();
+            let local = surface.px_per_mm_at(p.centre).unwrap();
+            assert!((p.local_px_per_mm.unwrap() - local).abs() < 1e-9 * local);
+            assert!((p.label_px_per_mm - p.local_px_per_mm.unwrap() / p.zoom).abs() < 1e-12);
+            spread = spread.max(local / p.photo_px_per_mm).max(p.photo_px_per_mm / local);
+        }
+        assert!(spread > 1.3, "the tilt must move the labels off the marker's scale: at most {spread:.3}×");
+
+        // With photo labels, every patch of a photo has the marker's scale.
+        let photo_wide = plan_dataset(&rows, &DatasetConfig { patch_label: PatchLabel::Photo, ..cfg }).unwrap();
+        for p in &photo_wide.patches {
+            assert_eq!(p.local_px_per_mm, None);
+            assert!((p.label_px_per_mm - p.photo_px_per_mm / p.zoom).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn a_marker_that_gives_no_plausible_plane_is_refused_by_photo() {
+        let mut rows = survey(6, 2);
+        // A square seen nearly edge-on: the plane's horizon runs through the photo at y = 150.
+        rows[3].corners =
+            Some([Point::new(100.0, 100.0), Point::new(200.0, 100.0), Point::new(190.0, 110.0), Point::new(110.0, 110.0)]);
+        let err = plan_dataset(&rows, &small_config()).unwrap_err().to_string();
+        assert!(err.starts_with(&rows[3].path) && err.contains("implausible"), "{err}");
+        let cfg = DatasetConfig { patch_label: PatchLabel::Photo, ..small_config() };
+        assert!(plan_dataset(&rows, &cfg).is_ok(), "photo labels need no plane");
     }
 
     #[test]

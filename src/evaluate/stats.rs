@@ -9,10 +9,6 @@ use std::collections::BTreeMap;
 /// Errors at most this (in %) count as "within 10 %", and so on.
 pub const BANDS_PCT: [f64; 2] = [10.0, 20.0];
 
-/// Patches of one photo whose true scales differ by more than this share
-/// are not one photo's patches (zoomed training patches, say).
-const SAME_TRUTH_TOLERANCE: f64 = 1e-6;
-
 /// The signed percentage error of a prediction: positive when the scale is
 /// overestimated. Its absolute value is the thesis's error measure (and the
 /// training loss, MAPE).
@@ -86,40 +82,32 @@ impl ImagePrediction {
 }
 
 /// Aggregates the patches of each photo, photos in name order. Refuses
-/// predictions that cannot be scored, and photos whose patches disagree on
-/// the true scale: a photo has one truth.
+/// predictions that cannot be scored.
 pub fn per_image(predictions: &[PatchPrediction]) -> Result<Vec<ImagePrediction>, EvaluateError> {
     let mut by_photo: BTreeMap<&str, Vec<&PatchPrediction>> = BTreeMap::new();
     for p in predictions {
         p.check().map_err(|reason| EvaluateError::BadPrediction { photo: p.photo.clone(), reason })?;
         by_photo.entry(p.photo.as_str()).or_default().push(p);
     }
-    by_photo.into_values().map(|patches| aggregate_photo(&patches)).collect()
+    Ok(by_photo.into_values().map(|patches| aggregate_photo(&patches)).collect())
 }
 
-/// One photo's patches (at least one) to its aggregate.
-fn aggregate_photo(patches: &[&PatchPrediction]) -> Result<ImagePrediction, EvaluateError> {
+/// One photo's patches (at least one) to its aggregate. Its truth is the
+/// median of its patches' truths: the photo's one scale when patches carry
+/// the photo's label, and, when they carry the local scale of a tilted
+/// surface, the scale the median of their predictions aims at.
+fn aggregate_photo(patches: &[&PatchPrediction]) -> ImagePrediction {
     let first = patches[0];
-    let truth = first.true_px_per_mm;
-    if let Some(other) = patches.iter().find(|p| (p.true_px_per_mm - truth).abs() > SAME_TRUTH_TOLERANCE * truth) {
-        return Err(EvaluateError::BadPrediction {
-            photo: first.photo.clone(),
-            reason: format!(
-                "its patches disagree on the true scale ({truth} and {} px/mm); a per-image score needs one \
-                 truth per photo, so evaluate unzoomed patches",
-                other.true_px_per_mm
-            ),
-        });
-    }
+    let truths: Vec<f64> = patches.iter().map(|p| p.true_px_per_mm).collect();
     let predicted: Vec<f64> = patches.iter().map(|p| p.predicted_px_per_mm).collect();
-    Ok(ImagePrediction {
+    ImagePrediction {
         photo: first.photo.clone(),
         scene: first.scene.clone(),
-        true_px_per_mm: truth,
+        true_px_per_mm: median(&truths),
         patches: patches.len(),
         median_px_per_mm: median(&predicted),
         mean_px_per_mm: mean(&predicted),
-    })
+    }
 }
 
 /// The row names, shared by the tables and the box plot.
@@ -355,10 +343,11 @@ mod tests {
     }
 
     #[test]
-    fn patches_of_one_photo_must_share_its_truth() {
-        let predictions = vec![patch("s/1.jpg", 2.0, 2.0), patch("s/1.jpg", 2.5, 2.0)];
-        let err = per_image(&predictions).unwrap_err().to_string();
-        assert!(err.starts_with("s/1.jpg:") && err.contains("disagree on the true scale"), "{err}");
+    fn a_photo_labelled_locally_is_scored_at_the_median_of_its_patches_truths() {
+        let predictions = vec![patch("s/1.jpg", 2.0, 2.2), patch("s/1.jpg", 2.5, 2.2), patch("s/1.jpg", 3.5, 2.4)];
+        let image = &per_image(&predictions).unwrap()[0];
+        assert!(close(image.true_px_per_mm, 2.5) && close(image.median_px_per_mm, 2.2));
+        assert!(close(image.median_error_pct(), -12.0));
     }
 
     #[test]

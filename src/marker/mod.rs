@@ -17,7 +17,7 @@ pub mod scale;
 
 pub use detect::{detect, DetectorConfig};
 pub use dictionary::Dictionary;
-pub use scale::MarkerScale;
+pub use scale::{MarkerScale, SurfaceScale};
 
 use crate::geometry::Point;
 use serde::Serialize;

@@ -5,7 +5,7 @@
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use lise::dataset::cut::write_patch_images;
-use lise::dataset::{plan_dataset, read_labels, DatasetConfig, PatchSizeRule};
+use lise::dataset::{plan_dataset, read_labels, DatasetConfig, PatchLabel, PatchSizeRule};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -42,6 +42,12 @@ pub struct Args {
     /// No zoom augmentation of training patches.
     #[arg(long)]
     pub no_zoom: bool,
+    /// Label every patch with its photo's scale read at the marker, as the
+    /// method's authors did, instead of the surface's scale where the patch
+    /// lies (which the marker's perspective gives, and which differs across
+    /// a photo taken at a tilt).
+    #[arg(long)]
+    pub photo_labels: bool,
     /// Write the manifest only (the patches can be cut from it later).
     #[arg(long)]
     pub manifest_only: bool,
@@ -61,6 +67,7 @@ pub fn run(args: Args) -> Result<()> {
         validation_patches_per_bin: args.validation_per_bin,
         test_patches_per_photo: args.test_per_photo,
         zoom: if args.no_zoom { None } else { defaults.zoom },
+        patch_label: if args.photo_labels { PatchLabel::Photo } else { PatchLabel::Local },
         ..defaults
     };
     let mut manifest = plan_dataset(&labels, &cfg).with_context(|| format!("planning patches from {}", args.labels.display()))?;
