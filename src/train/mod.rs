@@ -68,6 +68,11 @@ pub struct TrainConfig {
     pub half_precision: bool,
     /// What the data is, for the model file ("synthetic concrete, asphalt, masonry").
     pub trained_on: String,
+    /// Start from the weights of this model file instead of random ones
+    /// (fine-tuning a model for a new structure, or on relabelled patches);
+    /// its network must be this run's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub init_from: Option<PathBuf>,
 }
 
 impl TrainConfig {
@@ -89,6 +94,7 @@ impl TrainConfig {
             augment: AugmentConfig { zoom: None, ..AugmentConfig::default() },
             half_precision: false,
             trained_on: "a labelled survey".into(),
+            init_from: None,
         }
     }
 
@@ -265,9 +271,14 @@ pub fn train(
         let (net, optim) = ckpt.load(&state, &cfg, &autodiff)?;
         (net, optim, state)
     } else {
+        let net = match &cfg.init_from {
+            Some(model) => warm_start(model, &cfg.network, &autodiff)?,
+            None => {
+                autodiff.seed(cfg.seed);
+                cfg.network.init(&autodiff).with_output_bias(train_set.mean_label())
+            }
+        };
         checkpoint::start_run(run_dir, &run_file, &cfg)?;
-        autodiff.seed(cfg.seed);
-        let net = cfg.network.init(&autodiff).with_output_bias(train_set.mean_label());
         (net, cfg.optimizer(), RunState::default())
     };
 
@@ -321,6 +332,29 @@ pub fn train(
         best_model: run_dir.join("best.lise"),
         epochs_run: cfg.epochs.saturating_sub(first_epoch - 1),
     })
+}
+
+/// The network of the model file at `path`, to train on from its weights;
+/// refused unless its shape is `network`.
+fn warm_start(path: &Path, network: &ScaleNetConfig, device: &Device) -> Result<ScaleNet, TrainError> {
+    let name = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|source| TrainError::Io { path: path.into(), source })?;
+    let meta = model_file::read_meta(&bytes, &name)?;
+    if meta.network != *network {
+        return Err(TrainError::Config(format!(
+            "{name} is a network of width {}, input {} px and head {}, but this run trains width {}, input {} px and \
+             head {}; start from a model of the same shape",
+            meta.network.width,
+            meta.network.input_px,
+            meta.network.head_width,
+            network.width,
+            network.input_px,
+            network.head_width
+        )));
+    }
+    let mut net = network.init(device);
+    model_file::load_weights(&mut net, &bytes, &name, meta.half_precision)?;
+    Ok(net)
 }
 
 #[allow(clippy::too_many_arguments)]

@@ -140,3 +140,35 @@ fn a_later_checkpoint_replaces_the_earlier_files() {
 
 
 
+
+#[test]
+fn a_warm_start_takes_the_model_files_weights_and_refuses_another_shape() {
+    let device = Device::flex().autodiff();
+    let cfg = config();
+    let mut optim = cfg.optimizer();
+    let set = striped_set(8);
+    let members: Vec<usize> = (0..8).collect();
+    let (x, y) = set.batch(&members, &AugmentConfig::NONE, 0, 0, &device);
+    let net = cfg.network.init(&device);
+    let loss = mape_loss(net.forward(x), y);
+    let grads = GradientsParams::from_grads(loss.backward(), &net);
+    let trained = optim.step(0.01, net, grads);
+
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("m.lise");
+    let meta = ModelMeta::new(cfg.network.clone(), 64.0, [2.0, 8.0], "stripes");
+    model_file::write(&path, &trained.valid(), &meta).unwrap();
+
+    let started = warm_start(&path, &cfg.network, &device).unwrap();
+    let probe = Tensor::<4>::random([2, 1, 32, 32], Distribution::Uniform(-1.0, 1.0), &Device::flex());
+    let want = trained.valid().forward(probe.clone()).into_data();
+    started.valid().forward(probe).into_data().assert_approx_eq::<f32>(&want, Tolerance::relative(1e-5));
+    // It trains: the loaded parameters take gradients.
+    let (x, y) = set.batch(&members, &AugmentConfig::NONE, 0, 1, &device);
+    let grads = GradientsParams::from_grads(mape_loss(started.forward(x), y).backward(), &started);
+    assert!(!grads.is_empty());
+
+    let wider = tiny_network().with_width(0.5);
+    let err = warm_start(&path, &wider, &device).unwrap_err().to_string();
+    assert!(err.contains("width 0.35") && err.contains("width 0.5"), "{err}");
+}

@@ -20,6 +20,11 @@ pub struct Args {
     /// `--epochs` may change).
     #[arg(long)]
     pub resume: bool,
+    /// Start from the weights of this model file instead of random ones, to
+    /// fine-tune it (on a new structure, or relabelled patches); the network's
+    /// shape is taken from it, so --width and --head-width are not needed.
+    #[arg(long, value_name = "MODEL", conflicts_with = "resume")]
+    pub init: Option<PathBuf>,
     /// Epochs to train in all.
     #[arg(long)]
     pub epochs: Option<usize>,
@@ -73,7 +78,13 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<()> {
     let device = args.backend.device().map_err(anyhow::Error::msg)?;
-    let network = ScaleNetConfig::new().with_width(args.width).with_head_width(args.head_width);
+    let network = match &args.init {
+        Some(model) => {
+            let bytes = std::fs::read(model).with_context(|| format!("cannot read {}", model.display()))?;
+            lise::model_file::read_meta(&bytes, &model.display().to_string())?.network
+        }
+        None => ScaleNetConfig::new().with_width(args.width).with_head_width(args.head_width),
+    };
     let cfg = config(&args, network)?;
     let start = if args.resume { Start::Resume { epochs: args.epochs } } else { Start::New };
     let mut bar = Bars::new();
@@ -106,6 +117,7 @@ fn config(args: &Args, network: ScaleNetConfig) -> Result<TrainConfig> {
     cfg.replicas = args.replicas;
     cfg.half_precision = args.half;
     cfg.trained_on = args.trained_on.clone();
+    cfg.init_from = args.init.clone();
     if args.no_brightness {
         cfg.augment.brightness = None;
     }
