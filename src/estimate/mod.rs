@@ -8,7 +8,9 @@
 //! - [`estimator`]: the step-wise [`Estimator`] that samples the background
 //!   patches, hands them out in batches of normalised inputs, checks the
 //!   predictions it is given back and, when all are in, aggregates them;
-//! - [`aggregate`]: the median, mean and quartiles of the patch scales.
+//! - [`aggregate`]: the median, mean and quartiles of the patch scales;
+//! - [`field`]: the scale across a photo taken at a tilt, fitted to the
+//!   patch scales, for ROIs far from the photo's middle.
 //!
 //! Any backend plugs in through [`PatchPredictor`] (one synchronous call per
 //! batch), driven by [`estimate`] or [`Estimator::run`]. A backend that can
@@ -23,10 +25,12 @@
 pub mod aggregate;
 pub mod estimator;
 pub mod exclusion;
+pub mod field;
 
 pub use aggregate::{Spread, quantile, spread};
 pub use estimator::{Batch, BatchId, Estimator, Progress};
 pub use exclusion::{exclusions, marker_exclusion, roi_exclusion};
+pub use field::ScaleField;
 
 use crate::marker::Detection;
 use crate::measure::Roi;
