@@ -50,6 +50,9 @@ pub struct PhotoEntry {
     pub width: u32,
     pub height: u32,
     pub px_per_mm: f64,
+    /// The centre of its marker, image px: where `px_per_mm` holds exactly.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub marker_centre: Option<Point>,
     /// Its bin in the balance histogram.
     pub bin: usize,
     /// Patches first asked of it, and placed in it (more when others in its

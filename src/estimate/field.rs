@@ -16,6 +16,10 @@ pub const MIN_FIT_PATCHES: usize = 8;
 /// Standard errors by which the fitted tilt must differ from none to be kept.
 pub const TILT_SIGMAS: f64 = 3.0;
 
+/// A tilt that changes the scale by less than this share anywhere in the
+/// photo is dropped: it cannot matter to a measurement.
+const MIN_TILT_EFFECT: f64 = 0.01;
+
 /// Huber's tuning constant, in robust standard deviations of the residuals.
 const HUBER_K: f64 = 1.345;
 
@@ -53,8 +57,10 @@ impl ScaleField {
         }
         let tilted = fit_tilt(&points, flat)?;
         let corners = [(0.0, 0.0), (f64::from(width), 0.0), (0.0, f64::from(height)), (f64::from(width), f64::from(height))];
-        let visible = corners.iter().all(|&(x, y)| tilted.base(Point::new(x, y)) > 0.0);
-        Some(if visible && tilted.tilt_sigmas >= TILT_SIGMAS { tilted } else { flat })
+        let bases: Vec<f64> = corners.iter().map(|&(x, y)| tilted.base(Point::new(x, y))).collect();
+        let visible = bases.iter().all(|&b| b > 0.0);
+        let matters = bases.iter().any(|&b| (b.powf(1.5) - 1.0).abs() > MIN_TILT_EFFECT);
+        Some(if visible && matters && tilted.tilt_sigmas >= TILT_SIGMAS { tilted } else { flat })
     }
 
     pub fn px_per_mm_at(&self, p: Point) -> f64 {

@@ -15,6 +15,7 @@
 //! predictions made anywhere (another backend, another program). It is
 //! native only because it writes files and embeds a font for its plots.
 
+pub mod at_marker;
 mod csv_file;
 pub mod metrics;
 pub mod plot;
@@ -22,6 +23,7 @@ pub mod predictions;
 pub mod stats;
 mod table;
 
+pub use at_marker::{AtMarkerReport, MarkerPhoto};
 pub use metrics::{EpochMetrics, parse_metrics, read_metrics, write_metrics};
 pub use predictions::{PatchPrediction, parse_predictions, read_predictions, write_predictions};
 pub use stats::{AccuracyReport, AccuracyTable, ErrorStats, ImagePrediction, per_image, percent_error};

@@ -4,7 +4,9 @@
 
 use anyhow::{Context, Result};
 use lise::dataset::{Manifest, Split};
-use lise::evaluate::{AccuracyReport, read_metrics, write_predictions, write_report};
+use lise::evaluate::{AccuracyReport, AtMarkerReport, MarkerPhoto, PatchPrediction, read_metrics, write_predictions, write_report};
+use lise::geometry::Point;
+use std::collections::BTreeMap;
 use lise::model::Backend;
 use lise::model_file::{self, TestError};
 use lise::train::predict_split;
@@ -58,11 +60,46 @@ pub fn run(args: Args) -> Result<()> {
     let report = AccuracyReport::new(&predictions, baseline)?;
     println!("{}", model.meta.summary());
     println!("{}", report.to_markdown());
+    if let Some(at_marker) = AtMarkerReport::new(&marker_photos(&manifest, &predictions)) {
+        let md = at_marker.to_markdown();
+        println!("{md}");
+        let mut text = std::fs::read_to_string(&files.accuracy_md).unwrap_or_default();
+        text.push('\n');
+        text.push_str(&md);
+        std::fs::write(&files.accuracy_md, text).with_context(|| format!("cannot write {}", files.accuracy_md.display()))?;
+        let json = serde_json::to_string_pretty(&at_marker)? + "\n";
+        let path = args.out.join("at_marker.json");
+        std::fs::write(&path, json).with_context(|| format!("cannot write {}", path.display()))?;
+    }
     eprintln!("report: {}", files.accuracy_md.display());
     if args.record {
         record_test_error(&args.model, &report)?;
     }
     Ok(())
+}
+
+/// The test photos whose marker is known, each with its patches' centres
+/// and predictions (which come in the manifest's order of test patches).
+fn marker_photos(manifest: &Manifest, predictions: &[PatchPrediction]) -> Vec<MarkerPhoto> {
+    let mut by_photo: BTreeMap<&str, Vec<(Point, f64)>> = BTreeMap::new();
+    for ((_, patch), prediction) in manifest.patches_of(Split::Test).zip(predictions) {
+        debug_assert_eq!(patch.photo, prediction.photo);
+        by_photo.entry(&patch.photo).or_default().push((patch.centre, prediction.predicted_px_per_mm));
+    }
+    manifest
+        .photos
+        .iter()
+        .filter_map(|entry| {
+            Some(MarkerPhoto {
+                photo: entry.path.clone(),
+                width: entry.width,
+                height: entry.height,
+                marker_centre: entry.marker_centre?,
+                marker_px_per_mm: entry.px_per_mm,
+                patches: by_photo.remove(entry.path.as_str())?,
+            })
+        })
+        .collect()
 }
 
 /// The constant a model without skill would predict: the mean training label.
