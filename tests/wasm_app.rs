@@ -218,6 +218,31 @@ fn undo_redo_and_escape_work_as_in_an_editor() {
 }
 
 #[wasm_bindgen_test]
+fn on_a_tilted_photo_the_marker_measures_each_roi_on_the_surface_where_it_lies() {
+    use lise::app::state::Tool;
+    use lise::geometry::Homography;
+    // Surface mm → photo px: 4 px/mm at the marker, foreshortened to the right.
+    let h = Homography([4.0, 0.0, 40.0, 0.0, 4.0, 40.0, 1e-3, 0.0, 1.0]);
+    let on_photo = |x: f64, y: f64| h.apply(Point::new(x, y));
+    let mut m = marker(3, 0.0, 1.0);
+    m.corners = [on_photo(0.0, 0.0), on_photo(50.0, 0.0), on_photo(50.0, 50.0), on_photo(0.0, 50.0)];
+    let s = after(vec![
+        Action::Started { id: 1, name: "tilted.jpg".into(), at_ms: 0.0 },
+        Action::Done { id: 1, analysis: analysis(vec![m]), preview: None },
+        // 40 mm of the surface, two marker sides to the right of it.
+        Action::Tool(Some(Tool::Line)),
+        Action::Point(on_photo(100.0, 10.0)),
+        Action::Point(on_photo(140.0, 10.0)),
+    ]);
+    let (_, scale) = s.scale().unwrap();
+    assert!(scale.perspective.is_some(), "{scale:?}");
+    let row = s.measurements().remove(0).unwrap();
+    assert!((row.value - 40.0).abs() < 1e-6, "{} mm", row.value);
+    assert!(row.low < row.value && row.value < row.high, "{row:?}");
+    assert!(row.px_per_mm < 0.9 * scale.px_per_mm, "measured at {} px/mm, the marker's {}", row.px_per_mm, scale.px_per_mm);
+}
+
+#[wasm_bindgen_test]
 fn the_reference_line_gives_a_scale_once_its_length_is_typed() {
     use lise::app::state::{ScaleChoice, Tool};
     let p = Point::new;

@@ -26,8 +26,8 @@
 //! | `reference_mm_text` | string | its length as typed, mm |
 //! | `scale_choice` | `null` or `"marker"` \| `"texture"` \| `"reference"` | the scale the user picked; `null`: the best available |
 //! | `texture` | `null` or object | the texture estimate: `px_per_mm` (median), `mean`, `p25`, `p75`, `patches`, `per_patch` (`[x, y, side_px, px_per_mm]`), `backend`, `fallback`, `ms` |
-//! | `scale` | `null` or object | the scale the sizes came from: `choice`, and `px_per_mm`, `low`, `high`, `source` (`{kind: "marker", dictionary, id}`, `{kind: "texture", patches, backend}` or `{kind: "reference", length_mm}`) |
-//! | `results` | array | the results table, one row per measured ROI: `index`, `name`, `kind`, `value`, `low`, `high`, `unit` (`"millimetre"` or `"square_millimetre"`), `perimeter_mm`, `perimeter_low_mm`, `perimeter_high_mm`, `grade`, `shown` (as on screen) |
+//! | `scale` | `null` or object | the scale the sizes came from: `choice`, and `px_per_mm`, `low`, `high`, `source` (`{kind: "marker", dictionary, id}`, `{kind: "texture", patches, backend}` or `{kind: "reference", length_mm}`), and, on a tilted photo, `perspective` (`{kind: "marker", corners, side_mm}` or `{kind: "texture", field}`: how the scale changes across the photo) |
+//! | `results` | array | the results table, one row per measured ROI: `index`, `name`, `kind`, `value`, `low`, `high`, `unit` (`"millimetre"` or `"square_millimetre"`), `perimeter_mm`, `perimeter_low_mm`, `perimeter_high_mm`, `grade`, `px_per_mm` (the scale the ROI was measured at; on a tilted photo, where it lies), `shown` (as on screen) |
 //!
 //! `scale` and `results` are derived from the rest; they are written so that
 //! a reader needs no LISE code to use the numbers.

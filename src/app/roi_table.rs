@@ -70,6 +70,11 @@ pub fn RoiTable(props: &RoiTableProps) -> Html {
             </fieldset>
             <p class="source" data-testid="measure-scale-source">
                 {match &scale {
+                    Some((_, sc)) if sc.perspective.is_some() => format!(
+                        "Sizes from the {} ({} px/mm where it was read). The photo shows the surface at a tilt, so each ROI is measured at the scale where it lies.",
+                        sc.source,
+                        format_sig(sc.px_per_mm, 4)
+                    ),
                     Some((_, sc)) => format!("Sizes from the {} ({} px/mm)", sc.source, format_sig(sc.px_per_mm, 4)),
                     None => "No scale yet: a marker, a texture estimate or a reference line gives one.".into(),
                 }}
@@ -80,7 +85,8 @@ pub fn RoiTable(props: &RoiTableProps) -> Html {
                 <table class="rois" data-testid="roi-table">
                     <thead><tr>
                         <th scope="col">{"#"}</th><th scope="col">{"Shape"}</th><th scope="col">{"Size"}</th>
-                        <th scope="col">{"Perimeter / grade"}</th><th scope="col"><span class="visually-hidden">{"Delete"}</span></th>
+                        <th scope="col">{"Perimeter / grade"}</th><th scope="col">{"At px/mm"}</th>
+                        <th scope="col"><span class="visually-hidden">{"Delete"}</span></th>
                     </tr></thead>
                     <tbody>
                         { for s.drawing.rois.iter().zip(&rows).enumerate().map(|(i, (roi, row))| {
@@ -103,6 +109,10 @@ pub fn RoiTable(props: &RoiTableProps) -> Html {
                             };
                             let selected = s.drawing.selected == Some(crate::view::Target::Roi(i));
                             let value = row.as_ref().map(|r| r.value.to_string()).unwrap_or_default();
+                            let (at_scale, at_text) = match row {
+                                Ok(r) => (r.px_per_mm.to_string(), format_sig(r.px_per_mm, 4)),
+                                Err(_) => (String::new(), String::new()),
+                            };
                             let (size, extra) = match row {
                                 Ok(r) => (r.shown.clone(), r.grade.clone().map(|g| format!("grade {g}")).or_else(|| {
                                     r.perimeter_mm.map(|p| crate::measure::format_length(p, r.perimeter_low_mm.unwrap_or(p), r.perimeter_high_mm.unwrap_or(p)))
@@ -114,6 +124,7 @@ pub fn RoiTable(props: &RoiTableProps) -> Html {
                                     data-selected={selected.to_string()} tabindex="0" onclick={select} onkeydown={select_by_key}>
                                     <td>{i + 1}</td><td>{roi.kind().name()}</td>
                                     <td data-testid="roi-size" data-value={value}>{size}</td><td>{extra}</td>
+                                    <td data-testid="roi-scale" data-value={at_scale}>{at_text}</td>
                                     <td><button type="button" class="button small" aria-label={format!("Delete ROI {}", i + 1)}
                                         onclick={delete}>{"×"}</button></td>
                                 </tr>

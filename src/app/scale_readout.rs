@@ -1,7 +1,8 @@
 //! The photo's scale read off the marker(s) found in it.
 
 use super::state::{PhotoResult, format_mm, format_sig};
-use crate::marker::MarkerScale;
+use crate::geometry::Point;
+use crate::marker::{MarkerScale, SurfaceScale};
 use std::rc::Rc;
 use yew::prelude::*;
 
@@ -45,6 +46,13 @@ pub fn ScaleReadout(props: &ScaleReadoutProps) -> Html {
     let m = &markers[primary];
     let scale = MarkerScale::from_corners(&m.corners, props.marker_mm);
     let tilt_pct = (scale.opposite_side_ratio - 1.0) * 100.0;
+    let (w, h) = (f64::from(photo.analysis.width), f64::from(photo.analysis.height));
+    let across = SurfaceScale::from_marker(&m.corners, props.marker_mm).and_then(|plane| {
+        let at: Option<Vec<f64>> =
+            [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h)].iter().map(|&(x, y)| plane.px_per_mm_at(Point::new(x, y))).collect();
+        let at = at?;
+        Some((at.iter().copied().fold(f64::INFINITY, f64::min), at.iter().copied().fold(0.0, f64::max)))
+    });
     html! {
         <section class="card readout" aria-labelledby="scale-heading">
             <h2 id="scale-heading">{"Scale"}</h2>
@@ -64,8 +72,17 @@ pub fn ScaleReadout(props: &ScaleReadoutProps) -> Html {
                 {format!("opposite sides differ by {:.1} %", tilt_pct)}
             </p>
             if scale.opposite_side_ratio > TILT_WARNING_RATIO {
-                <p class="warning" role="note">
-                    {"The marker is seen at an angle: the scale holds near the marker and drifts away from it. Hold the camera square to the surface for a better figure."}
+                <p class="warning" role="note" data-testid="tilt-note">
+                    {"The marker is seen at an angle, so the scale changes across the photo"}
+                    {match across {
+                        Some((lo, hi)) => format!(
+                            " (from {} to {} px/mm at its corners, by the marker's perspective)",
+                            format_sig(lo, 3),
+                            format_sig(hi, 3)
+                        ),
+                        None => String::new(),
+                    }}
+                    {". Each ROI is measured at the scale where it lies; the farther from the marker, the wider its range. Hold the camera square to the surface for the surest figures."}
                 </p>
             }
             if markers.len() > 1 {

@@ -3,7 +3,8 @@
 use super::protocol::{Analysis, Stage, TextureEstimate};
 use crate::geometry::Point;
 use crate::marker::MarkerScale;
-use crate::measure::{Roi, Scale, ScaleSource};
+use crate::estimate::ScaleField;
+use crate::measure::{Perspective, Roi, Scale, ScaleSource};
 use crate::view::{Target, Viewport, hit};
 use super::storage::{self, valid_marker_mm};
 use std::rc::Rc;
@@ -543,20 +544,28 @@ pub fn format_mm(mm: f64) -> String {
 }
 
 impl AppState {
-    /// The marker's scale of the shown photo, if it has a marker.
+    /// The marker's scale of the shown photo, if it has a marker, with the
+    /// plane its corners fix, so that ROIs are measured where they lie.
     pub fn marker_scale(&self) -> Option<Scale> {
         let photo = self.photo.as_ref()?;
         let m = &photo.analysis.markers[photo.primary_marker()?];
         let px_per_mm = MarkerScale::from_corners(&m.corners, self.marker_mm).px_per_mm;
-        Scale::exact(px_per_mm, ScaleSource::Marker { dictionary: m.dictionary.clone(), id: m.id }).ok()
+        let scale = Scale::exact(px_per_mm, ScaleSource::Marker { dictionary: m.dictionary.clone(), id: m.id }).ok()?;
+        Some(scale.with_perspective(Perspective::Marker { corners: m.corners, side_mm: self.marker_mm }))
     }
 
     /// The texture estimate as a scale, its range the middle half of the
-    /// patches.
+    /// patches; with the tilt its patches show, when they show one.
     pub fn texture_scale(&self) -> Option<Scale> {
         let Texture::Done { estimate: e, .. } = &self.texture else { return None };
         let source = ScaleSource::Texture { patches: e.patches as u32, backend: e.backend.clone() };
-        Scale::with_range(e.px_per_mm, e.p25.min(e.px_per_mm), e.p75.max(e.px_per_mm), source).ok()
+        let scale = Scale::with_range(e.px_per_mm, e.p25.min(e.px_per_mm), e.p75.max(e.px_per_mm), source).ok()?;
+        let analysis = &self.photo.as_ref()?.analysis;
+        let points: Vec<(Point, f64)> = e.per_patch.iter().map(|p| (Point::new(p[0], p[1]), p[3])).collect();
+        Some(match ScaleField::fit(&points, analysis.width, analysis.height) {
+            Some(field) if field.is_tilted() => scale.with_perspective(Perspective::Texture { field }),
+            _ => scale,
+        })
     }
 
     /// The reference line's scale, once it is drawn and its length typed.

@@ -8,7 +8,7 @@
 //! field is flat at the median, which is then the better figure everywhere.
 
 use crate::geometry::Point;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Fewest patches a tilt is fitted to.
 pub const MIN_FIT_PATCHES: usize = 8;
@@ -24,7 +24,7 @@ const MIN_TILT_EFFECT: f64 = 0.01;
 const HUBER_K: f64 = 1.345;
 
 /// The photo's px/mm as a function of position.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ScaleField {
     /// Positions are measured from the photo's centre in units of its longer side.
     origin: Point,

@@ -70,6 +70,11 @@ impl SurfaceScale {
         (w * self.side > 0.0).then(|| (w.powi(3) / self.det).abs().sqrt())
     }
 
+    /// Photo pixel `p` on the marker's plane, mm from the marker's first corner.
+    pub fn plane_point(&self, p: Point) -> Point {
+        self.to_plane.apply(p)
+    }
+
     fn denominator(&self, p: Point) -> f64 {
         let m = &self.to_plane.0;
         m[6] * p.x + m[7] * p.y + m[8]

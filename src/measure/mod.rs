@@ -29,7 +29,7 @@ use serde::{Deserialize, Serialize};
 pub use format::{format_area, format_length};
 pub use grade::{CrackGrade, format_grade};
 pub use roi::{Roi, RoiKind};
-pub use scale::{Scale, ScaleError, ScaleSource};
+pub use scale::{Perspective, Scale, ScaleError, ScaleSource};
 pub use table::{RESULTS_HEADER, ResultRow, results_csv};
 
 use roi::PixelSize;
@@ -71,6 +71,9 @@ pub struct Measurement {
     /// The lowest and highest grade across the width's range, for width
     /// gauges; they differ when the range straddles a grade boundary.
     pub grade_range: Option<(CrackGrade, CrackGrade)>,
+    /// The scale it was measured at: the photo's, or on a photo with a
+    /// perspective, the scale where the ROI lies.
+    pub px_per_mm: f64,
 }
 
 impl Measurement {
@@ -116,14 +119,35 @@ pub enum MeasureError {
 
 /// The physical size of `roi` through `scale`: a length for lines,
 /// polylines and width gauges (a width is graded too), an area with its
-/// perimeter for polygons and rectangles. The scale is checked first, since
-/// one read back from storage may not have come through its constructors.
+/// perimeter for polygons and rectangles. Where the scale has a
+/// perspective, the ROI is measured where it lies: carried onto the
+/// marker's plane (exact in every direction, as foreshortening is not), or
+/// at the texture field's scale at its centre; its range is the scale's
+/// range there. The scale is checked first, since one read back from
+/// storage may not have come through its constructors.
 pub fn measure(roi: &Roi, scale: &Scale) -> Result<Measurement, MeasureError> {
     scale.check()?;
     let kind = roi.kind();
-    let measurement = match roi.pixel_size()? {
+    let size_px = roi.pixel_size()?;
+    let local = scale.at(roi.centre());
+    local.check()?;
+    let on_plane = match scale.perspective.as_ref().and_then(|p| p.plane()) {
+        Some(plane) => Some(roi.size_through(|p| plane.plane_point(p))?),
+        None => None,
+    };
+    // The length in mm of `px` image pixels (`mm` on the plane when carried
+    // there), with its range from the local scale's.
+    let length = |px: f64, mm: Option<f64>| {
+        let value = mm.unwrap_or(px / local.px_per_mm);
+        (value, value * local.px_per_mm / local.high, value * local.px_per_mm / local.low)
+    };
+    let measurement = match size_px {
         PixelSize::Length(px) => {
-            let (value, low, high) = scale.length_mm(px);
+            let mm = match on_plane {
+                Some(PixelSize::Length(mm)) => Some(mm),
+                _ => None,
+            };
+            let (value, low, high) = length(px, mm);
             let graded = kind == RoiKind::Width;
             Measurement {
                 kind,
@@ -134,19 +158,26 @@ pub fn measure(roi: &Roi, scale: &Scale) -> Result<Measurement, MeasureError> {
                 perimeter: None,
                 grade: graded.then(|| CrackGrade::of(value)),
                 grade_range: graded.then(|| CrackGrade::range_of(low, high)),
+                px_per_mm: px / value,
             }
         }
         PixelSize::Area { area, perimeter } => {
-            let (value, low, high) = scale.area_mm2(area);
+            let (area_mm2, perimeter_mm) = match on_plane {
+                Some(PixelSize::Area { area, perimeter }) => (Some(area), Some(perimeter)),
+                _ => (None, None),
+            };
+            let value = area_mm2.unwrap_or(area / (local.px_per_mm * local.px_per_mm));
+            let (lo, hi) = (local.px_per_mm / local.high, local.px_per_mm / local.low);
             Measurement {
                 kind,
                 value_mm: value,
-                low_mm: low,
-                high_mm: high,
+                low_mm: value * lo * lo,
+                high_mm: value * hi * hi,
                 unit: Unit::SquareMillimetre,
-                perimeter: Some(scale.length_mm(perimeter)),
+                perimeter: Some(length(perimeter, perimeter_mm)),
                 grade: None,
                 grade_range: None,
+                px_per_mm: (area / value).sqrt(),
             }
         }
     };
@@ -181,6 +212,28 @@ mod tests {
         assert_eq!((m.kind, m.unit), (RoiKind::Line, Unit::Millimetre));
         assert_eq!((m.perimeter, m.grade, m.grade_range), (None, None, None));
         assert_eq!(m.value_text(), "5.00 mm");
+    }
+
+    #[test]
+    fn on_a_tilted_photo_an_roi_is_measured_at_the_scale_where_it_lies() {
+        // Plane mm → photo px at 4 px/mm at the origin, the scale falling to the right.
+        let h = crate::geometry::Homography([4.0, 0.0, 100.0, 0.0, 4.0, 100.0, 2e-4, 0.0, 1.0]);
+        let corners = [(0.0, 0.0), (50.0, 0.0), (50.0, 50.0), (0.0, 50.0)].map(|(x, y)| h.apply(Point::new(x, y)));
+        let marker = crate::marker::MarkerScale::from_corners(&corners, 50.0).px_per_mm;
+        let scale = exact(marker).with_perspective(Perspective::Marker { corners, side_mm: 50.0 });
+        // 100 mm of the surface along x, far from the marker, and its image.
+        let (a, b) = (h.apply(p(300.0, 100.0)), h.apply(p(400.0, 100.0)));
+        let m = measure(&Roi::Line { a, b }, &scale).unwrap();
+        assert!((m.value_mm - 100.0).abs() < 1e-6, "{} mm", m.value_mm);
+        assert!(m.low_mm < m.value_mm && m.value_mm < m.high_mm && m.px_per_mm < 0.9 * marker, "{m:?}");
+        // The marker's one figure would be off by more than a tenth.
+        let flat = measure(&Roi::Line { a, b }, &exact(marker)).unwrap();
+        assert!((flat.value_mm - 100.0).abs() > 10.0, "{} mm", flat.value_mm);
+        assert!(close(flat.px_per_mm, marker));
+        // A 100 × 50 mm patch of the surface drawn as a rectangle's image.
+        let square = Roi::Polygon { points: [(300.0, 100.0), (400.0, 100.0), (400.0, 150.0), (300.0, 150.0)].map(|(x, y)| h.apply(p(x, y))).to_vec() };
+        let m = measure(&square, &scale).unwrap();
+        assert!((m.value_mm - 5000.0).abs() < 1e-6 && (m.perimeter.unwrap().0 - 300.0).abs() < 1e-6, "{m:?}");
     }
 
     #[test]

@@ -75,6 +75,18 @@ pub(super) enum PixelSize {
 }
 
 impl Roi {
+    /// Where the ROI lies, for the scale there on a tilted photo: the mean
+    /// of its points (a rectangle's centre).
+    pub fn centre(&self) -> Point {
+        let mean = |points: &[Point]| {
+            points.iter().fold(Point::new(0.0, 0.0), |acc, &p| acc.add(p)).scale(1.0 / points.len().max(1) as f64)
+        };
+        match self {
+            Roi::Line { a, b } | Roi::Rect { a, b } | Roi::Width { a, b } => mean(&[*a, *b]),
+            Roi::Polyline { points } | Roi::Polygon { points } => mean(points),
+        }
+    }
+
     pub fn kind(&self) -> RoiKind {
         match self {
             Roi::Line { .. } => RoiKind::Line,
@@ -83,6 +95,20 @@ impl Roi {
             Roi::Rect { .. } => RoiKind::Rect,
             Roi::Width { .. } => RoiKind::Width,
         }
+    }
+
+    /// The size of the ROI carried onto a plane by `to_plane` (a rectangle
+    /// as its four corners), in the plane's units, or why it has none.
+    pub(super) fn size_through(&self, to_plane: impl Fn(Point) -> Point) -> Result<PixelSize, MeasureError> {
+        let map = |points: &[Point]| points.iter().map(|&p| to_plane(p)).collect::<Vec<_>>();
+        let carried = match self {
+            Roi::Line { a, b } => Roi::Line { a: to_plane(*a), b: to_plane(*b) },
+            Roi::Width { a, b } => Roi::Width { a: to_plane(*a), b: to_plane(*b) },
+            Roi::Polyline { points } => Roi::Polyline { points: map(points) },
+            Roi::Polygon { points } => Roi::Polygon { points: map(points) },
+            Roi::Rect { a, b } => Roi::Polygon { points: map(&[*a, Point::new(b.x, a.y), *b, Point::new(a.x, b.y)]) },
+        };
+        carried.pixel_size()
     }
 
     /// The size in pixels, or why this shape has none worth reporting.

@@ -5,7 +5,9 @@ use std::fmt;
 
 use serde::{Deserialize, Serialize};
 
+use crate::estimate::ScaleField;
 use crate::geometry::Point;
+use crate::marker::SurfaceScale;
 
 /// Where a scale came from. The app always shows it next to the number,
 /// because a marker, a texture estimate and a hand-drawn reference deserve
@@ -34,6 +36,68 @@ impl fmt::Display for ScaleSource {
     }
 }
 
+/// How the scale changes across a photo of a surface seen at a tilt: a
+/// defect far from where the scale was read is measured at its own scale
+/// ([`Scale::at`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Perspective {
+    /// The surface's plane, fixed by the marker's four corners (OpenCV
+    /// order) and its printed side.
+    Marker { corners: [Point; 4], side_mm: f64 },
+    /// Fitted to the texture estimate's patch scales.
+    Texture { field: ScaleField },
+}
+
+/// The uncertainty assumed of each detected marker corner coordinate, px:
+/// three times the detector's worst median corner error on synthetic photos
+/// (0.1 px blurred, BENCHMARKS.md), for the lens distortion and print
+/// defects of real ones. Extrapolating a small marker's perspective across
+/// a photo multiplies it, and the local scale's range says by how much.
+pub const MARKER_CORNER_SD_PX: f64 = 0.3;
+
+impl Perspective {
+    /// The surface's plane, where a marker fixes it.
+    pub fn plane(&self) -> Option<SurfaceScale> {
+        match self {
+            Perspective::Marker { corners, side_mm } => SurfaceScale::from_marker(corners, *side_mm),
+            Perspective::Texture { .. } => None,
+        }
+    }
+
+    /// The scale at `p` over the scale where the figure was read (the
+    /// marker's centre; for the texture, the photo's median, which the field
+    /// replaces), with its standard deviation; `None` where the plane gives
+    /// no scale.
+    fn ratio(&self, p: Point, px_per_mm: f64) -> Option<(f64, f64)> {
+        match self {
+            Perspective::Marker { corners, side_mm } => {
+                let ratio = marker_ratio(corners, *side_mm, p)?;
+                // How the ratio moves with each corner coordinate, by finite differences.
+                let step = 0.05;
+                let mut variance = 0.0;
+                for i in 0..8 {
+                    let mut moved = *corners;
+                    let c = &mut moved[i / 2];
+                    if i % 2 == 0 { c.x += step } else { c.y += step }
+                    let d = (marker_ratio(&moved, *side_mm, p)? - ratio) / step;
+                    variance += d * d;
+                }
+                Some((ratio, MARKER_CORNER_SD_PX * variance.sqrt()))
+            }
+            Perspective::Texture { field } => Some((field.px_per_mm_at(p) / px_per_mm, 0.0)),
+        }
+        .filter(|(r, sd)| r.is_finite() && *r > 0.0 && sd.is_finite())
+    }
+}
+
+/// The plane's scale at `p` over its scale at the marker's centre.
+fn marker_ratio(corners: &[Point; 4], side_mm: f64, p: Point) -> Option<f64> {
+    let plane = SurfaceScale::from_marker(corners, side_mm)?;
+    let centre = corners.iter().fold(Point::new(0.0, 0.0), |a, &c| a.add(c)).scale(0.25);
+    Some(plane.px_per_mm_at(p)? / plane.px_per_mm_at(centre)?)
+}
+
 /// Pixels per millimetre, with the range the true value lies in.
 ///
 /// A larger px/mm means a smaller object for the same pixels, so the upper
@@ -45,6 +109,9 @@ pub struct Scale {
     pub low: f64,
     pub high: f64,
     pub source: ScaleSource,
+    /// How it changes across the photo, when the photo shows a tilt.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub perspective: Option<Perspective>,
 }
 
 /// Why a scale cannot be used.
@@ -74,7 +141,7 @@ impl Scale {
     /// A scale with the range its true value lies in, e.g. the texture
     /// estimator's median with the spread of its patches.
     pub fn with_range(px_per_mm: f64, low: f64, high: f64, source: ScaleSource) -> Result<Scale, ScaleError> {
-        let scale = Scale { px_per_mm, low, high, source };
+        let scale = Scale { px_per_mm, low, high, source, perspective: None };
         scale.check()?;
         Ok(scale)
     }
@@ -115,6 +182,27 @@ impl Scale {
         Ok(())
     }
 
+    /// The same scale, changing across the photo as `perspective` says.
+    pub fn with_perspective(self, perspective: Perspective) -> Scale {
+        Scale { perspective: Some(perspective), ..self }
+    }
+
+    /// The scale at photo pixel `p`: value and range moved by the
+    /// perspective's ratio there, the range widened to two standard
+    /// deviations of that ratio (the same scale without a perspective, or
+    /// where the plane gives none).
+    pub fn at(&self, p: Point) -> Scale {
+        let (r, sd) = self.perspective.as_ref().and_then(|persp| persp.ratio(p, self.px_per_mm)).unwrap_or((1.0, 0.0));
+        let px_per_mm = self.px_per_mm * r;
+        Scale {
+            px_per_mm,
+            low: (self.low * r).min(self.px_per_mm * (r - 2.0 * sd)).max(px_per_mm * 0.5),
+            high: (self.high * r).max(self.px_per_mm * (r + 2.0 * sd)),
+            source: self.source.clone(),
+            perspective: None,
+        }
+    }
+
     /// Whether the range is a single value.
     pub fn is_exact(&self) -> bool {
         self.low == self.high
@@ -138,9 +226,66 @@ impl Scale {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::marker::MarkerScale;
 
     fn texture() -> ScaleSource {
         ScaleSource::Texture { patches: 50, backend: "cpu".into() }
+    }
+
+    #[test]
+    fn a_marker_plane_moves_the_scale_across_a_tilted_photo() {
+        // Plane mm → photo px, the scale falling off to the right.
+        let h = crate::geometry::Homography([4.0, 0.0, 200.0, 0.0, 4.0, 200.0, 3e-4, 0.0, 1.0]);
+        let corners = [(0.0, 0.0), (50.0, 0.0), (50.0, 50.0), (0.0, 50.0)].map(|(x, y)| h.apply(Point::new(x, y)));
+        let marker = MarkerScale::from_corners(&corners, 50.0).px_per_mm;
+        let s = Scale::exact(marker, ScaleSource::Marker { dictionary: "ARUCO_ORIGINAL".into(), id: 1 })
+            .unwrap()
+            .with_perspective(Perspective::Marker { corners, side_mm: 50.0 });
+        let plane = SurfaceScale::from_marker(&corners, 50.0).unwrap();
+        let centre = corners.iter().fold(Point::new(0.0, 0.0), |a, &c| a.add(c)).scale(0.25);
+        assert!((s.at(centre).px_per_mm - marker).abs() < 1e-12);
+        let far = Point::new(1800.0, 900.0);
+        let local = s.at(far);
+        let want = marker * plane.px_per_mm_at(far).unwrap() / plane.px_per_mm_at(centre).unwrap();
+        assert!((local.px_per_mm - want).abs() < 1e-9 && local.perspective.is_none());
+        // Far from a 200 px marker, its corners' uncertainty leaves a few % of range.
+        let (lo, hi) = (local.low / local.px_per_mm, local.high / local.px_per_mm);
+        assert!(lo < 0.995 && lo > 0.9 && hi > 1.005 && hi < 1.1, "{lo} {hi}");
+        // A marker a quarter the size leaves a wider range at the same place.
+        let small = corners.map(|c| centre.add(c.sub(centre).scale(0.25)));
+        let s_small = Scale::exact(marker, s.source.clone()).unwrap().with_perspective(Perspective::Marker { corners: small, side_mm: 12.5 });
+        let l = s_small.at(far);
+        assert!(l.high / l.px_per_mm - 1.0 > 2.0 * (hi - 1.0), "{l:?}");
+        assert!(local.px_per_mm < 0.9 * marker, "{} vs {marker}", local.px_per_mm);
+        // A length there reads longer than through the marker's one figure.
+        assert!(local.length_mm(100.0).0 > s.length_mm(100.0).0 * 1.1);
+    }
+
+    #[test]
+    fn a_texture_field_sets_the_scale_and_keeps_the_ranges_share() {
+        let points: Vec<(Point, f64)> = (0..60)
+            .map(|i| {
+                let p = Point::new(100.0 + (i % 10) as f64 * 200.0, 100.0 + (i / 10) as f64 * 250.0);
+                (p, 4.0 * (1.0 + 0.3 * (p.x - 1000.0) / 2000.0).powf(1.5))
+            })
+            .collect();
+        let field = ScaleField::fit(&points, 2000, 1500).unwrap();
+        let s = Scale::with_range(4.0, 3.6, 4.4, texture()).unwrap().with_perspective(Perspective::Texture { field });
+        let p = Point::new(1900.0, 700.0);
+        let local = s.at(p);
+        assert!((local.px_per_mm - field.px_per_mm_at(p)).abs() < 1e-12);
+        assert!((local.low / local.px_per_mm - 0.9).abs() < 1e-12 && (local.high / local.px_per_mm - 1.1).abs() < 1e-12);
+        // Without a perspective a scale is the same everywhere.
+        let flat = Scale::with_range(4.0, 3.6, 4.4, texture()).unwrap();
+        assert_eq!(flat.at(p), flat);
+    }
+
+    #[test]
+    fn a_stored_scale_without_a_perspective_reads_back() {
+        let json = r#"{"px_per_mm": 4.0, "low": 4.0, "high": 4.0, "source": {"kind": "reference", "length_mm": 100.0}}"#;
+        let s: Scale = serde_json::from_str(json).unwrap();
+        assert_eq!(s.perspective, None);
+        assert!(!serde_json::to_string(&s).unwrap().contains("perspective"));
     }
 
     #[test]

@@ -25,6 +25,10 @@ pub struct ResultRow {
     /// The crack grade as shown ("II", or "II (I–II)" when the range
     /// straddles a boundary), for width gauges.
     pub grade: Option<String>,
+    /// The scale the ROI was measured at (on a tilted photo, where it lies).
+    /// Rows stored before it was recorded read back as 0.
+    #[serde(default)]
+    pub px_per_mm: f64,
     /// The size as the app shows it, e.g. "142 mm (128–156 mm)".
     pub shown: String,
 }
@@ -43,6 +47,7 @@ impl ResultRow {
             perimeter_low_mm: m.perimeter.map(|p| p.1),
             perimeter_high_mm: m.perimeter.map(|p| p.2),
             grade: m.grade_text(),
+            px_per_mm: m.px_per_mm,
             shown: m.value_text(),
         }
     }
@@ -62,13 +67,14 @@ impl ResultRow {
             opt(self.perimeter_low_mm),
             opt(self.perimeter_high_mm),
             self.grade.clone().unwrap_or_default(),
+            if self.px_per_mm > 0.0 { self.px_per_mm.to_string() } else { String::new() },
             self.shown.clone(),
         ]
     }
 }
 
 /// The CSV header, in the order of [`ResultRow`]'s fields.
-pub const RESULTS_HEADER: [&str; 12] = [
+pub const RESULTS_HEADER: [&str; 13] = [
     "index",
     "name",
     "kind",
@@ -80,6 +86,7 @@ pub const RESULTS_HEADER: [&str; 12] = [
     "perimeter_low_mm",
     "perimeter_high_mm",
     "grade",
+    "px_per_mm",
     "shown",
 ];
 
@@ -164,8 +171,8 @@ mod tests {
         assert_eq!(lines.len(), 4, "{csv:?}");
         assert_eq!(lines[0], RESULTS_HEADER.join(","));
         assert_eq!(lines[3], "", "every record ends with CRLF");
-        assert_eq!(lines[1], "1,\"crack, \"\"north\"\"\",width,0.2,0.16,0.25,mm,,,,I (I–II),0.20 mm (0.16–0.25 mm)");
-        assert_eq!(lines[2], "2,,polygon,100,64,156.25,mm²,40,32,50,,100 mm² (60–160 mm²)");
+        assert_eq!(lines[1], "1,\"crack, \"\"north\"\"\",width,0.2,0.16,0.25,mm,,,,I (I–II),10,0.20 mm (0.16–0.25 mm)");
+        assert_eq!(lines[2], "2,,polygon,100,64,156.25,mm²,40,32,50,,10,100 mm² (60–160 mm²)");
     }
 
     #[test]

@@ -86,6 +86,14 @@ function assert(cond, message) {
 }
 const near = (got, want, rel) => Math.abs(got - want) <= rel * Math.abs(want);
 
+/** Photo pixel (x, y) on the surface, in mm, through a ground truth's plane mm → photo px homography. */
+function onSurface(truth, x, y) {
+  const [a, b, c, d, e, f, g, h, i] = truth.homography;
+  const inv = [e * i - f * h, c * h - b * i, b * f - c * e, f * g - d * i, a * i - c * g, c * d - a * f, d * h - e * g, b * g - a * h, a * e - b * d];
+  const w = inv[6] * x + inv[7] * y + inv[8];
+  return [(inv[0] * x + inv[1] * y + inv[2]) / w, (inv[3] * x + inv[4] * y + inv[5]) / w];
+}
+
 async function openApp(context, url) {
   const page = await context.newPage();
   const errors = [];
@@ -504,7 +512,7 @@ if (shots) test('screenshots with a detected marker (phone 390×844, desktop 128
   }
 });
 
-test('a polyline drawn along a crack measures its pixel length over the marker scale (within 0.5 %), undo and redo', async ({ context, url }) => {
+test('a polyline drawn along a crack on a tilted photo measures its true length on the surface (within 1 %), undo and redo', async ({ context, url }) => {
   const { page, errors } = await openApp(context, url);
   const { truth, bytes } = await fixture('marker');
   await upload(page, 'marker.jpg', 'image/jpeg', bytes);
@@ -525,8 +533,18 @@ test('a polyline drawn along a crack measures its pixel length over the marker s
   const cell = page.getByTestId('roi-size').first();
   const mm = parseFloat(await cell.getAttribute('data-value'));
   const shown = await cell.textContent();
-  console.log(`   polyline of ${px.toFixed(1)} px at ${scale} px/mm: ${shown} (${mm.toFixed(2)} mm, expected ${(px / scale).toFixed(2)})`);
-  assert(near(mm, px / scale, 0.005), `${mm} mm, expected ${px / scale}`);
+  // The photo is tilted: the polyline is carried onto the plane the marker fixes.
+  let trueMm = 0;
+  for (let i = 1; i < at.length; i++) {
+    const [x0, y0] = onSurface(truth, at[i - 1][0] * truth.width, at[i - 1][1] * truth.height);
+    const [x1, y1] = onSurface(truth, at[i][0] * truth.width, at[i][1] * truth.height);
+    trueMm += Math.hypot(x1 - x0, y1 - y0);
+  }
+  const along = parseFloat(await page.getByTestId('roi-scale').first().getAttribute('data-value'));
+  console.log(`   polyline of ${px.toFixed(1)} px: ${shown} (${mm.toFixed(2)} mm at ${along.toFixed(4)} px/mm along it; true length ` +
+    `${trueMm.toFixed(2)} mm; through the marker's one figure, ${scale} px/mm, ${(px / scale).toFixed(2)} mm)`);
+  assert(near(mm, trueMm, 0.01), `${mm} mm, true length ${trueMm} mm`);
+  assert(near(along, px / mm, 1e-9), `the row's px/mm ${along} is its pixels over its mm`);
   assert(/\d (mm|cm|m)\b/.test(shown), `shown: ${shown}`);
   assert(/marker/.test(await page.getByTestId('measure-scale-source').textContent()), 'the scale is named');
   // A width gauge with the keyboard shortcut, then undo and redo.
@@ -556,6 +574,11 @@ async function roiMm(page, i = 0) {
   return parseFloat(await page.getByTestId('roi-size').nth(i).getAttribute('data-value'));
 }
 
+/** The photo px the app measured ROI `i` over: its mm times the px/mm it was measured at (its own on a tilted photo). */
+async function roiPx(page, i = 0) {
+  return (await roiMm(page, i)) * parseFloat(await page.getByTestId('roi-scale').nth(i).getAttribute('data-value'));
+}
+
 /** The app in `context` with the marker photo measured: its page, truth, scale and canvas. */
 async function openMarkerPhoto(context, url) {
   const { page, errors } = await openApp(context, url);
@@ -565,7 +588,7 @@ async function openMarkerPhoto(context, url) {
   return { page, errors, truth, scale: await scaleValue(page), canvas: page.getByTestId('photo-canvas') };
 }
 
-test('touch: a pinch zooms about the fingers, two fingers pan, and taps draw a line that measures its pixel length over the scale (within 0.5 %)', async ({ browser, url }) => {
+test('touch: a pinch zooms about the fingers, two fingers pan, and taps draw a line that is measured over its pixel length (within 0.5 %)', async ({ browser, url }) => {
   const context = await browser.newContext({ viewport: { width: 412, height: 823 }, deviceScaleFactor: 2, isMobile: true, hasTouch: true });
   const { page, errors, truth, scale, canvas } = await openMarkerPhoto(context, url);
   await canvas.scrollIntoViewIfNeeded();
@@ -621,14 +644,14 @@ test('touch: a pinch zooms about the fingers, two fingers pan, and taps draw a l
   const shift = [now.x - box.x, now.y - box.y];
   const [pa, pb] = [a, b].map(([x, y]) => toPhoto([x - shift[0], y - shift[1]], z, o));
   const px = Math.hypot(pb[0] - pa[0], pb[1] - pa[1]);
-  const mm = await roiMm(page);
-  console.log(`   touch: a tapped line of ${px.toFixed(2)} px measures ${mm.toFixed(3)} mm, expected ${(px / scale).toFixed(3)}`);
-  assert(near(mm, px / scale, 0.005), `${mm} mm, expected ${px / scale}`);
+  const [mm, measuredPx] = [await roiMm(page), await roiPx(page)];
+  console.log(`   touch: a tapped line of ${px.toFixed(2)} px measures ${mm.toFixed(3)} mm over ${measuredPx.toFixed(2)} px (marker ${scale} px/mm)`);
+  assert(near(measuredPx, px, 0.005), `measured over ${measuredPx} px, expected ${px}`);
   assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
   await context.close();
 });
 
-test('zoomed in with the wheel, a line still measures its pixel length over the scale (within 0.5 %); a dragged vertex, undo, delete', async ({ context, url }) => {
+test('zoomed in with the wheel, a line is still measured over its pixel length (within 0.5 %); a dragged vertex, undo, delete', async ({ context, url }) => {
   const { page, errors, truth, scale, canvas } = await openMarkerPhoto(context, url);
   const box = await canvas.boundingBox();
   assert((await page.getByTestId('zoom-level').textContent()).trim() === '100 %', 'starts fitted');
@@ -648,9 +671,9 @@ test('zoomed in with the wheel, a line still measures its pixel length over the 
   await page.mouse.click(...b);
   await page.getByTestId('roi-row').first().waitFor({ timeout: 5_000 });
   const px = photoLength(a, b, box, truth, z);
-  const mm = await roiMm(page);
-  console.log(`   at zoom ${level}: a line of ${px.toFixed(2)} px measures ${mm.toFixed(3)} mm, expected ${(px / scale).toFixed(3)}`);
-  assert(near(mm, px / scale, 0.005), `${mm} mm, expected ${px / scale}`);
+  const [mm, measuredPx] = [await roiMm(page), await roiPx(page)];
+  console.log(`   at zoom ${level}: a line of ${px.toFixed(2)} px measures ${mm.toFixed(3)} mm over ${measuredPx.toFixed(2)} px (marker ${scale} px/mm)`);
+  assert(near(measuredPx, px, 0.005), `measured over ${measuredPx} px, expected ${px}`);
   // Select mode: click the line to select it, drag its far end 90 px right.
   await page.keyboard.press('v');
   await page.mouse.click((a[0] + b[0]) / 2, (a[1] + b[1]) / 2);
@@ -662,18 +685,19 @@ test('zoomed in with the wheel, a line still measures its pixel length over the 
   await page.mouse.move(b[0] + 30, b[1], { steps: 3 });
   await page.mouse.move(...c, { steps: 5 });
   await page.mouse.up();
-  const moved = photoLength(a, c, box, truth, z) / scale;
+  const moved = photoLength(a, c, box, truth, z);
   await page.waitForFunction((want) => {
     const v = parseFloat(document.querySelector('[data-testid="roi-size"]').dataset.value);
-    return Math.abs(v - want) <= 0.005 * want;
+    const at = parseFloat(document.querySelector('[data-testid="roi-scale"]').dataset.value);
+    return Math.abs(v * at - want) <= 0.005 * want;
   }, moved, { timeout: 5_000 }).catch(async () => {
-    throw new Error(`after the drag ${await roiMm(page)} mm, expected ${moved}`);
+    throw new Error(`after the drag measured over ${await roiPx(page)} px, expected ${moved}`);
   });
   // The whole drag is one undo step.
   await page.keyboard.press('Control+z');
   assert(near(await roiMm(page), mm, 1e-9), `undo: ${await roiMm(page)} mm, before the drag ${mm}`);
   await page.keyboard.press('Control+Shift+z');
-  assert(near(await roiMm(page), moved, 0.005), 'redo');
+  assert(near(await roiPx(page), moved, 0.005), 'redo');
   // Delete with the key; undo; then select its row and delete with the button.
   await page.keyboard.press('Delete');
   await page.waitForFunction(() => document.querySelectorAll('[data-testid="roi-row"]').length === 0);
@@ -723,11 +747,11 @@ test('zoomed far into a 20 MP photo, the view is redrawn from the full-resolutio
   await page.mouse.click(...b);
   await page.getByTestId('roi-row').first().waitFor({ timeout: 5_000 });
   const px = photoLength(anchor, b, box, truth, z);
-  const mm = await roiMm(page);
+  const [mm, measuredPx] = [await roiMm(page), await roiPx(page)];
   console.log(`   20 MP at ${(await page.getByTestId('zoom-level').textContent()).trim()}: ${photoPxPerCss.toFixed(3)} photo px per CSS px, full-resolution part shown; ` +
-    `a line of ${px.toFixed(2)} px = ${mm.toFixed(3)} mm (expected ${(px / scale).toFixed(3)})`);
+    `a line of ${px.toFixed(2)} px = ${mm.toFixed(3)} mm, measured over ${measuredPx.toFixed(2)} px (marker ${scale} px/mm)`);
   assert(photoPxPerCss < 1, `a photo pixel is larger than a CSS pixel (${photoPxPerCss})`);
-  assert(near(mm, px / scale, 0.005), `${mm} mm, expected ${px / scale}`);
+  assert(near(measuredPx, px, 0.005), `measured over ${measuredPx} px, expected ${px}`);
   await page.getByTestId('zoom-fit').click();
   await page.waitForFunction(() => document.querySelector('[data-testid="photo-canvas"]').dataset.detail === 'preview');
   assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
