@@ -3,7 +3,7 @@
 //! median of their scales, and the spread.
 
 use anyhow::{Context, Result, bail};
-use lise::estimate::{Estimate, EstimateOptions, estimate};
+use lise::estimate::{Estimate, EstimateOptions, ScaleField, estimate};
 use lise::geometry::Point;
 use lise::marker::{DetectorConfig, detect};
 use lise::measure::Roi;
@@ -59,21 +59,25 @@ pub fn run(args: Args) -> Result<()> {
     let detector = DetectorConfig::default();
     if !args.json {
         eprintln!("model: {}", model.meta.summary());
-        println!("{:<40} {:>9} {:>9} {:>9} {:>9} {:>7}", "photo", "px/mm", "mean", "p25", "p75", "patches");
+        println!(
+            "{:<40} {:>9} {:>9} {:>9} {:>9} {:>7}  {}",
+            "photo", "px/mm", "mean", "p25", "p75", "patches", "across the photo (a tilt the patches show)"
+        );
     }
     let mut failures = 0;
     for path in &args.photos {
         let result = estimate_photo(path, &rois, &options, &detector, !args.no_marker_search, &mut predictor);
         match result {
-            Ok(e) if args.json => println!("{}", json_line(path, &e)),
-            Ok(e) => println!(
-                "{:<40} {:>9.4} {:>9.4} {:>9.4} {:>9.4} {:>7}",
+            Ok((e, _)) if args.json => println!("{}", json_line(path, &e)),
+            Ok((e, size)) => println!(
+                "{:<40} {:>9.4} {:>9.4} {:>9.4} {:>9.4} {:>7}  {}",
                 path.display(),
                 e.px_per_mm,
                 e.mean,
                 e.p25,
                 e.p75,
-                e.patches
+                e.patches,
+                across(&e, size)
             ),
             Err(e) => {
                 eprintln!("lise: {e:#}");
@@ -94,11 +98,29 @@ fn estimate_photo(
     detector: &DetectorConfig,
     search_markers: bool,
     predictor: &mut NetPredictor,
-) -> Result<Estimate> {
+) -> Result<(Estimate, (u32, u32))> {
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
     let photo = lise::photo::decode_gray(&bytes).with_context(|| path.display().to_string())?;
     let markers = if search_markers { detect(&photo, detector) } else { Vec::new() };
-    estimate(&photo, rois, &markers, options, predictor).with_context(|| path.display().to_string())
+    let e = estimate(&photo, rois, &markers, options, predictor).with_context(|| path.display().to_string())?;
+    Ok((e, photo.dimensions()))
+}
+
+/// The scale at the photo's corners by the field its patches fit, when
+/// they show a tilt: "2.71–3.90 px/mm"; "flat" otherwise.
+fn across(e: &Estimate, (w, h): (u32, u32)) -> String {
+    let points: Vec<(Point, f64)> = e.per_patch.iter().map(|p| (p.patch.centre, f64::from(p.px_per_mm))).collect();
+    match ScaleField::fit(&points, w, h) {
+        Some(field) if field.is_tilted() => {
+            let at: Vec<f64> = [(0.0, 0.0), (w as f64, 0.0), (0.0, h as f64), (w as f64, h as f64)]
+                .iter()
+                .map(|&(x, y)| field.px_per_mm_at(Point::new(x, y)))
+                .collect();
+            let (lo, hi) = (at.iter().copied().fold(f64::INFINITY, f64::min), at.iter().copied().fold(0.0, f64::max));
+            format!("{lo:.2}–{hi:.2} px/mm ({:.1} σ)", field.tilt_sigmas)
+        }
+        _ => "flat".into(),
+    }
 }
 
 /// The specified output line, fields in this order.
