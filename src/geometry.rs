@@ -52,6 +52,13 @@ impl Point {
     }
 }
 
+/// The mean of `points` (the origin for none): a quadrilateral marker's
+/// centre, an ROI's middle.
+pub fn mean_point(points: &[Point]) -> Point {
+    let sum = points.iter().fold(Point::new(0.0, 0.0), |acc, &p| acc.add(p));
+    sum.scale(1.0 / points.len().max(1) as f64)
+}
+
 /// Signed area of a closed polygon (shoelace); positive when the vertices run
 /// clockwise on screen (y down), i.e. counter-clockwise in maths orientation.
 pub fn signed_area(poly: &[Point]) -> f64 {

@@ -315,7 +315,7 @@ impl<'a> Placer<'a> {
             width: row.width,
             height: row.height,
             px_per_mm: self.photo.px_per_mm,
-            marker_centre: row.corners.map(|c| c.iter().fold(Point::new(0.0, 0.0), |a, &p| a.add(p)).scale(0.25)),
+            marker_centre: row.corners.map(|c| crate::geometry::mean_point(&c)),
             bin: self.photo.bin,
             wanted: self.wanted,
             placed: self.placed.len(),

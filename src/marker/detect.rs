@@ -180,7 +180,7 @@ fn merge_duplicates(mut found: Vec<Detection>) -> Vec<Detection> {
 }
 
 fn centre_and_side(corners: &[Point; 4]) -> (Point, f64) {
-    let centre = corners.iter().fold(Point::default(), |acc, p| acc.add(*p)).scale(0.25);
+    let centre = crate::geometry::mean_point(corners);
     let side = crate::marker::scale::side_lengths(corners).iter().sum::<f64>() / 4.0;
     (centre, side)
 }

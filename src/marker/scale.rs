@@ -56,7 +56,7 @@ impl SurfaceScale {
         let m = &to_plane.0;
         let det = m[0] * (m[4] * m[8] - m[5] * m[7]) - m[1] * (m[3] * m[8] - m[5] * m[6])
             + m[2] * (m[3] * m[7] - m[4] * m[6]);
-        let centre = corners.iter().fold(Point::new(0.0, 0.0), |a, &c| a.add(c)).scale(0.25);
+        let centre = crate::geometry::mean_point(corners);
         let surface = SurfaceScale { to_plane, det, side: 1.0 };
         let side = surface.denominator(centre).signum();
         (det.is_finite() && det != 0.0 && side != 0.0).then_some(SurfaceScale { side, ..surface })

@@ -78,9 +78,7 @@ impl Roi {
     /// Where the ROI lies, for the scale there on a tilted photo: the mean
     /// of its points (a rectangle's centre).
     pub fn centre(&self) -> Point {
-        let mean = |points: &[Point]| {
-            points.iter().fold(Point::new(0.0, 0.0), |acc, &p| acc.add(p)).scale(1.0 / points.len().max(1) as f64)
-        };
+        let mean = crate::geometry::mean_point;
         match self {
             Roi::Line { a, b } | Roi::Rect { a, b } | Roi::Width { a, b } => mean(&[*a, *b]),
             Roi::Polyline { points } | Roi::Polygon { points } => mean(points),

@@ -94,7 +94,7 @@ impl Perspective {
 /// The plane's scale at `p` over its scale at the marker's centre.
 fn marker_ratio(corners: &[Point; 4], side_mm: f64, p: Point) -> Option<f64> {
     let plane = SurfaceScale::from_marker(corners, side_mm)?;
-    let centre = corners.iter().fold(Point::new(0.0, 0.0), |a, &c| a.add(c)).scale(0.25);
+    let centre = crate::geometry::mean_point(corners);
     Some(plane.px_per_mm_at(p)? / plane.px_per_mm_at(centre)?)
 }
 
@@ -242,7 +242,7 @@ mod tests {
             .unwrap()
             .with_perspective(Perspective::Marker { corners, side_mm: 50.0 });
         let plane = SurfaceScale::from_marker(&corners, 50.0).unwrap();
-        let centre = corners.iter().fold(Point::new(0.0, 0.0), |a, &c| a.add(c)).scale(0.25);
+        let centre = crate::geometry::mean_point(&corners);
         assert!((s.at(centre).px_per_mm - marker).abs() < 1e-12);
         let far = Point::new(1800.0, 900.0);
         let local = s.at(far);
