@@ -52,6 +52,32 @@ pub struct ModelMeta {
     /// Free-form note: the command that made it, a date.
     #[serde(default)]
     pub note: String,
+    /// What the network's output is multiplied by: the median of label over
+    /// prediction on the validation patches. MAPE, the training loss, is
+    /// least for a prediction below the median of the labels a patch could
+    /// have (it weighs an overestimate of a small label more), so a trained
+    /// network reads a few % low; this undoes it (3 % on the demo survey).
+    /// Files without it read as 1.
+    #[serde(default = "no_calibration")]
+    pub output_scale: f64,
+}
+
+fn no_calibration() -> f64 {
+    1.0
+}
+
+/// The calibration factor of [`ModelMeta::output_scale`] for predictions of
+/// patches with known labels: the median of `label / predicted`, `None`
+/// without a usable pair.
+pub fn calibration_factor(predicted: &[f64], labels: &[f64]) -> Option<f64> {
+    let mut ratios: Vec<f64> = predicted
+        .iter()
+        .zip(labels)
+        .filter(|(p, l)| p.is_finite() && **p > 0.0 && l.is_finite() && **l > 0.0)
+        .map(|(p, l)| l / p)
+        .collect();
+    ratios.sort_by(f64::total_cmp);
+    crate::estimate::quantile(&ratios, 0.5)
 }
 
 /// Accuracy on the held-out scenes, in absolute percentage error.
@@ -80,6 +106,7 @@ impl ModelMeta {
             epochs: 0,
             half_precision: false,
             note: String::new(),
+            output_scale: 1.0,
         }
     }
 
@@ -95,6 +122,9 @@ impl ModelMeta {
         }
         if self.normalisation != NORMALISATION {
             return Err(format!("input normalisation {:?} is not the one this program uses", self.normalisation));
+        }
+        if !(self.output_scale.is_finite() && (0.5..=2.0).contains(&self.output_scale)) {
+            return Err(format!("output scale {} is not a calibration factor (0.5–2)", self.output_scale));
         }
         Ok(())
     }
@@ -196,7 +226,7 @@ pub fn from_bytes(bytes: &[u8], name: &str, device: &Device) -> Result<LoadedMod
     let meta = read_meta(bytes, name)?;
     let mut net = meta.network.init(device);
     load_weights(&mut net, bytes, name, meta.half_precision)?;
-    Ok(LoadedModel { net: net.valid().fuse_batch_norm(), meta })
+    Ok(LoadedModel { net: net.valid().fuse_batch_norm().with_output_scale(meta.output_scale), meta })
 }
 
 /// Loads the weights of a model (or checkpoint) file into `net`, refusing

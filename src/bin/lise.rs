@@ -4,6 +4,9 @@
 //! subcommand lives in its own file under `src/bin/lise/`.
 
 #[cfg(not(target_arch = "wasm32"))]
+#[path = "lise/calibrate.rs"]
+mod calibrate;
+#[cfg(not(target_arch = "wasm32"))]
 #[path = "lise/detect.rs"]
 mod detect;
 #[cfg(not(target_arch = "wasm32"))]
@@ -27,7 +30,7 @@ mod train;
 
 #[cfg(not(target_arch = "wasm32"))]
 mod cli {
-    use super::{detect, estimate, evaluate, label, patches, synth, train};
+    use super::{calibrate, detect, estimate, evaluate, label, patches, synth, train};
     use clap::{Parser, Subcommand};
 
     /// Scale estimation and measurement for visual inspection.
@@ -50,6 +53,8 @@ mod cli {
         Synth(synth::Args),
         /// Train the scale estimator on a patch dataset (resumable).
         Train(train::Args),
+        /// Set a model's output calibration from its dataset's validation patches.
+        Calibrate(calibrate::Args),
         /// Accuracy of a model on the held-out scenes: the thesis's table and plots.
         Evaluate(evaluate::Args),
         /// Estimate each photo's scale (px/mm) from its texture with a model.
@@ -63,6 +68,7 @@ mod cli {
             Command::Patches(args) => patches::run(args),
             Command::Synth(args) => synth::run(args),
             Command::Train(args) => train::run(args),
+            Command::Calibrate(args) => calibrate::run(args),
             Command::Evaluate(args) => evaluate::run(args),
             Command::Estimate(args) => estimate::run(args),
         }

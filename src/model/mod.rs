@@ -106,6 +106,7 @@ impl ScaleNetConfig {
             pool: AdaptiveAvgPool2dConfig::new([1, 1]).init(),
             dense: LinearConfig::new(self.last_channels(), self.head_width).init(device),
             output: LinearConfig::new(self.head_width, 1).init(device),
+            output_scale: 1.0,
         }
     }
 }
@@ -132,6 +133,9 @@ pub struct ScaleNet {
     pool: AdaptiveAvgPool2d,
     dense: Linear,
     output: Linear,
+    /// A calibration factor on the output (1 while training); not a
+    /// parameter: a model file keeps it in its metadata.
+    output_scale: f64,
 }
 
 impl ScaleNet {
@@ -146,7 +150,14 @@ impl ScaleNet {
         let [batch, channels, _, _] = x.dims();
         let x = self.pool.forward(x).reshape([batch, channels]);
         let x = self.dense.forward(x);
-        softplus(self.output.forward(x), 1.0)
+        let scale = softplus(self.output.forward(x), 1.0);
+        if self.output_scale == 1.0 { scale } else { scale.mul_scalar(self.output_scale) }
+    }
+
+    /// The same network with its output multiplied by `factor` (see
+    /// [`ModelMeta::output_scale`](crate::model_file::ModelMeta::output_scale)).
+    pub fn with_output_scale(self, factor: f64) -> Self {
+        ScaleNet { output_scale: factor, ..self }
     }
 
     /// Starts the output near `scale` px/mm (the mean training label), so

@@ -105,3 +105,29 @@ fn metadata_can_be_replaced_keeping_the_weights() {
     let want = net.valid().forward(x.clone()).into_data();
     loaded.net.forward(x).into_data().assert_approx_eq::<f32>(&want, Tolerance::relative(1e-4));
 }
+
+#[test]
+fn the_output_scale_multiplies_the_loaded_networks_output_and_is_checked() {
+    let (net, mut meta) = tiny_model();
+    meta.output_scale = 1.03;
+    let loaded = from_bytes(&to_bytes(&net, &meta).unwrap(), "m.lise", &Device::flex()).unwrap();
+    assert_eq!(loaded.meta.output_scale, 1.03);
+    let x = Tensor::<4>::random([2, 1, 64, 64], Distribution::Uniform(-1.0, 1.0), &Device::flex());
+    let want = net.valid().forward(x.clone()).mul_scalar(1.03).into_data();
+    loaded.net.forward(x).into_data().assert_approx_eq::<f32>(&want, Tolerance::relative(1e-4));
+    // A file from before the field reads as uncalibrated; a wild factor is refused.
+    let mut json = serde_json::to_value(&meta).unwrap();
+    json.as_object_mut().unwrap().remove("output_scale");
+    assert_eq!(serde_json::from_value::<ModelMeta>(json).unwrap().output_scale, 1.0);
+    let wild = ModelMeta { output_scale: 3.0, ..meta };
+    assert!(wild.check().unwrap_err().contains("output scale"));
+}
+
+#[test]
+fn the_calibration_factor_is_the_median_ratio_of_label_to_prediction() {
+    let predicted = [1.0, 2.0, 4.0, 0.0, f64::NAN];
+    let labels = [1.1, 2.0, 4.8, 3.0, 2.0];
+    // Ratios 1.1, 1.0, 1.2 (the others unusable): the median is 1.1.
+    assert!((calibration_factor(&predicted, &labels).unwrap() - 1.1).abs() < 1e-12);
+    assert_eq!(calibration_factor(&[], &[]), None);
+}

@@ -315,7 +315,13 @@ pub fn train(
         let best = state.best.is_none_or(|(_, b)| validation_mape < b);
         if best {
             state.best = Some((epoch, validation_mape));
-            let meta = ModelMeta { epochs: epoch, validation_mape: Some(validation_mape), ..meta_base.clone() };
+            let labels: Vec<f64> = validation_set.labels.iter().map(|&l| f64::from(l)).collect();
+            let meta = ModelMeta {
+                epochs: epoch,
+                validation_mape: Some(validation_mape),
+                output_scale: model_file::calibration_factor(&predicted, &labels).unwrap_or(1.0).clamp(0.5, 2.0),
+                ..meta_base.clone()
+            };
             model_file::write(&run_dir.join("best.lise"), &net.valid(), &meta)?;
         }
         state.epochs_done = epoch;
