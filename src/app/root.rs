@@ -127,6 +127,7 @@ pub fn App() -> Html {
         Callback::from(move |id: u32| analyser.cancel_estimate(id))
     };
     let marker_px_per_mm = state.marker_scale().map(|s| s.px_per_mm);
+    let tilt = state.texture_tilt();
     use_keyboard_shortcuts(state.dispatcher());
     {
         // The worker describes the bundled model, then the imported model the
@@ -215,7 +216,7 @@ pub fn App() -> Html {
                         </div>
                         <div class="readouts">
                             <ScaleReadout photo={photo.clone()} marker_mm={state.marker_mm} />
-                            <TextureReadout texture={state.texture.clone()} {marker_px_per_mm} {on_estimate} {on_cancel} />
+                            <TextureReadout texture={state.texture.clone()} {marker_px_per_mm} {tilt} {on_estimate} {on_cancel} />
                             <RoiTable state={state.clone()} {on_choose} {on_reference_mm} {on_delete} {on_select} />
                         </div>
                     </div>

@@ -543,6 +543,16 @@ pub fn format_mm(mm: f64) -> String {
     s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
+/// The texture's scale field across a tilted photo, for the readout.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TextureTilt {
+    /// The least and greatest px/mm at the photo's corners.
+    pub lowest: f64,
+    pub highest: f64,
+    /// The field's px/mm at the marker's centre, when there is a marker.
+    pub at_marker: Option<f64>,
+}
+
 impl AppState {
     /// The marker's scale of the shown photo, if it has a marker, with the
     /// plane its corners fix, so that ROIs are measured where they lie.
@@ -565,6 +575,23 @@ impl AppState {
         Some(match ScaleField::fit(&points, analysis.width, analysis.height) {
             Some(field) if field.is_tilted() => scale.with_perspective(Perspective::Texture { field }),
             _ => scale,
+        })
+    }
+
+    /// How the texture estimate's scale changes across a tilted photo, when
+    /// its patches show a tilt.
+    pub fn texture_tilt(&self) -> Option<TextureTilt> {
+        let Some(Perspective::Texture { field }) = self.texture_scale()?.perspective else { return None };
+        let analysis = &self.photo.as_ref()?.analysis;
+        let (w, h) = (f64::from(analysis.width), f64::from(analysis.height));
+        let corners: Vec<f64> =
+            [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h)].iter().map(|&(x, y)| field.px_per_mm_at(Point::new(x, y))).collect();
+        let photo = self.photo.as_ref()?;
+        let at_marker = photo.primary_marker().map(|i| field.px_per_mm_at(crate::geometry::mean_point(&analysis.markers[i].corners)));
+        Some(TextureTilt {
+            lowest: corners.iter().copied().fold(f64::INFINITY, f64::min),
+            highest: corners.iter().copied().fold(0.0, f64::max),
+            at_marker,
         })
     }
 

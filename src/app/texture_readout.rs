@@ -4,7 +4,7 @@
 //! histogram of the patches' estimates with their median and middle half.
 
 use super::protocol::TextureEstimate;
-use super::state::{Texture, format_sig};
+use super::state::{Texture, TextureTilt, format_sig};
 use crate::view::histogram::{Histogram, histogram};
 use yew::prelude::*;
 
@@ -13,6 +13,8 @@ pub struct TextureReadoutProps {
     pub texture: Texture,
     /// The marker's scale of the same photo, px/mm, when it has one.
     pub marker_px_per_mm: Option<f64>,
+    /// The scale field across the photo, when the patches show a tilt.
+    pub tilt: Option<TextureTilt>,
     pub on_estimate: Callback<()>,
     pub on_cancel: Callback<u32>,
 }
@@ -36,7 +38,9 @@ pub fn TextureReadout(props: &TextureReadoutProps) -> Html {
             }
         }
         Texture::Done { id, estimate: e } => {
-            let against_marker = props.marker_px_per_mm.map(|m| (e.px_per_mm / m - 1.0) * 100.0);
+            // Beside a marker, the texture's reading where the marker lies.
+            let at_marker = props.tilt.and_then(|t| t.at_marker).unwrap_or(e.px_per_mm);
+            let against_marker = props.marker_px_per_mm.map(|m| (at_marker / m - 1.0) * 100.0);
             html! {
                 <>
                     <p class="scale">
@@ -47,8 +51,20 @@ pub fn TextureReadout(props: &TextureReadoutProps) -> Html {
                         <span data-testid="texture-range">{format!("{}–{} px/mm", format_sig(e.p25, 3), format_sig(e.p75, 3))}</span>
                         {" (middle half of the patches)"}
                     </p>
+                    if let Some(t) = props.tilt {
+                        <p class="detail" data-testid="texture-tilt">
+                            {format!(
+                                "The patches show the surface at a tilt: from {} to {} px/mm across the photo. Each ROI is measured at the scale where it lies.",
+                                format_sig(t.lowest, 3),
+                                format_sig(t.highest, 3)
+                            )}
+                        </p>
+                    }
                     if let Some(pct) = against_marker {
-                        <p class="detail" data-testid="texture-vs-marker">{format!("{pct:+.1} % from the marker's scale")}</p>
+                        <p class="detail" data-testid="texture-vs-marker">
+                            {format!("{pct:+.1} % from the marker's scale")}
+                            {if props.tilt.is_some_and(|t| t.at_marker.is_some()) { " (read where the marker lies)" } else { "" }}
+                        </p>
                     }
                     { patch_histogram(e) }
                     <p class="timing">
