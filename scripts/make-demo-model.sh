@@ -5,11 +5,12 @@
 # share, as an engineer's survey of a structure has), a 5× range of scales
 # (2–10 px/mm), the camera effects of `lise synth`.
 #
-# Two stages: a run from random weights on patches labelled with their
+# Three stages: a run from random weights on patches labelled with their
 # photo's scale (the method's labels; this is how the model was first
 # trained), then a fine-tuning run from its best epoch on the same patches
 # labelled with the surface's scale where each lies (see `lise patches
-# --help`), which the model ships from.
+# --help`), then a last one from that run's best epoch at a lower learning
+# rate, whose best epoch ships, calibrated on the validation patches.
 #
 # Resumable: rerun it after an interruption and training continues from its
 # last checkpoint (the survey and patches are kept in $WORK).
@@ -20,7 +21,8 @@ cd "$(dirname "$0")/.."
 REPO="$PWD"
 WORK="${WORK:-$PWD/.cache/data/demo2}"
 EPOCHS="${EPOCHS:-45}"
-FINE_EPOCHS="${FINE_EPOCHS:-30}"
+FINE_EPOCHS="${FINE_EPOCHS:-15}"
+LOW_LR_EPOCHS="${LOW_LR_EPOCHS:-12}"
 TRAINED_ON="three synthetic structures: concrete, asphalt and masonry, one mix each (lise synth --structures 3, seed 2027), 2-10 px/mm"
 mkdir -p "$WORK"
 cargo build --release --bin lise
@@ -59,9 +61,20 @@ else
     --trained-on "$TRAINED_ON; patches labelled at their local scale"
 fi
 
-"$LISE" evaluate --model run-local/best.lise --patches patches-local --out "$REPO/docs/demo-model" --record
+# Stage 3: from stage 2's best epoch at a fifth of its learning rate.
+LOW=(--patches patches-local --out run-local2 --epochs "$LOW_LR_EPOCHS")
+if [ -f run-local2/run.json ]; then
+  "$LISE" train --resume "${LOW[@]}"
+else
+  "$LISE" train "${LOW[@]}" --init run-local/best.lise --lr 1e-4 --lr-decay 2e-4 --half \
+    --trained-on "$TRAINED_ON; patches labelled at their local scale"
+fi
+
+"$LISE" calibrate --model run-local2/best.lise --patches patches-local
+"$LISE" evaluate --model run-local2/best.lise --patches patches-local --out "$REPO/docs/demo-model" --record
 mkdir -p "$REPO/static/models"
-cp run-local/best.lise "$REPO/static/models/demo.lise"
+cp run-local2/best.lise "$REPO/static/models/demo.lise"
 cp run/metrics.csv "$REPO/docs/demo-model/metrics-stage1.csv"
-cp run-local/metrics.csv "$REPO/docs/demo-model/metrics.csv"
+cp run-local/metrics.csv "$REPO/docs/demo-model/metrics-stage2.csv"
+cp run-local2/metrics.csv "$REPO/docs/demo-model/metrics.csv"
 ls -l "$REPO/static/models/demo.lise"
