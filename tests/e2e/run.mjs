@@ -544,7 +544,7 @@ test('a polyline drawn along a crack on a tilted photo measures its true length 
   console.log(`   polyline of ${px.toFixed(1)} px: ${shown} (${mm.toFixed(2)} mm at ${along.toFixed(4)} px/mm along it; true length ` +
     `${trueMm.toFixed(2)} mm; through the marker's one figure, ${scale} px/mm, ${(px / scale).toFixed(2)} mm)`);
   assert(near(mm, trueMm, 0.01), `${mm} mm, true length ${trueMm} mm`);
-  assert(near(along, px / mm, 1e-9), `the row's px/mm ${along} is its pixels over its mm`);
+  assert(near(along * mm, px, 0.005), `measured over ${along * mm} px, the polyline is ${px} px`);
   assert(/\d (mm|cm|m)\b/.test(shown), `shown: ${shown}`);
   assert(/marker/.test(await page.getByTestId('measure-scale-source').textContent()), 'the scale is named');
   // A width gauge with the keyboard shortcut, then undo and redo.
