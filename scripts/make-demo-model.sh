@@ -22,7 +22,7 @@ REPO="$PWD"
 WORK="${WORK:-$PWD/.cache/data/demo2}"
 EPOCHS="${EPOCHS:-45}"
 FINE_EPOCHS="${FINE_EPOCHS:-15}"
-LOW_LR_EPOCHS="${LOW_LR_EPOCHS:-12}"
+LOW_LR_EPOCHS="${LOW_LR_EPOCHS:-24}"
 TRAINED_ON="three synthetic structures: concrete, asphalt and masonry, one mix each (lise synth --structures 3, seed 2027), 2-10 px/mm"
 mkdir -p "$WORK"
 cargo build --release --bin lise
