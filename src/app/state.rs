@@ -583,16 +583,10 @@ impl AppState {
     pub fn texture_tilt(&self) -> Option<TextureTilt> {
         let Some(Perspective::Texture { field }) = self.texture_scale()?.perspective else { return None };
         let analysis = &self.photo.as_ref()?.analysis;
-        let (w, h) = (f64::from(analysis.width), f64::from(analysis.height));
-        let corners: Vec<f64> =
-            [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h)].iter().map(|&(x, y)| field.px_per_mm_at(Point::new(x, y))).collect();
+        let (lowest, highest) = field.range_over(analysis.width, analysis.height);
         let photo = self.photo.as_ref()?;
         let at_marker = photo.primary_marker().map(|i| field.px_per_mm_at(crate::geometry::mean_point(&analysis.markers[i].corners)));
-        Some(TextureTilt {
-            lowest: corners.iter().copied().fold(f64::INFINITY, f64::min),
-            highest: corners.iter().copied().fold(0.0, f64::max),
-            at_marker,
-        })
+        Some(TextureTilt { lowest, highest, at_marker })
     }
 
     /// The reference line's scale, once it is drawn and its length typed.

@@ -67,6 +67,14 @@ impl ScaleField {
         (self.log_c + 1.5 * self.base(p).max(f64::MIN_POSITIVE).ln()).exp()
     }
 
+    /// The least and greatest scale at the corners of a `width × height`
+    /// photo, where a tilted field is at its extremes.
+    pub fn range_over(&self, width: u32, height: u32) -> (f64, f64) {
+        let (w, h) = (f64::from(width), f64::from(height));
+        let at = [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h)].map(|(x, y)| self.px_per_mm_at(Point::new(x, y)));
+        (at.iter().copied().fold(f64::INFINITY, f64::min), at.iter().copied().fold(0.0, f64::max))
+    }
+
     pub fn is_tilted(&self) -> bool {
         self.a != 0.0 || self.b != 0.0
     }

@@ -112,11 +112,7 @@ fn across(e: &Estimate, (w, h): (u32, u32)) -> String {
     let points: Vec<(Point, f64)> = e.per_patch.iter().map(|p| (p.patch.centre, f64::from(p.px_per_mm))).collect();
     match ScaleField::fit(&points, w, h) {
         Some(field) if field.is_tilted() => {
-            let at: Vec<f64> = [(0.0, 0.0), (w as f64, 0.0), (0.0, h as f64), (w as f64, h as f64)]
-                .iter()
-                .map(|&(x, y)| field.px_per_mm_at(Point::new(x, y)))
-                .collect();
-            let (lo, hi) = (at.iter().copied().fold(f64::INFINITY, f64::min), at.iter().copied().fold(0.0, f64::max));
+            let (lo, hi) = field.range_over(w, h);
             format!("{lo:.2}–{hi:.2} px/mm ({:.1} σ)", field.tilt_sigmas)
         }
         _ => "flat".into(),
