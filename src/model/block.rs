@@ -5,8 +5,9 @@
 use burn::module::{Module, Param};
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{BatchNorm, BatchNormConfig, PaddingConfig2d};
-use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor};
+
+use super::kernels;
 
 /// Convolution → batch norm → ReLU6 (or no activation, for projections).
 /// After [`ConvUnit::fuse_batch_norm`] the norm is gone and the convolution
@@ -49,14 +50,66 @@ impl ConvUnit {
     }
 
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        let x = self.conv.forward(x);
-        let x = match &self.norm {
-            Some(norm) => norm.forward(x),
-            None => x,
-        };
+        let Some(norm) = &self.norm else { return self.forward_folded(x) };
+        let x = self.convolve(x);
+        if x.device().is_autodiff() && norm.training.is_enabled() {
+            return self.normalise_batch(norm, x);
+        }
+        let x = norm.forward(x);
         if self.relu6 { relu6(x) } else { x }
     }
 
+    fn is_depthwise(&self) -> bool {
+        self.conv.groups > 1 && self.conv.kernel_size == [3, 3]
+    }
+
+    fn is_pointwise(&self) -> bool {
+        self.conv.groups == 1 && self.conv.kernel_size == [1, 1]
+    }
+
+    /// The convolution alone, through the network's own kernels where it has
+    /// them (an unfolded unit has no bias).
+    fn convolve(&self, x: Tensor<4>) -> Tensor<4> {
+        if self.conv.bias.is_some() {
+            self.conv.forward(x)
+        } else if self.is_depthwise() {
+            kernels::depthwise(x, self.conv.weight.val(), None, self.conv.stride[0])
+        } else if self.is_pointwise() {
+            kernels::pointwise(x, self.conv.weight.val(), None, false)
+        } else {
+            self.conv.forward(x)
+        }
+    }
+
+    /// Training: batch norm on the batch's statistics with the ReLU6 fused
+    /// in, and the running statistics moved towards them as Burn's
+    /// `BatchNorm` does.
+    fn normalise_batch(&self, norm: &BatchNorm, x: Tensor<4>) -> Tensor<4> {
+        let (y, mean, variance) = kernels::norm_train(x, norm.gamma.val(), norm.beta.val(), norm.epsilon, self.relu6);
+        let momentum = norm.momentum;
+        let device = y.device();
+        let running_mean = norm.running_mean.value_sync().to_device(&device);
+        let running_var = norm.running_var.value_sync().to_device(&device);
+        let running_mean = running_mean.mul_scalar(1.0 - momentum).add(mean.detach().mul_scalar(momentum));
+        let running_var = running_var.mul_scalar(1.0 - momentum).add(variance.detach().mul_scalar(momentum));
+        norm.running_mean.update(running_mean.detach());
+        norm.running_var.update(running_var.detach());
+        y
+    }
+
+    /// Inference after [`ConvUnit::fuse_batch_norm`]: the convolution with
+    /// its bias and activation in one kernel where there is one.
+    fn forward_folded(&self, x: Tensor<4>) -> Tensor<4> {
+        let bias = self.conv.bias.as_ref().map(|b| b.val());
+        if self.is_depthwise() && self.relu6 && bias.is_some() {
+            kernels::depthwise(x, self.conv.weight.val(), bias, self.conv.stride[0])
+        } else if self.is_pointwise() && bias.is_some() {
+            kernels::pointwise(x, self.conv.weight.val(), bias, self.relu6)
+        } else {
+            let x = self.conv.forward(x);
+            if self.relu6 { relu6(x) } else { x }
+        }
+    }
 
     /// Folds the batch norm's affine map `γ (x − μ) / √(σ² + ε) + β` into the
     /// convolution's weights (scaled per output channel) and bias.
@@ -86,12 +139,10 @@ impl ConvUnit {
     }
 }
 
-/// `min(max(x, 0), 6)` as `relu(x) − relu(x − 6)`: the same function and
-/// gradient, but two of Burn's fast ReLUs cost well under half of its clamp
-/// forward and backward on the CPU (BENCHMARKS.md, "Where a training step
-/// goes": 698 → 277 ms per 128² batch-32 step).
+/// `min(max(x, 0), 6)`, outside training (a clamp is the fastest form
+/// without autodiff; training fuses the ReLU6 into the batch norm).
 fn relu6(x: Tensor<4>) -> Tensor<4> {
-    relu(x.clone()).sub(relu(x.sub_scalar(6.0)))
+    x.clamp(0.0, 6.0)
 }
 
 /// MobileNetV2's bottleneck: expand by `t` (skipped when `t` is 1),

@@ -18,6 +18,7 @@
 //! for inference, which removes a pass over every activation.
 
 mod block;
+pub mod kernels;
 pub mod device;
 pub mod predictor;
 

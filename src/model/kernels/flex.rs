@@ -1,0 +1,521 @@
+//! The kernels on `flex` tensors: plain loops over contiguous NCHW `f32`
+//! planes, written so that the compiler vectorises them (unit-stride zips,
+//! eight-lane accumulators), spread over images and channels; matrix
+//! products through `gemm`, the crate `flex` itself multiplies with.
+//! Anything but `f32` goes to the composed [`reference`](super::reference).
+
+use burn::backend::Flex;
+use burn::backend::flex::{FlexTensor, Layout};
+use burn::tensor::{Bytes, DType, Shape};
+
+use super::reference;
+use crate::parallel;
+
+type Norm = (FlexTensor, FlexTensor, FlexTensor);
+
+fn contiguous(t: FlexTensor) -> FlexTensor {
+    if t.as_slice::<f32>().is_some() { t } else { t.to_contiguous() }
+}
+
+fn values(t: &FlexTensor) -> &[f32] {
+    t.as_slice::<f32>().expect("a contiguous f32 tensor")
+}
+
+fn tensor<const N: usize>(data: Vec<f32>, shape: [usize; N]) -> FlexTensor {
+    FlexTensor::new(Bytes::from_elems(data), Layout::contiguous(Shape::new(shape)), DType::F32)
+}
+
+fn dims4(t: &FlexTensor) -> [usize; 4] {
+    let shape = t.layout().shape();
+    assert_eq!(shape.num_dims(), 4, "an NCHW tensor expected, got shape {shape:?}");
+    [shape[0], shape[1], shape[2], shape[3]]
+}
+
+fn all_f32(tensors: &[&FlexTensor]) -> bool {
+    tensors.iter().all(|t| t.dtype() == DType::F32)
+}
+
+/// Σ v, over eight lanes so that it vectorises.
+fn sum(v: &[f32]) -> f32 {
+    let mut lanes = [0f32; 8];
+    let chunks = v.chunks_exact(8);
+    let tail: f32 = chunks.remainder().iter().sum();
+    for chunk in chunks {
+        for (lane, x) in lanes.iter_mut().zip(chunk) {
+            *lane += x;
+        }
+    }
+    lanes.iter().sum::<f32>() + tail
+}
+
+/// Σ (v − centre)².
+fn sum_sq_dev(v: &[f32], centre: f32) -> f32 {
+    let mut lanes = [0f32; 8];
+    let chunks = v.chunks_exact(8);
+    let tail: f32 = chunks.remainder().iter().map(|x| (x - centre) * (x - centre)).sum();
+    for chunk in chunks {
+        for (lane, x) in lanes.iter_mut().zip(chunk) {
+            *lane += (x - centre) * (x - centre);
+        }
+    }
+    lanes.iter().sum::<f32>() + tail
+}
+
+/// Σ a·b.
+fn dot(a: &[f32], b: &[f32]) -> f32 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut lanes = [0f32; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let tail: f32 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
+    for (x8, y8) in ca.zip(cb) {
+        for ((lane, x), y) in lanes.iter_mut().zip(x8).zip(y8) {
+            *lane += x * y;
+        }
+    }
+    lanes.iter().sum::<f32>() + tail
+}
+
+/// Σ (a − centre)·b.
+fn dot_centred(a: &[f32], centre: f32, b: &[f32]) -> f32 {
+    let mut lanes = [0f32; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let tail: f32 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| (x - centre) * y).sum();
+    for (x8, y8) in ca.zip(cb) {
+        for ((lane, x), y) in lanes.iter_mut().zip(x8).zip(y8) {
+            *lane += (x - centre) * y;
+        }
+    }
+    lanes.iter().sum::<f32>() + tail
+}
+
+// ---------------------------------------------------------------------------
+// Batch norm on the batch's statistics, with the ReLU6 after it.
+
+/// Mean and biased variance of each channel over the batch and the plane.
+fn channel_statistics(xs: &[f32], [n, c, h, w]: [usize; 4]) -> Vec<(f32, f32)> {
+    let hw = h * w;
+    let count = (n * hw) as f64;
+    parallel::map_range(c, |ch| {
+        let plane = |i: usize| &xs[(i * c + ch) * hw..][..hw];
+        let mean = ((0..n).map(|i| sum(plane(i)) as f64).sum::<f64>() / count) as f32;
+        let variance = (0..n).map(|i| sum_sq_dev(plane(i), mean) as f64).sum::<f64>() / count;
+        (mean, variance as f32)
+    })
+}
+
+pub fn norm_train(x: FlexTensor, gamma: FlexTensor, beta: FlexTensor, epsilon: f64, relu6: bool) -> Norm {
+    if !all_f32(&[&x, &gamma, &beta]) {
+        return reference::norm_train::<Flex>(x, gamma, beta, epsilon, relu6);
+    }
+    let (x, gamma, beta) = (contiguous(x), contiguous(gamma), contiguous(beta));
+    let dims @ [_, c, h, w] = dims4(&x);
+    let (xs, gs, bs) = (values(&x), values(&gamma), values(&beta));
+    let stats = channel_statistics(xs, dims);
+    let hw = h * w;
+    let mut out = vec![0f32; xs.len()];
+    parallel::for_each_chunk(&mut out, hw, |plane, out| {
+        let ch = plane % c;
+        let (mean, variance) = stats[ch];
+        let scale = gs[ch] / (variance + epsilon as f32).sqrt();
+        let shift = bs[ch] - mean * scale;
+        let src = &xs[plane * hw..][..hw];
+        if relu6 {
+            for (o, v) in out.iter_mut().zip(src) {
+                *o = (v * scale + shift).clamp(0.0, 6.0);
+            }
+        } else {
+            for (o, v) in out.iter_mut().zip(src) {
+                *o = v * scale + shift;
+            }
+        }
+    });
+    let means = stats.iter().map(|s| s.0).collect();
+    let variances = stats.iter().map(|s| s.1).collect();
+    (tensor(out, dims), tensor(means, [c]), tensor(variances, [c]))
+}
+
+/// The gradient that reaches the norm's output through ReLU6: kept where
+/// the normalised value lies strictly inside (0, 6).
+#[inline(always)]
+fn through_relu6(grad: f32, z: f32) -> f32 {
+    if z > 0.0 && z < 6.0 { grad } else { 0.0 }
+}
+
+#[allow(clippy::too_many_arguments)]
+pub fn norm_train_backward(
+    x: FlexTensor,
+    gamma: FlexTensor,
+    beta: FlexTensor,
+    mean: FlexTensor,
+    variance: FlexTensor,
+    epsilon: f64,
+    relu6: bool,
+    grad: FlexTensor,
+) -> Norm {
+    if !all_f32(&[&x, &gamma, &beta, &mean, &variance, &grad]) {
+        return reference::norm_train_backward::<Flex>(x, gamma, beta, mean, variance, epsilon, relu6, grad);
+    }
+    let (x, gamma, beta, mean, variance, grad) =
+        (contiguous(x), contiguous(gamma), contiguous(beta), contiguous(mean), contiguous(variance), contiguous(grad));
+    let dims @ [n, c, h, w] = dims4(&x);
+    let (xs, gs, bs, ms, vs, dys) =
+        (values(&x), values(&gamma), values(&beta), values(&mean), values(&variance), values(&grad));
+    let hw = h * w;
+    let count = (n * hw) as f32;
+    let inv_std: Vec<f32> = vs.iter().map(|v| 1.0 / (v + epsilon as f32).sqrt()).collect();
+
+    // Per channel: Σ g and Σ g·x̂ over the batch, g the gradient past ReLU6.
+    let sums: Vec<(f32, f32)> = parallel::map_range(c, |ch| {
+        let (m, s, gamma, beta) = (ms[ch], inv_std[ch], gs[ch], bs[ch]);
+        let (mut sum_g, mut sum_gx) = (0f64, 0f64);
+        for i in 0..n {
+            let base = (i * c + ch) * hw;
+            let (src, dy) = (&xs[base..][..hw], &dys[base..][..hw]);
+            if relu6 {
+                let (mut lane_g, mut lane_gx) = ([0f32; 8], [0f32; 8]);
+                for (x8, g8) in src.chunks(8).zip(dy.chunks(8)) {
+                    for (k, (x, g)) in x8.iter().zip(g8).enumerate() {
+                        let xhat = (x - m) * s;
+                        let g = through_relu6(*g, gamma * xhat + beta);
+                        lane_g[k] += g;
+                        lane_gx[k] += g * xhat;
+                    }
+                }
+                sum_g += lane_g.iter().sum::<f32>() as f64;
+                sum_gx += lane_gx.iter().sum::<f32>() as f64;
+            } else {
+                sum_g += sum(dy) as f64;
+                sum_gx += (dot_centred(src, m, dy) * s) as f64;
+            }
+        }
+        (sum_g as f32, sum_gx as f32)
+    });
+
+    let mut dx = vec![0f32; xs.len()];
+    parallel::for_each_chunk(&mut dx, hw, |plane, dx| {
+        let ch = plane % c;
+        let (m, s, gamma, beta) = (ms[ch], inv_std[ch], gs[ch], bs[ch]);
+        let (mean_g, mean_gx) = (sums[ch].0 / count, sums[ch].1 / count);
+        let scale = gamma * s;
+        let (src, dy) = (&xs[plane * hw..][..hw], &dys[plane * hw..][..hw]);
+        for ((out, x), g) in dx.iter_mut().zip(src).zip(dy) {
+            let xhat = (x - m) * s;
+            let g = if relu6 { through_relu6(*g, gamma * xhat + beta) } else { *g };
+            *out = scale * (g - mean_g - xhat * mean_gx);
+        }
+    });
+    let gamma_grad = sums.iter().map(|s| s.1).collect();
+    let beta_grad = sums.iter().map(|s| s.0).collect();
+    (tensor(dx, dims), tensor(gamma_grad, [c]), tensor(beta_grad, [c]))
+}
+
+// ---------------------------------------------------------------------------
+// Depthwise 3×3, padding 1.
+
+fn output_side(input: usize, stride: usize) -> usize {
+    (input - 1) / stride + 1
+}
+
+/// For the tap `k` (0, 1, 2) of a 3-wide kernel along one axis: the outputs
+/// `start..end` whose input `o·stride + k − 1` lies inside `0..input`, and
+/// the input of the first of them.
+fn tap_span(k: usize, stride: usize, input: usize, output: usize) -> (usize, usize, usize) {
+    let start = usize::from(k == 0);
+    let end = if input + 1 > k { (input + 1 - k).div_ceil(stride).min(output) } else { 0 };
+    (start, end, (start * stride + k).saturating_sub(1))
+}
+
+/// `out[o] += weight · input[o·stride + k − 1]` along one row.
+fn gather_tap(out: &mut [f32], input: &[f32], weight: f32, k: usize, stride: usize) {
+    let (start, end, first) = tap_span(k, stride, input.len(), out.len());
+    if start >= end {
+        return;
+    }
+    if stride == 1 {
+        for (o, v) in out[start..end].iter_mut().zip(&input[first..]) {
+            *o += weight * v;
+        }
+    } else {
+        for (o, v) in out[start..end].iter_mut().zip(input[first..].iter().step_by(stride)) {
+            *o += weight * v;
+        }
+    }
+}
+
+/// `input_grad[o·stride + k − 1] += weight · out_grad[o]` along one row.
+fn scatter_tap(input_grad: &mut [f32], out_grad: &[f32], weight: f32, k: usize, stride: usize) {
+    let (start, end, first) = tap_span(k, stride, input_grad.len(), out_grad.len());
+    if start >= end {
+        return;
+    }
+    if stride == 1 {
+        for (x, g) in input_grad[first..].iter_mut().zip(&out_grad[start..end]) {
+            *x += weight * g;
+        }
+    } else {
+        for (x, g) in input_grad[first..].iter_mut().step_by(stride).zip(&out_grad[start..end]) {
+            *x += weight * g;
+        }
+    }
+}
+
+/// `Σ_o out_grad[o] · input[o·stride + k − 1]` along one row.
+fn tap_dot(out_grad: &[f32], input: &[f32], k: usize, stride: usize) -> f32 {
+    let (start, end, first) = tap_span(k, stride, input.len(), out_grad.len());
+    if start >= end {
+        return 0.0;
+    }
+    if stride == 1 {
+        dot(&out_grad[start..end], &input[first..])
+    } else {
+        out_grad[start..end].iter().zip(input[first..].iter().step_by(stride)).map(|(g, v)| g * v).sum()
+    }
+}
+
+/// The input row under output row `oy` for kernel row `ky`, if inside.
+fn input_row(oy: usize, ky: usize, stride: usize, height: usize) -> Option<usize> {
+    (oy * stride + ky).checked_sub(1).filter(|&iy| iy < height)
+}
+
+pub fn depthwise(x: FlexTensor, weight: FlexTensor, bias: Option<FlexTensor>, stride: usize) -> FlexTensor {
+    let f32_only = all_f32(&[&x, &weight]) && bias.as_ref().is_none_or(|b| b.dtype() == DType::F32);
+    if !f32_only {
+        let fused = bias.is_some();
+        let y = reference::depthwise::<Flex>(x, weight, bias, stride);
+        return if fused { reference::relu6::<Flex>(y) } else { y };
+    }
+    let (x, weight, bias) = (contiguous(x), contiguous(weight), bias.map(contiguous));
+    let [n, c, h, w] = dims4(&x);
+    assert_eq!(dims4(&weight), [c, 1, 3, 3], "depthwise: a [{c}, 1, 3, 3] kernel expected");
+    let (xs, ks, bs) = (values(&x), values(&weight), bias.as_ref().map(values));
+    let (oh, ow) = (output_side(h, stride), output_side(w, stride));
+    let mut out = vec![0f32; n * c * oh * ow];
+    parallel::for_each_chunk(&mut out, oh * ow, |plane, out| {
+        let ch = plane % c;
+        let kernel = &ks[ch * 9..][..9];
+        let src = &xs[plane * h * w..][..h * w];
+        if let Some(bs) = bs {
+            out.fill(bs[ch]);
+        }
+        for (oy, row) in out.chunks_mut(ow).enumerate() {
+            for ky in 0..3 {
+                let Some(iy) = input_row(oy, ky, stride, h) else { continue };
+                let input = &src[iy * w..][..w];
+                for kx in 0..3 {
+                    gather_tap(row, input, kernel[ky * 3 + kx], kx, stride);
+                }
+            }
+        }
+        if bs.is_some() {
+            for v in out.iter_mut() {
+                *v = v.clamp(0.0, 6.0);
+            }
+        }
+    });
+    tensor(out, [n, c, oh, ow])
+}
+
+pub fn depthwise_backward(
+    x: FlexTensor,
+    weight: FlexTensor,
+    grad: FlexTensor,
+    stride: usize,
+) -> (FlexTensor, FlexTensor) {
+    if !all_f32(&[&x, &weight, &grad]) {
+        return reference::depthwise_backward::<Flex>(x, weight, grad, stride);
+    }
+    let (x, weight, grad) = (contiguous(x), contiguous(weight), contiguous(grad));
+    let dims @ [n, c, h, w] = dims4(&x);
+    let [_, _, oh, ow] = dims4(&grad);
+    let (xs, ks, dys) = (values(&x), values(&weight), values(&grad));
+
+    let mut dx = vec![0f32; xs.len()];
+    parallel::for_each_chunk(&mut dx, h * w, |plane, dx| {
+        let kernel = &ks[(plane % c) * 9..][..9];
+        let dy = &dys[plane * oh * ow..][..oh * ow];
+        for (oy, g) in dy.chunks(ow).enumerate() {
+            for ky in 0..3 {
+                let Some(iy) = input_row(oy, ky, stride, h) else { continue };
+                let row = &mut dx[iy * w..][..w];
+                for kx in 0..3 {
+                    scatter_tap(row, g, kernel[ky * 3 + kx], kx, stride);
+                }
+            }
+        }
+    });
+
+    let mut dk = vec![0f32; c * 9];
+    parallel::for_each_chunk(&mut dk, 9, |ch, dk| {
+        let mut acc = [0f64; 9];
+        for i in 0..n {
+            let plane = i * c + ch;
+            let src = &xs[plane * h * w..][..h * w];
+            let dy = &dys[plane * oh * ow..][..oh * ow];
+            for (oy, g) in dy.chunks(ow).enumerate() {
+                for ky in 0..3 {
+                    let Some(iy) = input_row(oy, ky, stride, h) else { continue };
+                    let input = &src[iy * w..][..w];
+                    for kx in 0..3 {
+                        acc[ky * 3 + kx] += tap_dot(g, input, kx, stride) as f64;
+                    }
+                }
+            }
+        }
+        for (d, a) in dk.iter_mut().zip(acc) {
+            *d = a as f32;
+        }
+    });
+    (tensor(dx, dims), tensor(dk, [c, 1, 3, 3]))
+}
+
+// ---------------------------------------------------------------------------
+// 1×1 convolution: per image, out[C_out × HW] = W[C_out × C_in] · x[C_in × HW].
+
+/// A row-major matrix view for `gemm`: its first element and its strides
+/// (row, column), in elements.
+#[derive(Clone, Copy)]
+struct Mat {
+    ptr: *const f32,
+    row: isize,
+    col: isize,
+}
+
+impl Mat {
+    fn rows(data: &[f32], cols: usize) -> Self {
+        Mat { ptr: data.as_ptr(), row: cols as isize, col: 1 }
+    }
+
+    /// The transpose of a row-major `[rows × cols]` matrix stored in `data`.
+    fn transposed(data: &[f32], cols: usize) -> Self {
+        Mat { ptr: data.as_ptr(), row: 1, col: cols as isize }
+    }
+}
+
+/// `out[m × n] (row-major) = lhs · rhs`, or `+=` when `accumulate`.
+fn matmul(out: &mut [f32], m: usize, n: usize, k: usize, lhs: Mat, rhs: Mat, accumulate: bool, threads: usize) {
+    assert!(out.len() >= m * n);
+    #[cfg(not(target_arch = "wasm32"))]
+    let parallelism = if threads > 1 { gemm::Parallelism::Rayon(threads) } else { gemm::Parallelism::None };
+    #[cfg(target_arch = "wasm32")]
+    let parallelism = {
+        let _ = threads;
+        gemm::Parallelism::None
+    };
+    // SAFETY: `out` holds the m×n destination; `lhs` and `rhs` point into
+    // live slices of at least m×k and k×n elements at the given strides (the
+    // callers build them from slices of exactly those shapes), and the
+    // destination overlaps neither.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            out.as_mut_ptr(),
+            1,
+            n as isize,
+            accumulate,
+            lhs.ptr,
+            lhs.col,
+            lhs.row,
+            rhs.ptr,
+            rhs.col,
+            rhs.row,
+            1.0,
+            1.0,
+            false,
+            false,
+            false,
+            parallelism,
+        );
+    }
+}
+
+/// Runs `f(image, out, threads for gemm)` on each image's chunk of `out`:
+/// images side by side when there are enough of them for every thread,
+/// otherwise one after another with `gemm` spread over the threads.
+fn per_image(out: &mut [f32], images: usize, f: impl Fn(usize, &mut [f32], usize) + Sync + Send) {
+    let chunk = out.len() / images.max(1);
+    if chunk == 0 {
+        return;
+    }
+    let threads = parallel::threads();
+    if images >= threads {
+        parallel::for_each_chunk(out, chunk, |i, out| f(i, out, 1));
+    } else {
+        for (i, out) in out.chunks_mut(chunk).enumerate() {
+            f(i, out, threads);
+        }
+    }
+}
+
+pub fn pointwise(x: FlexTensor, weight: FlexTensor, bias: Option<FlexTensor>, relu6: bool) -> FlexTensor {
+    let f32_only = all_f32(&[&x, &weight]) && bias.as_ref().is_none_or(|b| b.dtype() == DType::F32);
+    if !f32_only {
+        let y = reference::pointwise::<Flex>(x, weight, bias);
+        return if relu6 { reference::relu6::<Flex>(y) } else { y };
+    }
+    let (x, weight, bias) = (contiguous(x), contiguous(weight), bias.map(contiguous));
+    let [n, cin, h, w] = dims4(&x);
+    let [cout, wcin, kh, kw] = dims4(&weight);
+    assert_eq!([wcin, kh, kw], [cin, 1, 1], "pointwise: a [C_out, {cin}, 1, 1] kernel expected");
+    let hw = h * w;
+    let (xs, ws, bs) = (values(&x), values(&weight), bias.as_ref().map(values));
+    let mut out = vec![0f32; n * cout * hw];
+    per_image(&mut out, n, |i, out, threads| {
+        let input = &xs[i * cin * hw..][..cin * hw];
+        matmul(out, cout, hw, cin, Mat::rows(ws, cin), Mat::rows(input, hw), false, threads);
+        if let Some(bs) = bs {
+            for (row, b) in out.chunks_mut(hw).zip(bs) {
+                if relu6 {
+                    for v in row.iter_mut() {
+                        *v = (*v + b).clamp(0.0, 6.0);
+                    }
+                } else {
+                    for v in row.iter_mut() {
+                        *v += b;
+                    }
+                }
+            }
+        }
+    });
+    tensor(out, [n, cout, h, w])
+}
+
+pub fn pointwise_backward(x: FlexTensor, weight: FlexTensor, grad: FlexTensor) -> (FlexTensor, FlexTensor) {
+    if !all_f32(&[&x, &weight, &grad]) {
+        return reference::pointwise_backward::<Flex>(x, weight, grad);
+    }
+    let (x, weight, grad) = (contiguous(x), contiguous(weight), contiguous(grad));
+    let dims @ [n, cin, h, w] = dims4(&x);
+    let [cout, _, _, _] = dims4(&weight);
+    let hw = h * w;
+    let (xs, ws, dys) = (values(&x), values(&weight), values(&grad));
+
+    // dx = Wᵀ · dy, per image.
+    let mut dx = vec![0f32; xs.len()];
+    per_image(&mut dx, n, |i, dx, threads| {
+        let dy = &dys[i * cout * hw..][..cout * hw];
+        matmul(dx, cin, hw, cout, Mat::transposed(ws, cin), Mat::rows(dy, hw), false, threads);
+    });
+
+    // dW = Σ_images dy · xᵀ, each thread summing its share of the images.
+    let threads = parallel::threads();
+    let groups = n.clamp(1, threads);
+    let mut partial = vec![0f32; groups * cout * cin];
+    let gemm_threads = if groups == 1 { threads } else { 1 };
+    parallel::for_each_chunk(&mut partial, cout * cin, |group, dw| {
+        for (j, i) in (group..n).step_by(groups).enumerate() {
+            let dy = &dys[i * cout * hw..][..cout * hw];
+            let input = &xs[i * cin * hw..][..cin * hw];
+            matmul(dw, cout, cin, hw, Mat::rows(dy, hw), Mat::transposed(input, hw), j > 0, gemm_threads);
+        }
+    });
+    let mut dw = partial[..cout * cin].to_vec();
+    for group in partial.chunks(cout * cin).skip(1) {
+        for (d, p) in dw.iter_mut().zip(group) {
+            *d += p;
+        }
+    }
+    (tensor(dx, dims), tensor(dw, [cout, cin, 1, 1]))
+}

@@ -1,0 +1,240 @@
+//! The network's own kernels: the layers where Burn's general operations
+//! cost the most on the CPU, written once for `flex` and routed through a
+//! Burn backend extension, so the model code stays device-agnostic.
+//!
+//! - batch norm on the batch's statistics with the ReLU6 after it, as one
+//!   operation with one backward pass (Burn's version reduces through
+//!   transposed copies and records the clamp as two more operations);
+//! - the depthwise 3×3 convolution and its two gradients (Burn's grouped
+//!   convolution goes through a general im2col);
+//! - the 1×1 convolution as one matrix product per image, forward and
+//!   backward, and with bias and ReLU6 fused for inference.
+//!
+//! On `flex` these run the hand-written loops of [`flex`]; on any other
+//! backend (WebGPU in the browser, wgpu or CUDA natively) the trait's default
+//! bodies compose Burn's own operations ([`reference`]), which the tests also
+//! use as the truth. Under autodiff, [`autodiff`] records each as one node
+//! with its own backward.
+
+#[cfg(not(target_arch = "wasm32"))]
+mod autodiff;
+mod flex;
+pub mod reference;
+#[cfg(test)]
+mod tests;
+
+use burn::backend::tensor::FloatTensor;
+use burn::backend::{Backend, Dispatch, backend_extension};
+use burn::tensor::Tensor;
+
+/// The three tensors that batch norm on the batch's statistics yields.
+pub(crate) type NormTrain<B> = (FloatTensor<B>, FloatTensor<B>, FloatTensor<B>);
+
+/// Operations of the scale network that a backend may implement faster
+/// than Burn's composition of them. Tensors are NCHW, `f32`.
+#[backend_extension(
+    Flex,
+    Cube: cfg(any(target_arch = "wasm32", feature = "wgpu", feature = "vulkan", feature = "cuda")),
+    Autodiff: cfg(not(target_arch = "wasm32")),
+)]
+pub trait NetOps: Backend {
+    /// Batch norm with the batch's own statistics, then ReLU6 when `relu6`:
+    /// `(output, mean, biased variance)`, the statistics per channel.
+    fn norm_train(
+        x: FloatTensor<Self>,
+        gamma: FloatTensor<Self>,
+        beta: FloatTensor<Self>,
+        epsilon: f64,
+        relu6: bool,
+    ) -> (FloatTensor<Self>, FloatTensor<Self>, FloatTensor<Self>) {
+        reference::norm_train::<Self>(x, gamma, beta, epsilon, relu6)
+    }
+
+    /// Gradients of [`NetOps::norm_train`] for `x`, `gamma` and `beta`.
+    #[allow(clippy::too_many_arguments)]
+    fn norm_train_backward(
+        x: FloatTensor<Self>,
+        gamma: FloatTensor<Self>,
+        beta: FloatTensor<Self>,
+        mean: FloatTensor<Self>,
+        variance: FloatTensor<Self>,
+        epsilon: f64,
+        relu6: bool,
+        grad: FloatTensor<Self>,
+    ) -> (FloatTensor<Self>, FloatTensor<Self>, FloatTensor<Self>) {
+        reference::norm_train_backward::<Self>(x, gamma, beta, mean, variance, epsilon, relu6, grad)
+    }
+
+    /// Depthwise 3×3 convolution, padding 1, no bias; `weight` is `[C, 1, 3, 3]`.
+    fn depthwise(x: FloatTensor<Self>, weight: FloatTensor<Self>, stride: usize) -> FloatTensor<Self> {
+        reference::depthwise::<Self>(x, weight, None, stride)
+    }
+
+    /// Gradients of [`NetOps::depthwise`] for `x` and `weight`.
+    fn depthwise_backward(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        grad: FloatTensor<Self>,
+        stride: usize,
+    ) -> (FloatTensor<Self>, FloatTensor<Self>) {
+        reference::depthwise_backward::<Self>(x, weight, grad, stride)
+    }
+
+    /// Inference: depthwise 3×3 convolution with a bias, then ReLU6.
+    fn depthwise_bias_relu6(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        bias: FloatTensor<Self>,
+        stride: usize,
+    ) -> FloatTensor<Self> {
+        reference::relu6::<Self>(reference::depthwise::<Self>(x, weight, Some(bias), stride))
+    }
+
+    /// 1×1 convolution, no bias; `weight` is `[C_out, C_in, 1, 1]`.
+    fn pointwise(x: FloatTensor<Self>, weight: FloatTensor<Self>) -> FloatTensor<Self> {
+        reference::pointwise::<Self>(x, weight, None)
+    }
+
+    /// Gradients of [`NetOps::pointwise`] for `x` and `weight`.
+    fn pointwise_backward(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        grad: FloatTensor<Self>,
+    ) -> (FloatTensor<Self>, FloatTensor<Self>) {
+        reference::pointwise_backward::<Self>(x, weight, grad)
+    }
+
+    /// Inference: 1×1 convolution with a bias, then ReLU6 when `relu6`.
+    fn pointwise_bias(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        bias: FloatTensor<Self>,
+        relu6: bool,
+    ) -> FloatTensor<Self> {
+        let y = reference::pointwise::<Self>(x, weight, Some(bias));
+        if relu6 { reference::relu6::<Self>(y) } else { y }
+    }
+}
+
+impl NetOps for burn::backend::Flex {
+    fn norm_train(
+        x: FloatTensor<Self>,
+        gamma: FloatTensor<Self>,
+        beta: FloatTensor<Self>,
+        epsilon: f64,
+        relu6: bool,
+    ) -> NormTrain<Self> {
+        flex::norm_train(x, gamma, beta, epsilon, relu6)
+    }
+
+    fn norm_train_backward(
+        x: FloatTensor<Self>,
+        gamma: FloatTensor<Self>,
+        beta: FloatTensor<Self>,
+        mean: FloatTensor<Self>,
+        variance: FloatTensor<Self>,
+        epsilon: f64,
+        relu6: bool,
+        grad: FloatTensor<Self>,
+    ) -> NormTrain<Self> {
+        flex::norm_train_backward(x, gamma, beta, mean, variance, epsilon, relu6, grad)
+    }
+
+    fn depthwise(x: FloatTensor<Self>, weight: FloatTensor<Self>, stride: usize) -> FloatTensor<Self> {
+        flex::depthwise(x, weight, None, stride)
+    }
+
+    fn depthwise_backward(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        grad: FloatTensor<Self>,
+        stride: usize,
+    ) -> (FloatTensor<Self>, FloatTensor<Self>) {
+        flex::depthwise_backward(x, weight, grad, stride)
+    }
+
+    fn depthwise_bias_relu6(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        bias: FloatTensor<Self>,
+        stride: usize,
+    ) -> FloatTensor<Self> {
+        flex::depthwise(x, weight, Some(bias), stride)
+    }
+
+    fn pointwise(x: FloatTensor<Self>, weight: FloatTensor<Self>) -> FloatTensor<Self> {
+        flex::pointwise(x, weight, None, false)
+    }
+
+    fn pointwise_backward(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        grad: FloatTensor<Self>,
+    ) -> (FloatTensor<Self>, FloatTensor<Self>) {
+        flex::pointwise_backward(x, weight, grad)
+    }
+
+    fn pointwise_bias(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        bias: FloatTensor<Self>,
+        relu6: bool,
+    ) -> FloatTensor<Self> {
+        flex::pointwise(x, weight, Some(bias), relu6)
+    }
+}
+
+#[cfg(any(target_arch = "wasm32", feature = "wgpu", feature = "vulkan", feature = "cuda"))]
+impl NetOps for burn::backend::Cube {}
+
+/// Batch norm on the batch's statistics (then ReLU6 when `relu6`):
+/// `(output, mean, biased variance)`.
+pub fn norm_train(
+    x: Tensor<4>,
+    gamma: Tensor<1>,
+    beta: Tensor<1>,
+    epsilon: f64,
+    relu6: bool,
+) -> (Tensor<4>, Tensor<1>, Tensor<1>) {
+    let (y, mean, variance) = <Dispatch as NetOps>::norm_train(
+        x.into_dispatch(),
+        gamma.into_dispatch(),
+        beta.into_dispatch(),
+        epsilon,
+        relu6,
+    );
+    (Tensor::from_dispatch(y), Tensor::from_dispatch(mean), Tensor::from_dispatch(variance))
+}
+
+/// Depthwise 3×3 convolution (padding 1), with `bias` and ReLU6 when a bias
+/// is given (the folded inference form), bare otherwise (training form).
+pub fn depthwise(x: Tensor<4>, weight: Tensor<4>, bias: Option<Tensor<1>>, stride: usize) -> Tensor<4> {
+    let y = match bias {
+        Some(bias) => <Dispatch as NetOps>::depthwise_bias_relu6(
+            x.into_dispatch(),
+            weight.into_dispatch(),
+            bias.into_dispatch(),
+            stride,
+        ),
+        None => <Dispatch as NetOps>::depthwise(x.into_dispatch(), weight.into_dispatch(), stride),
+    };
+    Tensor::from_dispatch(y)
+}
+
+/// 1×1 convolution: bare (training form), or with `bias` and then ReLU6
+/// when `relu6` (the folded inference form).
+pub fn pointwise(x: Tensor<4>, weight: Tensor<4>, bias: Option<Tensor<1>>, relu6: bool) -> Tensor<4> {
+    let y = match bias {
+        Some(bias) => <Dispatch as NetOps>::pointwise_bias(
+            x.into_dispatch(),
+            weight.into_dispatch(),
+            bias.into_dispatch(),
+            relu6,
+        ),
+        None => {
+            assert!(!relu6, "pointwise: ReLU6 is fused only with a bias (inference)");
+            <Dispatch as NetOps>::pointwise(x.into_dispatch(), weight.into_dispatch())
+        }
+    };
+    Tensor::from_dispatch(y)
+}
