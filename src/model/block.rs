@@ -111,6 +111,30 @@ impl ConvUnit {
         }
     }
 
+    /// [`ConvUnit::forward`] of a folded unit on an NHWC tensor (the CPU's
+    /// inference layout, see [`kernels::channels_last_on`]).
+    pub fn forward_channels_last(&self, x: Tensor<4>) -> Tensor<4> {
+        match &self.conv.bias {
+            Some(bias) if self.norm.is_none() && self.is_depthwise() && self.relu6 => {
+                kernels::depthwise_channels_last(x, self.conv.weight.val(), bias.val(), self.conv.stride[0])
+            }
+            Some(bias) if self.norm.is_none() && self.is_pointwise() => {
+                kernels::pointwise_channels_last(x, self.conv.weight.val(), bias.val(), self.relu6)
+            }
+            _ => self.forward(x.permute([0, 3, 1, 2])).permute([0, 2, 3, 1]),
+        }
+    }
+
+    /// The stem of a folded network: NCHW patches in, NHWC out.
+    pub fn forward_stem_channels_last(&self, x: Tensor<4>) -> Tensor<4> {
+        match &self.conv.bias {
+            Some(bias) if self.norm.is_none() && self.relu6 && self.conv.kernel_size == [3, 3] && self.conv.groups == 1 => {
+                kernels::stem_channels_last(x, self.conv.weight.val(), bias.val(), self.conv.stride[0])
+            }
+            _ => self.forward(x).permute([0, 2, 3, 1]),
+        }
+    }
+
     /// Folds the batch norm's affine map `γ (x − μ) / √(σ² + ε) + β` into the
     /// convolution's weights (scaled per output channel) and bias.
     pub fn fuse_batch_norm(self) -> Self {
@@ -173,6 +197,16 @@ impl InvertedResidual {
             None => input.clone(),
         };
         let x = self.project.forward(self.depthwise.forward(x));
+        if self.residual { x.add(input) } else { x }
+    }
+
+    /// [`InvertedResidual::forward`] of a folded block, channels last.
+    pub fn forward_channels_last(&self, input: Tensor<4>) -> Tensor<4> {
+        let x = match &self.expand {
+            Some(expand) => expand.forward_channels_last(input.clone()),
+            None => input.clone(),
+        };
+        let x = self.project.forward_channels_last(self.depthwise.forward_channels_last(x));
         if self.residual { x.add(input) } else { x }
     }
 

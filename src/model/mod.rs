@@ -143,14 +143,33 @@ impl ScaleNet {
     /// Patches `[batch, channels, px, px]`, normalised to [−1, 1] →
     /// scales `[batch, 1]` in px/mm, never negative.
     pub fn forward(&self, patches: Tensor<4>) -> Tensor<2> {
+        if self.is_fused() && kernels::channels_last_on(&patches.device()) {
+            return self.head(self.features_channels_last(patches));
+        }
         let mut x = self.stem.forward(patches);
         for block in &self.blocks {
             x = block.forward(x);
         }
         let x = self.last.forward(x);
         let [batch, channels, _, _] = x.dims();
-        let x = self.pool.forward(x).reshape([batch, channels]);
-        let x = self.dense.forward(x);
+        self.head(self.pool.forward(x).reshape([batch, channels]))
+    }
+
+    /// The folded network up to the pooled features, channels last (NHWC),
+    /// the layout the CPU's inference kernels are fastest in.
+    fn features_channels_last(&self, patches: Tensor<4>) -> Tensor<2> {
+        let mut x = self.stem.forward_stem_channels_last(patches);
+        for block in &self.blocks {
+            x = block.forward_channels_last(x);
+        }
+        let x = self.last.forward_channels_last(x);
+        let [batch, h, w, channels] = x.dims();
+        x.reshape([batch, h * w, channels]).mean_dim(1).reshape([batch, channels])
+    }
+
+    /// Pooled features `[batch, channels]` → scales `[batch, 1]`.
+    fn head(&self, features: Tensor<2>) -> Tensor<2> {
+        let x = self.dense.forward(features);
         let scale = softplus(self.output.forward(x), 1.0);
         if self.output_scale == 1.0 { scale } else { scale.mul_scalar(self.output_scale) }
     }

@@ -4,6 +4,8 @@
 //! products through `gemm`, the crate `flex` itself multiplies with.
 //! Anything but `f32` goes to the composed [`reference`](super::reference).
 
+use std::mem::MaybeUninit;
+
 use burn::backend::Flex;
 use burn::backend::flex::{FlexTensor, Layout};
 use burn::tensor::{Bytes, DType, Shape};
@@ -23,6 +25,31 @@ fn values(t: &FlexTensor) -> &[f32] {
 
 fn tensor<const N: usize>(data: Vec<f32>, shape: [usize; N]) -> FlexTensor {
     FlexTensor::new(Bytes::from_elems(data), Layout::contiguous(Shape::new(shape)), DType::F32)
+}
+
+/// Room for `len` floats, not zeroed: for outputs that a kernel writes in
+/// full (zeroing first would be one more pass over every activation).
+fn unwritten(len: usize) -> Vec<MaybeUninit<f32>> {
+    let mut v = Vec::with_capacity(len);
+    // SAFETY: `MaybeUninit` needs no initialisation.
+    unsafe { v.set_len(len) };
+    v
+}
+
+/// # Safety
+/// Every element of `s` has been written.
+unsafe fn written(s: &mut [MaybeUninit<f32>]) -> &mut [f32] {
+    // SAFETY: `MaybeUninit<f32>` has the layout of `f32`, and the caller
+    // has initialised every element.
+    unsafe { &mut *(s as *mut [MaybeUninit<f32>] as *mut [f32]) }
+}
+
+/// # Safety
+/// Every element of `v` has been written.
+unsafe fn into_written(v: Vec<MaybeUninit<f32>>) -> Vec<f32> {
+    let mut v = std::mem::ManuallyDrop::new(v);
+    // SAFETY: same allocation, same layout; initialised by the caller.
+    unsafe { Vec::from_raw_parts(v.as_mut_ptr().cast::<f32>(), v.len(), v.capacity()) }
 }
 
 fn dims4(t: &FlexTensor) -> [usize; 4] {
@@ -113,7 +140,7 @@ pub fn norm_train(x: FlexTensor, gamma: FlexTensor, beta: FlexTensor, epsilon: f
     let (xs, gs, bs) = (values(&x), values(&gamma), values(&beta));
     let stats = channel_statistics(xs, dims);
     let hw = h * w;
-    let mut out = vec![0f32; xs.len()];
+    let mut out = unwritten(xs.len());
     parallel::for_each_chunk(&mut out, hw, |plane, out| {
         let ch = plane % c;
         let (mean, variance) = stats[ch];
@@ -122,14 +149,16 @@ pub fn norm_train(x: FlexTensor, gamma: FlexTensor, beta: FlexTensor, epsilon: f
         let src = &xs[plane * hw..][..hw];
         if relu6 {
             for (o, v) in out.iter_mut().zip(src) {
-                *o = (v * scale + shift).clamp(0.0, 6.0);
+                o.write((v * scale + shift).clamp(0.0, 6.0));
             }
         } else {
             for (o, v) in out.iter_mut().zip(src) {
-                *o = v * scale + shift;
+                o.write(v * scale + shift);
             }
         }
     });
+    // SAFETY: every plane was written in full just above.
+    let out = unsafe { into_written(out) };
     let means = stats.iter().map(|s| s.0).collect();
     let variances = stats.iter().map(|s| s.1).collect();
     (tensor(out, dims), tensor(means, [c]), tensor(variances, [c]))
@@ -192,7 +221,7 @@ pub fn norm_train_backward(
         (sum_g as f32, sum_gx as f32)
     });
 
-    let mut dx = vec![0f32; xs.len()];
+    let mut dx = unwritten(xs.len());
     parallel::for_each_chunk(&mut dx, hw, |plane, dx| {
         let ch = plane % c;
         let (m, s, gamma, beta) = (ms[ch], inv_std[ch], gs[ch], bs[ch]);
@@ -202,9 +231,11 @@ pub fn norm_train_backward(
         for ((out, x), g) in dx.iter_mut().zip(src).zip(dy) {
             let xhat = (x - m) * s;
             let g = if relu6 { through_relu6(*g, gamma * xhat + beta) } else { *g };
-            *out = scale * (g - mean_g - xhat * mean_gx);
+            out.write(scale * (g - mean_g - xhat * mean_gx));
         }
     });
+    // SAFETY: every plane was written in full just above.
+    let dx = unsafe { into_written(dx) };
     let gamma_grad = sums.iter().map(|s| s.1).collect();
     let beta_grad = sums.iter().map(|s| s.0).collect();
     (tensor(dx, dims), tensor(gamma_grad, [c]), tensor(beta_grad, [c]))
@@ -224,23 +255,6 @@ fn tap_span(k: usize, stride: usize, input: usize, output: usize) -> (usize, usi
     let start = usize::from(k == 0);
     let end = if input + 1 > k { (input + 1 - k).div_ceil(stride).min(output) } else { 0 };
     (start, end, (start * stride + k).saturating_sub(1))
-}
-
-/// `out[o] += weight · input[o·stride + k − 1]` along one row.
-fn gather_tap(out: &mut [f32], input: &[f32], weight: f32, k: usize, stride: usize) {
-    let (start, end, first) = tap_span(k, stride, input.len(), out.len());
-    if start >= end {
-        return;
-    }
-    if stride == 1 {
-        for (o, v) in out[start..end].iter_mut().zip(&input[first..]) {
-            *o += weight * v;
-        }
-    } else {
-        for (o, v) in out[start..end].iter_mut().zip(input[first..].iter().step_by(stride)) {
-            *o += weight * v;
-        }
-    }
 }
 
 /// `input_grad[o·stride + k − 1] += weight · out_grad[o]` along one row.
@@ -290,30 +304,94 @@ pub fn depthwise(x: FlexTensor, weight: FlexTensor, bias: Option<FlexTensor>, st
     assert_eq!(dims4(&weight), [c, 1, 3, 3], "depthwise: a [{c}, 1, 3, 3] kernel expected");
     let (xs, ks, bs) = (values(&x), values(&weight), bias.as_ref().map(values));
     let (oh, ow) = (output_side(h, stride), output_side(w, stride));
-    let mut out = vec![0f32; n * c * oh * ow];
+    let mut out = unwritten(n * c * oh * ow);
     parallel::for_each_chunk(&mut out, oh * ow, |plane, out| {
         let ch = plane % c;
-        let kernel = &ks[ch * 9..][..9];
         let src = &xs[plane * h * w..][..h * w];
-        if let Some(bs) = bs {
-            out.fill(bs[ch]);
+        let bias = bs.map(|bs| bs[ch]);
+        PADDED.with_borrow_mut(|padded| {
+            with_wide_vectors(|| depthwise_plane(src, [h, w], &ks[ch * 9..][..9], bias, stride, out, padded))
+        });
+    });
+    // SAFETY: `depthwise_plane` writes its whole plane.
+    tensor(unsafe { into_written(out) }, [n, c, oh, ow])
+}
+
+thread_local! {
+    /// Each thread's zero-padded copy of the plane it convolves.
+    static PADDED: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Runs `f` compiled for AVX2 where the CPU has it (the crate is built
+/// for baseline x86-64, whose SSE vectors are half as wide); `f` and what it
+/// calls must be `#[inline(always)]` to be compiled into it.
+#[inline(always)]
+fn with_wide_vectors<R>(f: impl FnOnce() -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx2")]
+        fn avx2<R>(f: impl FnOnce() -> R) -> R {
+            f()
         }
-        for (oy, row) in out.chunks_mut(ow).enumerate() {
-            for ky in 0..3 {
-                let Some(iy) = input_row(oy, ky, stride, h) else { continue };
-                let input = &src[iy * w..][..w];
-                for kx in 0..3 {
-                    gather_tap(row, input, kernel[ky * 3 + kx], kx, stride);
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has just been checked to have AVX2.
+            return unsafe { avx2(f) };
+        }
+    }
+    f()
+}
+
+/// One output plane of a depthwise 3×3 convolution with padding 1: the
+/// input copied into `padded` with a border of zeros, so every tap is a
+/// plain unit-stride (or strided) run; with the bias added and ReLU6 applied
+/// when there is a bias (the folded inference form).
+#[inline(always)]
+fn depthwise_plane(
+    src: &[f32],
+    [h, w]: [usize; 2],
+    kernel: &[f32],
+    bias: Option<f32>,
+    stride: usize,
+    out: &mut [MaybeUninit<f32>],
+    padded: &mut Vec<f32>,
+) {
+    for o in out.iter_mut() {
+        o.write(bias.unwrap_or(0.0));
+    }
+    // SAFETY: written just above.
+    let out = unsafe { written(out) };
+    let pw = w + 2;
+    padded.resize((h + 2) * pw, 0.0);
+    let padded = &mut padded[..(h + 2) * pw];
+    padded[..pw].fill(0.0);
+    padded[(h + 1) * pw..].fill(0.0);
+    for (row, line) in padded[pw..].chunks_mut(pw).zip(src.chunks(w)) {
+        row[0] = 0.0;
+        row[1..=w].copy_from_slice(line);
+        row[w + 1] = 0.0;
+    }
+    let ow = output_side(w, stride);
+    for (oy, row) in out.chunks_mut(ow).enumerate() {
+        for ky in 0..3 {
+            let p = &padded[(oy * stride + ky) * pw..][..pw];
+            let (k0, k1, k2) = (kernel[ky * 3], kernel[ky * 3 + 1], kernel[ky * 3 + 2]);
+            if stride == 1 {
+                for (((o, a), b), c) in row.iter_mut().zip(p).zip(&p[1..]).zip(&p[2..]) {
+                    *o += k0 * a + k1 * b + k2 * c;
+                }
+            } else {
+                for (ox, o) in row.iter_mut().enumerate() {
+                    let i = ox * stride;
+                    *o += k0 * p[i] + k1 * p[i + 1] + k2 * p[i + 2];
                 }
             }
         }
-        if bs.is_some() {
-            for v in out.iter_mut() {
+        if bias.is_some() {
+            for v in row.iter_mut() {
                 *v = v.clamp(0.0, 6.0);
             }
         }
-    });
-    tensor(out, [n, c, oh, ow])
+    }
 }
 
 pub fn depthwise_backward(
@@ -393,7 +471,20 @@ impl Mat {
 }
 
 /// `out[m × n] (row-major) = lhs · rhs`, or `+=` when `accumulate`.
-fn matmul(out: &mut [f32], m: usize, n: usize, k: usize, lhs: Mat, rhs: Mat, accumulate: bool, threads: usize) {
+///
+/// When `accumulate`, `out` must have been written before (by a previous
+/// call); otherwise it is written in full.
+#[allow(clippy::too_many_arguments)]
+fn matmul(
+    out: &mut [MaybeUninit<f32>],
+    m: usize,
+    n: usize,
+    k: usize,
+    lhs: Mat,
+    rhs: Mat,
+    accumulate: bool,
+    threads: usize,
+) {
     assert!(out.len() >= m * n);
     #[cfg(not(target_arch = "wasm32"))]
     let parallelism = if threads > 1 { gemm::Parallelism::Rayon(threads) } else { gemm::Parallelism::None };
@@ -411,7 +502,7 @@ fn matmul(out: &mut [f32], m: usize, n: usize, k: usize, lhs: Mat, rhs: Mat, acc
             m,
             n,
             k,
-            out.as_mut_ptr(),
+            out.as_mut_ptr().cast::<f32>(),
             1,
             n as isize,
             accumulate,
@@ -434,7 +525,7 @@ fn matmul(out: &mut [f32], m: usize, n: usize, k: usize, lhs: Mat, rhs: Mat, acc
 /// Runs `f(image, out, threads for gemm)` on each image's chunk of `out`:
 /// images side by side when there are enough of them for every thread,
 /// otherwise one after another with `gemm` spread over the threads.
-fn per_image(out: &mut [f32], images: usize, f: impl Fn(usize, &mut [f32], usize) + Sync + Send) {
+fn per_image<T: Send>(out: &mut [T], images: usize, f: impl Fn(usize, &mut [T], usize) + Sync + Send) {
     let chunk = out.len() / images.max(1);
     if chunk == 0 {
         return;
@@ -461,10 +552,12 @@ pub fn pointwise(x: FlexTensor, weight: FlexTensor, bias: Option<FlexTensor>, re
     assert_eq!([wcin, kh, kw], [cin, 1, 1], "pointwise: a [C_out, {cin}, 1, 1] kernel expected");
     let hw = h * w;
     let (xs, ws, bs) = (values(&x), values(&weight), bias.as_ref().map(values));
-    let mut out = vec![0f32; n * cout * hw];
+    let mut out = unwritten(n * cout * hw);
     per_image(&mut out, n, |i, out, threads| {
         let input = &xs[i * cin * hw..][..cin * hw];
         matmul(out, cout, hw, cin, Mat::rows(ws, cin), Mat::rows(input, hw), false, threads);
+        // SAFETY: the product wrote the image's whole output.
+        let out = unsafe { written(out) };
         if let Some(bs) = bs {
             for (row, b) in out.chunks_mut(hw).zip(bs) {
                 if relu6 {
@@ -479,7 +572,8 @@ pub fn pointwise(x: FlexTensor, weight: FlexTensor, bias: Option<FlexTensor>, re
             }
         }
     });
-    tensor(out, [n, cout, h, w])
+    // SAFETY: every image's output was written above.
+    tensor(unsafe { into_written(out) }, [n, cout, h, w])
 }
 
 pub fn pointwise_backward(x: FlexTensor, weight: FlexTensor, grad: FlexTensor) -> (FlexTensor, FlexTensor) {
@@ -493,7 +587,7 @@ pub fn pointwise_backward(x: FlexTensor, weight: FlexTensor, grad: FlexTensor) -
     let (xs, ws, dys) = (values(&x), values(&weight), values(&grad));
 
     // dx = Wᵀ · dy, per image.
-    let mut dx = vec![0f32; xs.len()];
+    let mut dx = unwritten(xs.len());
     per_image(&mut dx, n, |i, dx, threads| {
         let dy = &dys[i * cout * hw..][..cout * hw];
         matmul(dx, cin, hw, cout, Mat::transposed(ws, cin), Mat::rows(dy, hw), false, threads);
@@ -502,7 +596,7 @@ pub fn pointwise_backward(x: FlexTensor, weight: FlexTensor, grad: FlexTensor) -
     // dW = Σ_images dy · xᵀ, each thread summing its share of the images.
     let threads = parallel::threads();
     let groups = n.clamp(1, threads);
-    let mut partial = vec![0f32; groups * cout * cin];
+    let mut partial = unwritten(groups * cout * cin);
     let gemm_threads = if groups == 1 { threads } else { 1 };
     parallel::for_each_chunk(&mut partial, cout * cin, |group, dw| {
         for (j, i) in (group..n).step_by(groups).enumerate() {
@@ -511,6 +605,9 @@ pub fn pointwise_backward(x: FlexTensor, weight: FlexTensor, grad: FlexTensor) -
             matmul(dw, cout, cin, hw, Mat::rows(dy, hw), Mat::transposed(input, hw), j > 0, gemm_threads);
         }
     });
+    // SAFETY: each group has at least one image, whose product wrote its
+    // partial sum in full; so did every image's product for dx.
+    let (dx, partial) = unsafe { (into_written(dx), into_written(partial)) };
     let mut dw = partial[..cout * cin].to_vec();
     for group in partial.chunks(cout * cin).skip(1) {
         for (d, p) in dw.iter_mut().zip(group) {
@@ -518,4 +615,172 @@ pub fn pointwise_backward(x: FlexTensor, weight: FlexTensor, grad: FlexTensor) -
         }
     }
     (tensor(dx, dims), tensor(dw, [cout, cin, 1, 1]))
+}
+
+// ---------------------------------------------------------------------------
+// Channels last (NHWC), for inference: a pixel's channels are contiguous, so
+// the depthwise and stem convolutions vectorise over channels whatever the
+// plane's size and stride, and a 1×1 convolution over the whole batch is one
+// matrix product, `[N·H·W × C_in] · Wᵀ`.
+
+/// A `[C_out, C_in, 3, 3]` kernel as `[C_in][tap][C_out]`: each tap's
+/// weights over the output channels side by side.
+fn taps_by_channel(ws: &[f32], cout: usize, cin: usize) -> Vec<f32> {
+    let mut taps = vec![0f32; cin * 9 * cout];
+    for co in 0..cout {
+        for ci in 0..cin {
+            for tap in 0..9 {
+                taps[(ci * 9 + tap) * cout + co] = ws[(co * cin + ci) * 9 + tap];
+            }
+        }
+    }
+    taps
+}
+
+/// The input column under output column `ox` for kernel column `kx`, if inside.
+#[inline(always)]
+fn input_column(ox: usize, kx: usize, stride: usize, width: usize) -> Option<usize> {
+    (ox * stride + kx).checked_sub(1).filter(|&ix| ix < width)
+}
+
+/// `out[c] = bias[c]` for every pixel of `out`, then the written floats.
+fn start_from_bias<'a>(out: &'a mut [MaybeUninit<f32>], bias: &[f32]) -> &'a mut [f32] {
+    for pixel in out.chunks_mut(bias.len()) {
+        for (o, b) in pixel.iter_mut().zip(bias) {
+            o.write(*b);
+        }
+    }
+    // SAFETY: every pixel, and so every element, was written just above.
+    unsafe { written(out) }
+}
+
+#[inline(always)]
+fn clamp_relu6(values: &mut [f32]) {
+    for v in values {
+        *v = v.clamp(0.0, 6.0);
+    }
+}
+
+pub fn depthwise_channels_last(x: FlexTensor, weight: FlexTensor, bias: FlexTensor, stride: usize) -> FlexTensor {
+    if !all_f32(&[&x, &weight, &bias]) {
+        return reference::through_nchw::<Flex>(x, |x| {
+            reference::relu6::<Flex>(reference::depthwise::<Flex>(x, weight, Some(bias), stride))
+        });
+    }
+    let (x, weight, bias) = (contiguous(x), contiguous(weight), contiguous(bias));
+    let [n, h, w, c] = dims4(&x);
+    assert_eq!(dims4(&weight), [c, 1, 3, 3], "depthwise: a [{c}, 1, 3, 3] kernel expected");
+    let (xs, bs) = (values(&x), values(&bias));
+    let taps = taps_by_channel(values(&weight), c, 1);
+    let (oh, ow) = (output_side(h, stride), output_side(w, stride));
+    let mut out = unwritten(n * oh * ow * c);
+    parallel::for_each_chunk(&mut out, ow * c, |row, out| {
+        let (image, oy) = (row / oh, row % oh);
+        let src = &xs[image * h * w * c..][..h * w * c];
+        let out = start_from_bias(out, bs);
+        with_wide_vectors(|| depthwise_row_channels_last(src, [h, w, c], &taps, oy, stride, out));
+    });
+    // SAFETY: every row was written in full.
+    tensor(unsafe { into_written(out) }, [n, oh, ow, c])
+}
+
+#[inline(always)]
+fn depthwise_row_channels_last(
+    src: &[f32],
+    [h, w, c]: [usize; 3],
+    taps: &[f32],
+    oy: usize,
+    stride: usize,
+    out: &mut [f32],
+) {
+    for ky in 0..3 {
+        let Some(iy) = input_row(oy, ky, stride, h) else { continue };
+        let line = &src[iy * w * c..][..w * c];
+        for (ox, pixel) in out.chunks_exact_mut(c).enumerate() {
+            for kx in 0..3 {
+                let Some(ix) = input_column(ox, kx, stride, w) else { continue };
+                let tap = &taps[(ky * 3 + kx) * c..][..c];
+                for ((o, k), v) in pixel.iter_mut().zip(tap).zip(&line[ix * c..][..c]) {
+                    *o += k * v;
+                }
+            }
+        }
+    }
+    clamp_relu6(out);
+}
+
+pub fn stem_channels_last(x: FlexTensor, weight: FlexTensor, bias: FlexTensor, stride: usize) -> FlexTensor {
+    if !all_f32(&[&x, &weight, &bias]) {
+        return reference::stem_channels_last::<Flex>(x, weight, bias, stride);
+    }
+    let (x, weight, bias) = (contiguous(x), contiguous(weight), contiguous(bias));
+    let [n, cin, h, w] = dims4(&x);
+    let [cout, wcin, kh, kw] = dims4(&weight);
+    assert_eq!([wcin, kh, kw], [cin, 3, 3], "stem: a [C_out, {cin}, 3, 3] kernel expected");
+    let (xs, bs) = (values(&x), values(&bias));
+    let taps = taps_by_channel(values(&weight), cout, cin);
+    let (oh, ow) = (output_side(h, stride), output_side(w, stride));
+    let mut out = unwritten(n * oh * ow * cout);
+    parallel::for_each_chunk(&mut out, ow * cout, |row, out| {
+        let (image, oy) = (row / oh, row % oh);
+        let src = &xs[image * cin * h * w..][..cin * h * w];
+        let out = start_from_bias(out, bs);
+        with_wide_vectors(|| {
+            for (ox, pixel) in out.chunks_exact_mut(cout).enumerate() {
+                for (ci, plane) in src.chunks(h * w).enumerate() {
+                    for ky in 0..3 {
+                        let Some(iy) = input_row(oy, ky, stride, h) else { continue };
+                        for kx in 0..3 {
+                            let Some(ix) = input_column(ox, kx, stride, w) else { continue };
+                            let v = plane[iy * w + ix];
+                            let tap = &taps[(ci * 9 + ky * 3 + kx) * cout..][..cout];
+                            for (o, k) in pixel.iter_mut().zip(tap) {
+                                *o += k * v;
+                            }
+                        }
+                    }
+                }
+            }
+            clamp_relu6(out);
+        });
+    });
+    // SAFETY: every row was written in full.
+    tensor(unsafe { into_written(out) }, [n, oh, ow, cout])
+}
+
+pub fn pointwise_channels_last(x: FlexTensor, weight: FlexTensor, bias: FlexTensor, relu6: bool) -> FlexTensor {
+    if !all_f32(&[&x, &weight, &bias]) {
+        return reference::through_nchw::<Flex>(x, |x| {
+            let y = reference::pointwise::<Flex>(x, weight, Some(bias));
+            if relu6 { reference::relu6::<Flex>(y) } else { y }
+        });
+    }
+    let (x, weight, bias) = (contiguous(x), contiguous(weight), contiguous(bias));
+    let [n, h, w, cin] = dims4(&x);
+    let [cout, wcin, kh, kw] = dims4(&weight);
+    assert_eq!([wcin, kh, kw], [cin, 1, 1], "pointwise: a [C_out, {cin}, 1, 1] kernel expected");
+    let (xs, ws, bs) = (values(&x), values(&weight), values(&bias));
+    let pixels = n * h * w;
+    // One product per thread, over its share of the batch's pixels.
+    let share = pixels.div_ceil(parallel::threads()).max(1);
+    let mut out = unwritten(pixels * cout);
+    parallel::for_each_chunk(&mut out, share * cout, |part, out| {
+        let rows = out.len() / cout;
+        let input = &xs[part * share * cin..][..rows * cin];
+        matmul(out, rows, cout, cin, Mat::rows(input, cin), Mat::transposed(ws, cin), false, 1);
+        // SAFETY: the product wrote all of this share.
+        let out = unsafe { written(out) };
+        with_wide_vectors(|| {
+            for pixel in out.chunks_exact_mut(cout) {
+                for (o, b) in pixel.iter_mut().zip(bs) {
+                    *o += b;
+                }
+            }
+            if relu6 {
+                clamp_relu6(out);
+            }
+        });
+    });
+    // SAFETY: every share was written in full.
+    tensor(unsafe { into_written(out) }, [n, h, w, cout])
 }

@@ -25,7 +25,7 @@ mod tests;
 
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{Backend, Dispatch, backend_extension};
-use burn::tensor::Tensor;
+use burn::tensor::{Device, Tensor};
 
 /// The three tensors that batch norm on the batch's statistics yields.
 pub(crate) type NormTrain<B> = (FloatTensor<B>, FloatTensor<B>, FloatTensor<B>);
@@ -114,6 +114,37 @@ pub trait NetOps: Backend {
         let y = reference::pointwise::<Self>(x, weight, Some(bias));
         if relu6 { reference::relu6::<Self>(y) } else { y }
     }
+
+    /// Inference, channels last: the stem's dense 3×3 convolution (padding
+    /// 1) with a bias, then ReLU6, from NCHW patches to an NHWC output.
+    fn stem_channels_last(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        bias: FloatTensor<Self>,
+        stride: usize,
+    ) -> FloatTensor<Self> {
+        reference::stem_channels_last::<Self>(x, weight, bias, stride)
+    }
+
+    /// Inference, channels last: [`NetOps::depthwise_bias_relu6`] on NHWC.
+    fn depthwise_channels_last(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        bias: FloatTensor<Self>,
+        stride: usize,
+    ) -> FloatTensor<Self> {
+        reference::through_nchw::<Self>(x, |x| Self::depthwise_bias_relu6(x, weight, bias, stride))
+    }
+
+    /// Inference, channels last: [`NetOps::pointwise_bias`] on NHWC.
+    fn pointwise_channels_last(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        bias: FloatTensor<Self>,
+        relu6: bool,
+    ) -> FloatTensor<Self> {
+        reference::through_nchw::<Self>(x, |x| Self::pointwise_bias(x, weight, bias, relu6))
+    }
 }
 
 impl NetOps for burn::backend::Flex {
@@ -182,6 +213,33 @@ impl NetOps for burn::backend::Flex {
     ) -> FloatTensor<Self> {
         flex::pointwise(x, weight, Some(bias), relu6)
     }
+
+    fn stem_channels_last(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        bias: FloatTensor<Self>,
+        stride: usize,
+    ) -> FloatTensor<Self> {
+        flex::stem_channels_last(x, weight, bias, stride)
+    }
+
+    fn depthwise_channels_last(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        bias: FloatTensor<Self>,
+        stride: usize,
+    ) -> FloatTensor<Self> {
+        flex::depthwise_channels_last(x, weight, bias, stride)
+    }
+
+    fn pointwise_channels_last(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        bias: FloatTensor<Self>,
+        relu6: bool,
+    ) -> FloatTensor<Self> {
+        flex::pointwise_channels_last(x, weight, bias, relu6)
+    }
 }
 
 #[cfg(any(target_arch = "wasm32", feature = "wgpu", feature = "vulkan", feature = "cuda"))]
@@ -237,4 +295,42 @@ pub fn pointwise(x: Tensor<4>, weight: Tensor<4>, bias: Option<Tensor<1>>, relu6
         }
     };
     Tensor::from_dispatch(y)
+}
+
+/// Whether the folded network should run channels last on `device`: on the
+/// CPU, where the kernels for that layout are (a depthwise convolution then
+/// vectorises over channels, and each 1×1 convolution is one matrix product
+/// for the whole batch); GPUs keep Burn's NCHW convolutions.
+pub fn channels_last_on(device: &Device) -> bool {
+    matches!(device.as_dispatch(), burn::backend::DispatchDevice::Flex(_))
+}
+
+/// See [`NetOps::stem_channels_last`]: NCHW in, NHWC out.
+pub fn stem_channels_last(x: Tensor<4>, weight: Tensor<4>, bias: Tensor<1>, stride: usize) -> Tensor<4> {
+    Tensor::from_dispatch(<Dispatch as NetOps>::stem_channels_last(
+        x.into_dispatch(),
+        weight.into_dispatch(),
+        bias.into_dispatch(),
+        stride,
+    ))
+}
+
+/// See [`NetOps::depthwise_channels_last`]: NHWC in and out.
+pub fn depthwise_channels_last(x: Tensor<4>, weight: Tensor<4>, bias: Tensor<1>, stride: usize) -> Tensor<4> {
+    Tensor::from_dispatch(<Dispatch as NetOps>::depthwise_channels_last(
+        x.into_dispatch(),
+        weight.into_dispatch(),
+        bias.into_dispatch(),
+        stride,
+    ))
+}
+
+/// See [`NetOps::pointwise_channels_last`]: NHWC in and out.
+pub fn pointwise_channels_last(x: Tensor<4>, weight: Tensor<4>, bias: Tensor<1>, relu6: bool) -> Tensor<4> {
+    Tensor::from_dispatch(<Dispatch as NetOps>::pointwise_channels_last(
+        x.into_dispatch(),
+        weight.into_dispatch(),
+        bias.into_dispatch(),
+        relu6,
+    ))
 }

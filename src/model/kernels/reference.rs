@@ -92,3 +92,18 @@ pub fn pointwise_backward<B: Backend>(
     let weight_grad = B::conv2d_weight_backward(x, weight, grad, pointwise_options());
     (x_grad, weight_grad)
 }
+
+pub fn stem_channels_last<B: Backend>(
+    x: FloatTensor<B>,
+    weight: FloatTensor<B>,
+    bias: FloatTensor<B>,
+    stride: usize,
+) -> FloatTensor<B> {
+    let y = B::conv2d(x, weight, Some(bias), ConvOptions::new([stride, stride], [1, 1], [1, 1], 1));
+    B::float_permute(relu6::<B>(y), &[0, 2, 3, 1])
+}
+
+/// `f` applied to an NHWC tensor through its NCHW form.
+pub fn through_nchw<B: Backend>(x: FloatTensor<B>, f: impl FnOnce(FloatTensor<B>) -> FloatTensor<B>) -> FloatTensor<B> {
+    B::float_permute(f(B::float_permute(x, &[0, 3, 1, 2])), &[0, 2, 3, 1])
+}

@@ -137,3 +137,36 @@ fn pointwise_matches_burns_1x1_convolution() {
         }
     }
 }
+
+#[test]
+fn channels_last_kernels_match_their_nchw_forms() {
+    use super::{depthwise_channels_last, pointwise_channels_last, stem_channels_last};
+    let device = Device::flex();
+    let nhwc = |t: Tensor<4>| t.permute([0, 2, 3, 1]);
+    for (seed, shape) in SHAPES.into_iter().enumerate() {
+        let c = shape[1];
+        let seed = 400 + seed as u64 * 10;
+        let x = random(shape, seed, -4.0, 8.0, &device);
+        let b = random([c], seed + 2, -2.0, 4.0, &device);
+        for stride in [1, 2] {
+            let w = random([c, 1, 3, 3], seed + 1, -1.0, 1.0, &device);
+            let expected = depthwise(x.clone(), w.clone(), Some(b.clone()), stride);
+            assert_close("depthwise", depthwise_channels_last(nhwc(x.clone()), w, b.clone(), stride), nhwc(expected));
+
+            let cout = 2 * c + 3;
+            let w = random([cout, c, 3, 3], seed + 3, -1.0, 1.0, &device);
+            let bias = random([cout], seed + 4, -2.0, 4.0, &device);
+            let options = ConvOptions::new([stride, stride], [1, 1], [1, 1], 1);
+            let expected = conv2d(x.clone(), w.clone(), Some(bias.clone()), options).clamp(0.0, 6.0);
+            assert_close("stem", stem_channels_last(x.clone(), w, bias, stride), nhwc(expected));
+        }
+        let cout = 2 * c + 3;
+        let w = random([cout, c, 1, 1], seed + 5, -1.0, 1.0, &device);
+        let bias = random([cout], seed + 6, -2.0, 4.0, &device);
+        for relu6 in [false, true] {
+            let expected = pointwise(x.clone(), w.clone(), Some(bias.clone()), relu6);
+            let actual = pointwise_channels_last(nhwc(x.clone()), w.clone(), bias.clone(), relu6);
+            assert_close("pointwise", actual, nhwc(expected));
+        }
+    }
+}
