@@ -28,9 +28,9 @@ PY=bench/.venv-torch/bin/python
 [ -d node_modules/onnxruntime-web ] || npm ci --no-audit --no-fund
 load() { cut -d' ' -f1-3 /proc/loadavg; }
 
-echo "[bench] building (wasm test build, lise release)" >&2
+echo "[bench] building (wasm test build and lise, both release)" >&2
 cargo build --release --quiet --bin lise
-CHROMEDRIVER=/usr/bin/chromedriver cargo test --quiet --target wasm32-unknown-unknown --test wasm_bench --no-run
+CHROMEDRIVER=/usr/bin/chromedriver cargo test --release --quiet --target wasm32-unknown-unknown --test wasm_bench --no-run
 LOAD_BEFORE=$(load)
 
 SHAPES=("0.35 128" "1 299")
@@ -44,7 +44,7 @@ done
 
 echo "[bench] Burn in wasm (CPU, then WebGPU)" >&2
 CHROMEDRIVER=/usr/bin/chromedriver WASM_BINDGEN_TEST_TIMEOUT=1200 \
-  cargo test --target wasm32-unknown-unknown --test wasm_bench -- --nocapture 2>&1 | tee "$OUT/burn.log" >&2
+  cargo test --release --target wasm32-unknown-unknown --test wasm_bench -- --nocapture 2>&1 | tee "$OUT/burn.log" >&2
 
 echo "[bench] native lise estimate" >&2
 # The whole command on the committed fixture photo (960x720): start-up, model
@@ -52,7 +52,7 @@ echo "[bench] native lise estimate" >&2
 : > "$OUT/native.txt"
 for _ in 1 2 3 4 5; do
   t0=$(date +%s%N)
-  target/release/lise estimate --json --model static/models/demo.lise tests/fixtures/estimate/photo.png > /dev/null
+  "${CARGO_TARGET_DIR:-target}/release/lise" estimate --json --model static/models/demo.lise tests/fixtures/estimate/photo.png > /dev/null
   echo $(( ($(date +%s%N) - t0) / 1000000 )) >> "$OUT/native.txt"
 done
 LOAD_AFTER=$(load)

@@ -15,7 +15,10 @@
 //! The model code knows no device: the same `ScaleNet` trains on an autodiff
 //! device natively and runs inference on the CPU or WebGPU in the browser.
 //! [`ScaleNet::fuse_batch_norm`] folds every batch norm into its convolution
-//! for inference, which removes a pass over every activation.
+//! for inference, which removes a pass over every activation. The layers
+//! that cost most on the CPU go through the network's own kernels
+//! ([`kernels`]), and a folded network on the CPU runs channels last; the
+//! model code only says which operation, never which device.
 
 mod block;
 pub mod kernels;
