@@ -147,7 +147,7 @@ impl ScaleNet {
     /// scales `[batch, 1]` in px/mm, never negative.
     pub fn forward(&self, patches: Tensor<4>) -> Tensor<2> {
         if self.is_fused() && kernels::channels_last_on(&patches.device()) {
-            return self.head(self.features_channels_last(patches));
+            return self.head(self.features_channels_last(patches), true);
         }
         let mut x = self.stem.forward(patches);
         for block in &self.blocks {
@@ -155,7 +155,7 @@ impl ScaleNet {
         }
         let x = self.last.forward(x);
         let [batch, channels, _, _] = x.dims();
-        self.head(self.pool.forward(x).reshape([batch, channels]))
+        self.head(self.pool.forward(x).reshape([batch, channels]), false)
     }
 
     /// The folded network up to the pooled features, channels last (NHWC),
@@ -170,10 +170,15 @@ impl ScaleNet {
         x.reshape([batch, h * w, channels]).mean_dim(1).reshape([batch, channels])
     }
 
-    /// Pooled features `[batch, channels]` → scales `[batch, 1]`.
-    fn head(&self, features: Tensor<2>) -> Tensor<2> {
-        let x = self.dense.forward(features);
-        let scale = softplus(self.output.forward(x), 1.0);
+    /// Pooled features `[batch, channels]` → scales `[batch, 1]`; through
+    /// the CPU's inference kernel for dense layers when `cpu_kernels`.
+    fn head(&self, features: Tensor<2>, cpu_kernels: bool) -> Tensor<2> {
+        let dense = |layer: &Linear, x: Tensor<2>| match &layer.bias {
+            Some(bias) if cpu_kernels => kernels::dense(x, layer.weight.val(), bias.val()),
+            _ => layer.forward(x),
+        };
+        let x = dense(&self.dense, features);
+        let scale = softplus(dense(&self.output, x), 1.0);
         if self.output_scale == 1.0 { scale } else { scale.mul_scalar(self.output_scale) }
     }
 

@@ -89,6 +89,7 @@ fn sum_sq_dev(v: &[f32], centre: f32) -> f32 {
 }
 
 /// Σ a·b.
+#[inline(always)]
 fn dot(a: &[f32], b: &[f32]) -> f32 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
@@ -693,20 +694,53 @@ fn depthwise_row_channels_last(
     stride: usize,
     out: &mut [f32],
 ) {
-    for ky in 0..3 {
-        let Some(iy) = input_row(oy, ky, stride, h) else { continue };
-        let line = &src[iy * w * c..][..w * c];
-        for (ox, pixel) in out.chunks_exact_mut(c).enumerate() {
-            for kx in 0..3 {
-                let Some(ix) = input_column(ox, kx, stride, w) else { continue };
-                let tap = &taps[(ky * 3 + kx) * c..][..c];
-                for ((o, k), v) in pixel.iter_mut().zip(tap).zip(&line[ix * c..][..c]) {
-                    *o += k * v;
+    let rows = [0, 1, 2].map(|ky| input_row(oy, ky, stride, h).map(|iy| &src[iy * w * c..][..w * c]));
+    let all_rows = if let [Some(r0), Some(r1), Some(r2)] = rows { Some([r0, r1, r2]) } else { None };
+    for (ox, pixel) in out.chunks_exact_mut(c).enumerate() {
+        match all_rows {
+            // Inside the plane: all nine taps at once, one pass over the pixel.
+            Some(rows) if ox * stride >= 1 && ox * stride + 1 < w => {
+                nine_taps(pixel, rows, (ox * stride - 1) * c, taps);
+            }
+            _ => {
+                for (ky, line) in rows.iter().enumerate() {
+                    let Some(line) = line else { continue };
+                    for kx in 0..3 {
+                        let Some(ix) = input_column(ox, kx, stride, w) else { continue };
+                        let tap = &taps[(ky * 3 + kx) * c..][..c];
+                        for ((o, k), v) in pixel.iter_mut().zip(tap).zip(&line[ix * c..][..c]) {
+                            *o += k * v;
+                        }
+                    }
                 }
             }
         }
     }
     clamp_relu6(out);
+}
+
+/// `pixel[c] += Σ_taps k[tap][c] · input[tap][c]` for a pixel whose 3×3
+/// neighbourhood lies inside the plane: `base` is the offset of its
+/// top-left input pixel in each of the three input rows.
+#[inline(always)]
+fn nine_taps(pixel: &mut [f32], rows: [&[f32]; 3], base: usize, taps: &[f32]) {
+    let c = pixel.len();
+    let input = |ky: usize, kx: usize| &rows[ky][base + kx * c..][..c];
+    let tap = |t: usize| &taps[t * c..][..c];
+    let (i0, i1, i2, i3, i4, i5, i6, i7, i8) =
+        (input(0, 0), input(0, 1), input(0, 2), input(1, 0), input(1, 1), input(1, 2), input(2, 0), input(2, 1), input(2, 2));
+    let (k0, k1, k2, k3, k4, k5, k6, k7, k8) = (tap(0), tap(1), tap(2), tap(3), tap(4), tap(5), tap(6), tap(7), tap(8));
+    for ch in 0..c {
+        pixel[ch] += k0[ch] * i0[ch]
+            + k1[ch] * i1[ch]
+            + k2[ch] * i2[ch]
+            + k3[ch] * i3[ch]
+            + k4[ch] * i4[ch]
+            + k5[ch] * i5[ch]
+            + k6[ch] * i6[ch]
+            + k7[ch] * i7[ch]
+            + k8[ch] * i8[ch];
+    }
 }
 
 pub fn stem_channels_last(x: FlexTensor, weight: FlexTensor, bias: FlexTensor, stride: usize) -> FlexTensor {
@@ -783,4 +817,53 @@ pub fn pointwise_channels_last(x: FlexTensor, weight: FlexTensor, bias: FlexTens
     });
     // SAFETY: every share was written in full.
     tensor(unsafe { into_written(out) }, [n, h, w, cout])
+}
+
+/// Inference: a dense layer, `x [B, in] · W [in, out] + b` (Burn's `Linear`
+/// layout). For a few rows, each output row is built as a sum of weight
+/// rows scaled by the inputs, which reads the weights once and packs
+/// nothing (the head's 1280×1280 layer is most of a single patch's memory
+/// traffic); for more, one `gemm` product.
+pub fn dense(x: FlexTensor, weight: FlexTensor, bias: FlexTensor) -> FlexTensor {
+    if !all_f32(&[&x, &weight, &bias]) {
+        return reference::dense::<Flex>(x, weight, bias);
+    }
+    let (x, weight, bias) = (contiguous(x), contiguous(weight), contiguous(bias));
+    let shape = x.layout().shape();
+    assert_eq!(shape.num_dims(), 2, "dense: a [batch, features] input expected, got {shape:?}");
+    let (rows, din) = (shape[0], shape[1]);
+    let wshape = weight.layout().shape();
+    assert_eq!(wshape[0], din, "dense: weights of [{din}, out] expected, got {wshape:?}");
+    let dout = wshape[1];
+    let (xs, ws, bs) = (values(&x), values(&weight), values(&bias));
+    let mut out = unwritten(rows * dout);
+    if rows <= 4 {
+        // Columns side by side across the threads, each over every input.
+        let share = dout.div_ceil(parallel::threads()).max(1);
+        for (r, out) in out.chunks_mut(dout).enumerate() {
+            let input = &xs[r * din..][..din];
+            parallel::for_each_chunk(out, share, |part, out| {
+                let start = part * share;
+                let out = start_from_bias(out, &bs[start..][..out.len()]);
+                with_wide_vectors(|| {
+                    for (i, &xi) in input.iter().enumerate() {
+                        for (o, w) in out.iter_mut().zip(&ws[i * dout + start..]) {
+                            *o += xi * w;
+                        }
+                    }
+                });
+            });
+        }
+    } else {
+        matmul(&mut out, rows, dout, din, Mat::rows(xs, din), Mat::rows(ws, dout), false, parallel::threads());
+        // SAFETY: the product wrote every row.
+        let written_out = unsafe { written(&mut out) };
+        for row in written_out.chunks_mut(dout) {
+            for (o, b) in row.iter_mut().zip(bs) {
+                *o += b;
+            }
+        }
+    }
+    // SAFETY: every row was written in full above.
+    tensor(unsafe { into_written(out) }, [rows, dout])
 }

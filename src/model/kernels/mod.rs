@@ -145,6 +145,12 @@ pub trait NetOps: Backend {
     ) -> FloatTensor<Self> {
         reference::through_nchw::<Self>(x, |x| Self::pointwise_bias(x, weight, bias, relu6))
     }
+
+    /// Inference: a dense layer `x [B, in] · W [in, out] + b`, Burn's
+    /// `Linear` layout.
+    fn dense(x: FloatTensor<Self>, weight: FloatTensor<Self>, bias: FloatTensor<Self>) -> FloatTensor<Self> {
+        reference::dense::<Self>(x, weight, bias)
+    }
 }
 
 impl NetOps for burn::backend::Flex {
@@ -240,6 +246,10 @@ impl NetOps for burn::backend::Flex {
     ) -> FloatTensor<Self> {
         flex::pointwise_channels_last(x, weight, bias, relu6)
     }
+
+    fn dense(x: FloatTensor<Self>, weight: FloatTensor<Self>, bias: FloatTensor<Self>) -> FloatTensor<Self> {
+        flex::dense(x, weight, bias)
+    }
 }
 
 #[cfg(any(target_arch = "wasm32", feature = "wgpu", feature = "vulkan", feature = "cuda"))]
@@ -333,4 +343,9 @@ pub fn pointwise_channels_last(x: Tensor<4>, weight: Tensor<4>, bias: Tensor<1>,
         bias.into_dispatch(),
         relu6,
     ))
+}
+
+/// See [`NetOps::dense`].
+pub fn dense(x: Tensor<2>, weight: Tensor<2>, bias: Tensor<1>) -> Tensor<2> {
+    Tensor::from_dispatch(<Dispatch as NetOps>::dense(x.into_dispatch(), weight.into_dispatch(), bias.into_dispatch()))
 }

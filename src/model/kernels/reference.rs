@@ -107,3 +107,9 @@ pub fn stem_channels_last<B: Backend>(
 pub fn through_nchw<B: Backend>(x: FloatTensor<B>, f: impl FnOnce(FloatTensor<B>) -> FloatTensor<B>) -> FloatTensor<B> {
     B::float_permute(f(B::float_permute(x, &[0, 3, 1, 2])), &[0, 2, 3, 1])
 }
+
+pub fn dense<B: Backend>(x: FloatTensor<B>, weight: FloatTensor<B>, bias: FloatTensor<B>) -> FloatTensor<B> {
+    let outputs = weight.shape()[1];
+    let bias = B::float_reshape(bias, burn::tensor::Shape::new([1, outputs]));
+    B::float_add(B::float_matmul(x, weight), bias)
+}

@@ -170,3 +170,16 @@ fn channels_last_kernels_match_their_nchw_forms() {
         }
     }
 }
+
+#[test]
+fn dense_matches_burns_linear_layout() {
+    let device = Device::flex();
+    for (seed, rows) in [1usize, 3, 4, 5, 17].into_iter().enumerate() {
+        let seed = 500 + seed as u64 * 10;
+        let x = random([rows, 37], seed, -1.0, 1.0, &device);
+        let w = random([37, 29], seed + 1, -1.0, 1.0, &device);
+        let b = random([29], seed + 2, -1.0, 1.0, &device);
+        let expected = x.clone().matmul(w.clone()).add(b.clone().reshape([1, 29]));
+        assert_close("dense", super::dense(x, w, b), expected);
+    }
+}
