@@ -62,6 +62,9 @@ lines.append(
     "WebGPU, which headless Chromium provides through SwiftShader, a CPU emulation, so WebGPU figures are a lower "
     "bound for a real GPU. ONNX Runtime Web runs the same architecture exported from PyTorch "
     "(`bench/export_onnx.py`) on its wasm backend with SIMD, on 1 and 2 threads (cross-origin isolated page). "
+    "Burn runs the network folded for inference (`ScaleNet::fold_for_inference`: batch norms into the "
+    "convolutions, the head's two linear dense layers into one, the same function); ONNX Runtime runs the "
+    "exported graph (`bench/export_onnx.py`) with its default graph optimisations. "
     "Random weights (the time does not depend on them); inputs uniform in [−1, 1]; median of the runs after a "
     "warm-up; times in ms, reading the result back included."
 )

@@ -109,7 +109,7 @@ fn run_case(case: &str, runs: usize) -> (f64, f64) {
         let device = Device::flex();
         device.seed(1);
         let net = cfg.init(&device).valid().with_output_bias(5.0);
-        let net = if unfused { net } else { net.fuse_batch_norm() };
+        let net = if unfused { net } else { net.fold_for_inference() };
         let x = Tensor::<4>::random([batch, 1, px, px], Distribution::Uniform(-1.0, 1.0), &device);
         median_ms(3, runs, || {
             let _ = net.forward(x.clone()).into_data();

@@ -148,7 +148,7 @@ def paired_ratio(case, torch_case):
 
 
 notes = {
-    "infer-299-b1-unfused": "Burn with its batch norms unfolded; PyTorch the same as infer-299-b1",
+    "infer-299-b1-unfused": "Burn with nothing folded; PyTorch the same as infer-299-b1",
     "-r2": "Burn on 2 replicas (`lise train --replicas 2`: each half of the batch forward and backward on its own "
            "thread, the gradients averaged); PyTorch the same as the case without `-r2`",
 }
@@ -169,8 +169,9 @@ lines = [
     "operation, the depthwise 3×3 and 1×1 convolutions forward and backward; folded inference runs channels "
     "last (NHWC). Median wall time of "
     "*runs* runs after warm-up; inputs uniform in [−1, 1]. Inference: Burn `init(&Device::flex()).valid()"
-    ".fuse_batch_norm()`, reading the output back with `into_data`; PyTorch `eval()` under `no_grad()`, "
-    "batch norms **not** folded (PyTorch's eager CPU path has no folding; the `-unfused` row shows what "
+    ".fold_for_inference()` (batch norms folded into the convolutions, the head's two linear dense layers "
+    "into one: the same function), reading the output back with `into_data`; PyTorch `eval()` under "
+    "`no_grad()`, nothing folded (PyTorch's eager CPU path has no folding; the `-unfused` row shows what "
     "folding is worth in Burn). Training step: forward, MAPE loss (read back), backward, SGD momentum 0.9 "
     "dampening 0; Burn on `Device::flex().autodiff()`. *Cores*: CPU time of all threads / wall time over "
     "the timed runs (PyTorch's OpenMP threads spin while waiting, which counts as busy). "

@@ -226,7 +226,7 @@ pub fn from_bytes(bytes: &[u8], name: &str, device: &Device) -> Result<LoadedMod
     let meta = read_meta(bytes, name)?;
     let mut net = meta.network.init(device);
     load_weights(&mut net, bytes, name, meta.half_precision)?;
-    Ok(LoadedModel { net: net.valid().fuse_batch_norm().with_output_scale(meta.output_scale), meta })
+    Ok(LoadedModel { net: net.valid().fold_for_inference().with_output_scale(meta.output_scale), meta })
 }
 
 /// Loads the weights of a model (or checkpoint) file into `net`, refusing

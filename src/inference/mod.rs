@@ -280,7 +280,7 @@ mod tests {
     fn tiny_engine() -> Engine {
         let network = ScaleNetConfig::new().with_width(0.25).with_input_px(32).with_head_width(8);
         let meta = ModelMeta::new(network.clone(), 120.0, [2.0, 10.0], "unit test");
-        let net = network.init(&Device::flex()).with_output_bias(4.0).valid().fuse_batch_norm();
+        let net = network.init(&Device::flex()).with_output_bias(4.0).valid().fold_for_inference();
         Engine::cpu(LoadedModel { net, meta })
     }
 

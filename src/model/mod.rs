@@ -14,8 +14,9 @@
 //!
 //! The model code knows no device: the same `ScaleNet` trains on an autodiff
 //! device natively and runs inference on the CPU or WebGPU in the browser.
-//! [`ScaleNet::fuse_batch_norm`] folds every batch norm into its convolution
-//! for inference, which removes a pass over every activation. The layers
+//! [`ScaleNet::fold_for_inference`] folds every batch norm into its
+//! convolution, which removes a pass over every activation, and the head's
+//! two dense layers into one, which removes the 1280×1280 product. The layers
 //! that cost most on the CPU go through the network's own kernels
 //! ([`kernels`]), and a folded network on the CPU runs channels last; the
 //! model code only says which operation, never which device.
@@ -30,7 +31,7 @@ pub use device::Backend;
 pub use predictor::NetPredictor;
 
 use burn::config::Config;
-use burn::module::Module;
+use burn::module::{Module, Param};
 use burn::nn::pool::{AdaptiveAvgPool2d, AdaptiveAvgPool2dConfig};
 use burn::nn::{Linear, LinearConfig};
 use burn::tensor::activation::softplus;
@@ -128,6 +129,31 @@ fn inverse_softplus(y: f64) -> f64 {
     if y > 20.0 { y } else { y.exp_m1().ln() }
 }
 
+/// Two dense layers with nothing between them, `x ↦ (x·W₁ + b₁)·W₂ + b₂`,
+/// as the single map `x ↦ x·(W₁W₂) + (b₁W₂ + b₂)` followed by a 1 → 1
+/// identity (so the head keeps its shape). The head's Dense 1280 is linear
+/// (see the module doc), so this is exact up to rounding. It removes 1.6 M
+/// multiply-adds per patch (the demo model's shape has 19 M in all) and the
+/// network's largest weights, 6.5 MB read once per batch: most of the cost of
+/// a single patch beyond the convolutions.
+fn fold_linear_pair(first: Linear, second: Linear) -> (Linear, Linear) {
+    let (w1, w2) = (first.weight.val(), second.weight.val());
+    let device = w1.device();
+    let [_, inner] = w1.dims();
+    let [_, outputs] = w2.dims();
+    let zeros = |n| Tensor::<1>::zeros([n], &device);
+    let b1 = first.bias.as_ref().map_or_else(|| zeros(inner), |b| b.val());
+    let b2 = second.bias.as_ref().map_or_else(|| zeros(outputs), |b| b.val());
+    let weight = w1.matmul(w2.clone());
+    let bias = b1.reshape([1, inner]).matmul(w2).reshape([outputs]).add(b2);
+    let folded = Linear { weight: Param::from_tensor(weight), bias: Some(Param::from_tensor(bias)) };
+    let identity = Linear {
+        weight: Param::from_tensor(Tensor::<2>::eye(outputs, &device)),
+        bias: Some(Param::from_tensor(zeros(outputs))),
+    };
+    (folded, identity)
+}
+
 /// MobileNetV2 with the scale-regression head.
 #[derive(Module, Debug)]
 pub struct ScaleNet {
@@ -146,7 +172,7 @@ impl ScaleNet {
     /// Patches `[batch, channels, px, px]`, normalised to [−1, 1] →
     /// scales `[batch, 1]` in px/mm, never negative.
     pub fn forward(&self, patches: Tensor<4>) -> Tensor<2> {
-        if self.is_fused() && kernels::channels_last_on(&patches.device()) {
+        if self.is_folded() && kernels::channels_last_on(&patches.device()) {
             return self.head(self.features_channels_last(patches), true);
         }
         let mut x = self.stem.forward(patches);
@@ -193,23 +219,28 @@ impl ScaleNet {
     pub fn with_output_bias(mut self, scale: f64) -> Self {
         let device = self.output.weight.device();
         let bias = Tensor::<1>::from_floats([inverse_softplus(scale) as f32], &device);
-        self.output.bias = Some(burn::module::Param::from_tensor(bias));
+        self.output.bias = Some(Param::from_tensor(bias));
         self
     }
 
-    /// The same function with every batch norm folded into the convolution
-    /// before it (inference only: the running statistics become constants).
-    pub fn fuse_batch_norm(self) -> Self {
+    /// The same function in fewer operations, for inference only: every
+    /// batch norm folded into the convolution before it (the running
+    /// statistics become constants), and the head's two dense layers into
+    /// one (see [`fold_linear_pair`]).
+    pub fn fold_for_inference(self) -> Self {
+        let (dense, output) = fold_linear_pair(self.dense, self.output);
         ScaleNet {
             stem: self.stem.fuse_batch_norm(),
             blocks: self.blocks.into_iter().map(InvertedResidual::fuse_batch_norm).collect(),
             last: self.last.fuse_batch_norm(),
+            dense,
+            output,
             ..self
         }
     }
 
-    /// Whether the batch norms have been folded away.
-    pub fn is_fused(&self) -> bool {
+    /// Whether [`ScaleNet::fold_for_inference`] has been applied.
+    pub fn is_folded(&self) -> bool {
         self.stem.is_fused()
     }
 

@@ -45,7 +45,7 @@ fn output_bias_sets_the_starting_scale() {
 }
 
 #[test]
-fn fused_batch_norm_computes_the_same_function() {
+fn folding_for_inference_computes_the_same_function() {
     let device = Device::flex().autodiff();
     let net = tiny().init(&device);
     // A few training-mode passes move the running statistics off their defaults.
@@ -56,9 +56,10 @@ fn fused_batch_norm_computes_the_same_function() {
     let net = net.valid();
     let x = Tensor::<4>::random([2, 1, 64, 64], Distribution::Uniform(-1.0, 1.0), &Device::flex());
     let plain = net.forward(x.clone());
-    let fused = net.fuse_batch_norm();
-    assert!(fused.is_fused());
-    fused.forward(x).into_data().assert_approx_eq::<f32>(&plain.into_data(), Tolerance::relative(1e-4));
+    let folded = net.fold_for_inference();
+    assert!(folded.is_folded());
+    assert_eq!(folded.dense.weight.dims(), [1280, 1], "the head's dense layers are one");
+    folded.forward(x).into_data().assert_approx_eq::<f32>(&plain.into_data(), Tolerance::relative(1e-4));
 }
 
 #[test]
