@@ -24,7 +24,7 @@ OUT=bench/out/browser
 mkdir -p "$OUT"
 PY=bench/.venv-torch/bin/python
 [ -x "$PY" ] || { echo "[bench] bench/.venv-torch is missing: run scripts/bench-net.sh once (it makes it)" >&2; exit 1; }
-"$PY" -c "import onnx" 2>/dev/null || "$PY" -m pip install --quiet onnx
+"$PY" -c "import onnx, onnxscript" 2>/dev/null || "$PY" -m pip install --quiet onnx onnxscript
 [ -d node_modules/onnxruntime-web ] || npm ci --no-audit --no-fund
 load() { cut -d' ' -f1-3 /proc/loadavg; }
 
