@@ -66,7 +66,9 @@ lines.append(
     "convolutions, the head's two linear dense layers into one, the same function); ONNX Runtime runs the "
     "exported graph (`bench/export_onnx.py`) with its default graph optimisations. "
     "Random weights (the time does not depend on them); inputs uniform in [−1, 1]; median of the runs after a "
-    "warm-up; times in ms, reading the result back included."
+    "warm-up (batch 1 on the CPU, on both sides: at least 10 runs and 3 s, so that V8 has recompiled the hot wasm "
+    "functions optimised); times in ms, reading the result back included, each clock read in the page's own "
+    "`performance.now()`."
 )
 lines.append("")
 for width, px in SHAPES:

@@ -59,10 +59,20 @@ fn report(backend: &str, width: f64, px: usize, case: &str, ms: f64, runs: usize
     web_sys::console::log_1(&format!("BENCH {line}").into());
 }
 
-async fn time_batches(engine: &mut Engine, batches: &[Vec<Vec<f32>>], runs: usize) -> f64 {
-    // Warm-up: shaders compiled and memory pools grown for these shapes.
-    for b in batches {
-        engine.predict(b).await.unwrap();
+/// The median time of `runs` passes over `batches`, after a warm-up of at
+/// least `warm_up.0` passes lasting at least `warm_up.1` ms: shaders
+/// compiled, memory pools grown for these shapes, and V8 done recompiling
+/// the hot wasm functions optimised (on 2 cores that work would otherwise
+/// land in the first timed runs). ONNX Runtime's half warms batch 1 up in
+/// the same way (10 runs, 3 s).
+async fn time_batches(engine: &mut Engine, batches: &[Vec<Vec<f32>>], runs: usize, warm_up: (usize, f64)) -> f64 {
+    let start = now_ms();
+    let mut passes = 0;
+    while passes < warm_up.0.max(1) || now_ms() - start < warm_up.1 {
+        for b in batches {
+            engine.predict(b).await.unwrap();
+        }
+        passes += 1;
     }
     let mut times = Vec::new();
     for _ in 0..runs {
@@ -91,15 +101,16 @@ async fn bench_backend(prefer: Prefer) {
             (false, false) => 15,
         };
         let one = vec![inputs(1, px)];
-        report(&backend, width, px, "patch-b1", time_batches(&mut engine, &one, runs).await, runs);
+        let warm_up = if emulated { (1, 0.0) } else { (10, 3000.0) };
+        report(&backend, width, px, "patch-b1", time_batches(&mut engine, &one, runs, warm_up).await, runs);
         let sixteen = vec![inputs(16, px)];
-        report(&backend, width, px, "batch-b16", time_batches(&mut engine, &sixteen, runs.min(5)).await, runs.min(5));
+        report(&backend, width, px, "batch-b16", time_batches(&mut engine, &sixteen, runs.min(5), (1, 0.0)).await, runs.min(5));
         if emulated && px > 200 {
             continue;
         }
         let photo = vec![inputs(16, px), inputs(16, px), inputs(16, px), inputs(2, px)];
         let photo_runs = if emulated { 1 } else { 3 };
-        report(&backend, width, px, "photo-50-net", time_batches(&mut engine, &photo, photo_runs).await, photo_runs);
+        report(&backend, width, px, "photo-50-net", time_batches(&mut engine, &photo, photo_runs, (1, 0.0)).await, photo_runs);
 
         // The whole estimate on a photo-sized image (sampling and cutting too).
         let image = image::GrayImage::from_fn(2400, 1800, |x, y| image::Luma([((x * 31 + y * 17 + x * y) % 253) as u8]));

@@ -249,11 +249,7 @@ pub async fn estimate(
 pub fn now_ms() -> f64 {
     #[cfg(target_arch = "wasm32")]
     {
-        use wasm_bindgen::JsCast;
-        js_sys::Reflect::get(&js_sys::global(), &"performance".into())
-            .ok()
-            .and_then(|p| p.dyn_into::<web_sys::Performance>().ok())
-            .map_or_else(js_sys::Date::now, |p| p.now())
+        PERFORMANCE.with(|p| p.as_ref().map_or_else(js_sys::Date::now, web_sys::Performance::now))
     }
     #[cfg(not(target_arch = "wasm32"))]
     {
@@ -262,6 +258,19 @@ pub fn now_ms() -> f64 {
         static START: OnceLock<Instant> = OnceLock::new();
         START.get_or_init(Instant::now).elapsed().as_secs_f64() * 1e3
     }
+}
+
+#[cfg(target_arch = "wasm32")]
+thread_local! {
+    /// The global scope's `performance`, looked up once: finding it through
+    /// the global object costs about 2 ms a time in Chromium, which a
+    /// clock read around one patch cannot afford.
+    static PERFORMANCE: Option<web_sys::Performance> = {
+        use wasm_bindgen::JsCast;
+        js_sys::Reflect::get(&js_sys::global(), &"performance".into())
+            .ok()
+            .and_then(|p| p.dyn_into::<web_sys::Performance>().ok())
+    };
 }
 
 /// Lets the event loop run (input, painting, messages) before the next batch.
