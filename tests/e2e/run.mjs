@@ -368,8 +368,14 @@ test('without a WebGPU adapter the texture estimate runs on the CPU and says so'
     const { bytes } = await fixture('marker');
     await upload(page, 'marker.jpg', 'image/jpeg', bytes);
     await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+    await settled(page);
+    await page.waitForTimeout(300);
+    await page.evaluate(() => window.__stalls.reset());
     const got = await textureEstimate(page);
-    console.log(`   texture estimate without a WebGPU adapter: ${got.value} px/mm; ${got.timing}; ${got.fallback}`);
+    const stalls = await page.evaluate(() => ({ longTask: window.__stalls.longTask, frameGap: window.__stalls.frameGap }));
+    report.textureCpu = { ...got, longestLongTaskMs: stalls.longTask, longestFrameGapMs: stalls.frameGap };
+    console.log(`   texture estimate without a WebGPU adapter: ${got.value} px/mm; ${got.timing}; ${got.fallback}; ` +
+      `longest main-thread task ${stalls.longTask.toFixed(0)} ms, longest frame gap ${stalls.frameGap.toFixed(0)} ms`);
     assert(got.backend === 'the CPU', `backend ${got.backend}`);
     assert(/WebGPU/.test(got.fallback ?? ''), `fallback reason: ${got.fallback}`);
     assert(Number.isFinite(got.value) && got.value > 0, `texture value ${got.value}`);

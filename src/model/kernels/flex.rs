@@ -759,27 +759,56 @@ pub fn stem_channels_last(x: FlexTensor, weight: FlexTensor, bias: FlexTensor, s
         let (image, oy) = (row / oh, row % oh);
         let src = &xs[image * cin * h * w..][..cin * h * w];
         let out = start_from_bias(out, bs);
+        // The input under one output pixel, plane by plane and tap by tap
+        // (zeros where the kernel hangs over the border): the taps' index.
+        let mut window = vec![0f32; cin * 9];
         with_wide_vectors(|| {
             for (ox, pixel) in out.chunks_exact_mut(cout).enumerate() {
+                window.fill(0.0);
                 for (ci, plane) in src.chunks(h * w).enumerate() {
                     for ky in 0..3 {
                         let Some(iy) = input_row(oy, ky, stride, h) else { continue };
                         for kx in 0..3 {
                             let Some(ix) = input_column(ox, kx, stride, w) else { continue };
-                            let v = plane[iy * w + ix];
-                            let tap = &taps[(ci * 9 + ky * 3 + kx) * cout..][..cout];
-                            for (o, k) in pixel.iter_mut().zip(tap) {
-                                *o += k * v;
-                            }
+                            window[ci * 9 + ky * 3 + kx] = plane[iy * w + ix];
                         }
                     }
                 }
+                weigh_window(pixel, &window, &taps);
             }
             clamp_relu6(out);
         });
     });
     // SAFETY: every row was written in full.
     tensor(unsafe { into_written(out) }, [n, oh, ow, cout])
+}
+
+/// `pixel[c] += Σ_t window[t] · taps[t][c]`, eight output channels at a
+/// time held in registers over all the taps, rather than the pixel read and
+/// written back once per tap.
+#[inline(always)]
+fn weigh_window(pixel: &mut [f32], window: &[f32], taps: &[f32]) {
+    const LANES: usize = 8;
+    let c = pixel.len();
+    let mut chunks = pixel.chunks_exact_mut(LANES);
+    for (j, chunk) in (&mut chunks).enumerate() {
+        let mut acc = [0f32; LANES];
+        acc.copy_from_slice(chunk);
+        for (t, &v) in window.iter().enumerate() {
+            let k = &taps[t * c + j * LANES..][..LANES];
+            for (a, k) in acc.iter_mut().zip(k) {
+                *a += v * k;
+            }
+        }
+        chunk.copy_from_slice(&acc);
+    }
+    let rest = chunks.into_remainder();
+    let first = c - rest.len();
+    for (i, o) in rest.iter_mut().enumerate() {
+        for (t, &v) in window.iter().enumerate() {
+            *o += v * taps[t * c + first + i];
+        }
+    }
 }
 
 pub fn pointwise_channels_last(x: FlexTensor, weight: FlexTensor, bias: FlexTensor, relu6: bool) -> FlexTensor {
