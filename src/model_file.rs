@@ -142,7 +142,7 @@ impl ModelMeta {
 /// Why a model file was refused.
 #[derive(Debug, thiserror::Error)]
 pub enum ModelFileError {
-    #[error("{name}: not a model file: {reason}")]
+    #[error("{name}: not a model file (a LISE model is a burnpack file that `lise train` writes): {reason}")]
     NotAModel { name: String, reason: String },
     #[error("{name}: a burnpack file, but not a LISE scale model (no {KIND_KEY:?} = {KIND:?} in its metadata)")]
     Foreign { name: String },
