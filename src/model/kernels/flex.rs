@@ -759,8 +759,8 @@ pub fn stem_channels_last(x: FlexTensor, weight: FlexTensor, bias: FlexTensor, s
         let (image, oy) = (row / oh, row % oh);
         let src = &xs[image * cin * h * w..][..cin * h * w];
         let out = start_from_bias(out, bs);
-        // The input under one output pixel, plane by plane and tap by tap
-        // (zeros where the kernel hangs over the border): the taps' index.
+        // The input under one output pixel, in the order of `taps` (plane,
+        // then tap), with zeros where the kernel hangs over the border.
         let mut window = vec![0f32; cin * 9];
         with_wide_vectors(|| {
             for (ox, pixel) in out.chunks_exact_mut(cout).enumerate() {
