@@ -20,7 +20,7 @@ export CHROMEDRIVER=/usr/bin/chromedriver WASM_BINDGEN_TEST_TIMEOUT=300
 # The page is built without the network (feature `ui`), the rest with it,
 # as Trunk builds the app's two modules (index.html).
 cargo test --target wasm32-unknown-unknown --no-default-features --features ui --test wasm_app
-cargo test --target wasm32-unknown-unknown --test wasm_detect --test wasm_model --test wasm_estimate --test wasm_fallback
+cargo test --target wasm32-unknown-unknown --test wasm_detect --test wasm_model --test wasm_kernels --test wasm_estimate --test wasm_fallback
 
 step "end-to-end tests of the built app"
 LISE_SKIP_SETUP=1 scripts/e2e.sh

@@ -17,6 +17,9 @@ pub struct ConvUnit {
     conv: Conv2d,
     norm: Option<BatchNorm>,
     relu6: bool,
+    /// A folded 1×1 unit's weights as the CPU's channels-last kernels read
+    /// them ([`kernels::by_input`]), made once by the fold on the CPU.
+    by_input: Option<Tensor<2>>,
 }
 
 impl ConvUnit {
@@ -46,7 +49,7 @@ impl ConvUnit {
             .with_padding(PaddingConfig2d::Explicit(pad, pad, pad, pad))
             .with_bias(false)
             .init(device);
-        ConvUnit { conv, norm: Some(BatchNormConfig::new(cout).init(device)), relu6 }
+        ConvUnit { conv, norm: Some(BatchNormConfig::new(cout).init(device)), relu6, by_input: None }
     }
 
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
@@ -119,7 +122,7 @@ impl ConvUnit {
                 kernels::depthwise_channels_last(x, self.conv.weight.val(), bias.val(), self.conv.stride[0])
             }
             Some(bias) if self.norm.is_none() && self.is_pointwise() => {
-                kernels::pointwise_channels_last(x, self.conv.weight.val(), bias.val(), self.relu6)
+                kernels::pointwise_channels_last(x, self.weight_by_input(), bias.val(), self.relu6)
             }
             _ => self.forward(x.permute([0, 3, 1, 2])).permute([0, 2, 3, 1]),
         }
@@ -138,6 +141,7 @@ impl ConvUnit {
     /// Folds the batch norm's affine map `γ (x − μ) / √(σ² + ε) + β` into the
     /// convolution's weights (scaled per output channel) and bias.
     pub fn fuse_batch_norm(self) -> Self {
+        let pointwise = self.is_pointwise();
         let Some(norm) = self.norm else { return self };
         let scale = norm.gamma.val().div(norm.running_var.value().add_scalar(norm.epsilon).sqrt());
         let shift = norm.beta.val().sub(norm.running_mean.value().mul(scale.clone()));
@@ -147,10 +151,32 @@ impl ConvUnit {
             Some(b) => b.val().mul(scale).add(shift),
             None => shift,
         };
+        let by_input = (pointwise && kernels::channels_last_on(&weight.device())).then(|| kernels::by_input(weight.clone()));
         let mut conv = self.conv;
         conv.weight = Param::from_tensor(weight);
         conv.bias = Some(Param::from_tensor(bias));
-        ConvUnit { conv, norm: None, relu6: self.relu6 }
+        ConvUnit { conv, norm: None, relu6: self.relu6, by_input }
+    }
+
+    /// The weight and bias of a folded unit (`None` before the fold).
+    fn folded(&self) -> Option<(Tensor<4>, Tensor<1>)> {
+        let bias = self.conv.bias.as_ref().filter(|_| self.norm.is_none())?;
+        Some((self.conv.weight.val(), bias.val()))
+    }
+
+    /// A folded 1×1 unit's weights `[C_in, C_out]`, and its bias.
+    fn folded_by_input(&self) -> Option<(Tensor<2>, Tensor<1>)> {
+        let (_, bias) = self.folded()?;
+        Some((self.weight_by_input(), bias))
+    }
+
+    /// The 1×1 weights laid out for the channels-last kernels: as the fold
+    /// made them, or anew (a unit folded on another device).
+    fn weight_by_input(&self) -> Tensor<2> {
+        match &self.by_input {
+            Some(w) if w.device() == self.conv.weight.device() => w.clone(),
+            _ => kernels::by_input(self.conv.weight.val()),
+        }
     }
 
     pub fn is_fused(&self) -> bool {
@@ -200,8 +226,21 @@ impl InvertedResidual {
         if self.residual { x.add(input) } else { x }
     }
 
-    /// [`InvertedResidual::forward`] of a folded block, channels last.
+    /// [`InvertedResidual::forward`] of a folded block, channels last: one
+    /// kernel for the whole block where it has an expansion.
     pub fn forward_channels_last(&self, input: Tensor<4>) -> Tensor<4> {
+        let parts =
+            (self.expand.as_ref().and_then(ConvUnit::folded_by_input), self.depthwise.folded(), self.project.folded_by_input());
+        if let (Some(expand), Some(depthwise), Some(project)) = parts
+            && self.depthwise.is_depthwise()
+            && self.depthwise.relu6
+            && self.project.is_pointwise()
+            && !self.project.relu6
+            && self.expand.as_ref().is_some_and(|e| e.is_pointwise() && e.relu6)
+        {
+            let stride = self.depthwise.conv.stride[0];
+            return kernels::bottleneck_channels_last(input, expand, depthwise, project, stride, self.residual);
+        }
         let x = match &self.expand {
             Some(expand) => expand.forward_channels_last(input.clone()),
             None => input.clone(),

@@ -58,6 +58,11 @@ fn dims4(t: &FlexTensor) -> [usize; 4] {
     [shape[0], shape[1], shape[2], shape[3]]
 }
 
+fn dims(t: &FlexTensor) -> Vec<usize> {
+    let shape = t.layout().shape();
+    (0..shape.num_dims()).map(|i| shape[i]).collect()
+}
+
 fn all_f32(tensors: &[&FlexTensor]) -> bool {
     tensors.iter().all(|t| t.dtype() == DType::F32)
 }
@@ -679,24 +684,29 @@ pub fn depthwise_channels_last(x: FlexTensor, weight: FlexTensor, bias: FlexTens
         let (image, oy) = (row / oh, row % oh);
         let src = &xs[image * h * w * c..][..h * w * c];
         let out = start_from_bias(out, bs);
-        with_wide_vectors(|| depthwise_row_channels_last(src, [h, w, c], &taps, oy, stride, out));
+        let rows = [0, 1, 2].map(|ky| input_row(oy, ky, stride, h).map(|iy| &src[iy * w * c..][..w * c]));
+        with_wide_vectors(|| depthwise_row_channels_last(rows, &taps, stride, out));
     });
     // SAFETY: every row was written in full.
     tensor(unsafe { into_written(out) }, [n, oh, ow, c])
 }
 
+/// One output row of the depthwise convolution, then ReLU6: `out` (started
+/// from the bias) += the taps over `rows`, the three input rows under it
+/// (`None` above or below the plane), each `w × c` channels last.
 #[inline(always)]
-fn depthwise_row_channels_last(
-    src: &[f32],
-    [h, w, c]: [usize; 3],
-    taps: &[f32],
-    oy: usize,
-    stride: usize,
-    out: &mut [f32],
-) {
-    let rows = [0, 1, 2].map(|ky| input_row(oy, ky, stride, h).map(|iy| &src[iy * w * c..][..w * c]));
+fn depthwise_row_channels_last(rows: [Option<&[f32]>; 3], taps: &[f32], stride: usize, out: &mut [f32]) {
+    let c = taps.len() / 9;
+    let w = rows.iter().flatten().next().map_or(0, |r| r.len() / c);
     let all_rows = if let [Some(r0), Some(r1), Some(r2)] = rows { Some([r0, r1, r2]) } else { None };
+    #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+    let done = simd128::depthwise_interior(rows, taps, stride, out);
+    #[cfg(not(all(target_arch = "wasm32", target_feature = "simd128")))]
+    let done = 0..0;
     for (ox, pixel) in out.chunks_exact_mut(c).enumerate() {
+        if done.contains(&ox) {
+            continue;
+        }
         match all_rows {
             // Inside the plane: all nine taps at once, one pass over the pixel.
             Some(rows) if ox * stride >= 1 && ox * stride + 1 < w => {
@@ -813,6 +823,7 @@ fn weigh_window(pixel: &mut [f32], window: &[f32], taps: &[f32]) {
 
 pub fn pointwise_channels_last(x: FlexTensor, weight: FlexTensor, bias: FlexTensor, relu6: bool) -> FlexTensor {
     if !all_f32(&[&x, &weight, &bias]) {
+        let weight = reference::by_output::<Flex>(weight);
         return reference::through_nchw::<Flex>(x, |x| {
             let y = reference::pointwise::<Flex>(x, weight, Some(bias));
             if relu6 { reference::relu6::<Flex>(y) } else { y }
@@ -820,9 +831,10 @@ pub fn pointwise_channels_last(x: FlexTensor, weight: FlexTensor, bias: FlexTens
     }
     let (x, weight, bias) = (contiguous(x), contiguous(weight), contiguous(bias));
     let [n, h, w, cin] = dims4(&x);
-    let [cout, wcin, kh, kw] = dims4(&weight);
-    assert_eq!([wcin, kh, kw], [cin, 1, 1], "pointwise: a [C_out, {cin}, 1, 1] kernel expected");
-    let (xs, ws, bs) = (values(&x), values(&weight), values(&bias));
+    let cout = bias.layout().shape().num_elements();
+    assert_eq!(dims(&weight), [cin, cout], "pointwise: weights [{cin}, {cout}] expected (by input channel)");
+    let unit = Pointwise { by_input: values(&weight), bias: values(&bias) };
+    let xs = values(&x);
     let pixels = n * h * w;
     // One product per thread, over its share of the batch's pixels.
     let share = pixels.div_ceil(parallel::threads()).max(1);
@@ -830,15 +842,9 @@ pub fn pointwise_channels_last(x: FlexTensor, weight: FlexTensor, bias: FlexTens
     parallel::for_each_chunk(&mut out, share * cout, |part, out| {
         let rows = out.len() / cout;
         let input = &xs[part * share * cin..][..rows * cin];
-        matmul(out, rows, cout, cin, Mat::rows(input, cin), Mat::transposed(ws, cin), false, 1);
-        // SAFETY: the product wrote all of this share.
-        let out = unsafe { written(out) };
+        let out = start_from_bias(out, unit.bias);
         with_wide_vectors(|| {
-            for pixel in out.chunks_exact_mut(cout) {
-                for (o, b) in pixel.iter_mut().zip(bs) {
-                    *o += b;
-                }
-            }
+            unit.accumulate(input, out);
             if relu6 {
                 clamp_relu6(out);
             }
@@ -846,6 +852,330 @@ pub fn pointwise_channels_last(x: FlexTensor, weight: FlexTensor, bias: FlexTens
     });
     // SAFETY: every share was written in full.
     tensor(unsafe { into_written(out) }, [n, h, w, cout])
+}
+
+// ---------------------------------------------------------------------------
+// A whole inverted-residual block, channels last, a strip of rows at a time:
+// the expanded activations (six times the block's input) and the depthwise
+// output live only in strip-sized buffers that stay in cache, instead of
+// making full-plane trips through memory between three kernels (at 299² the
+// first blocks' expanded planes are 150² × 96 floats, 8.6 MB a patch).
+
+/// The expanded input rows one strip may hold, in floats (about 192 KiB).
+const STRIP_FLOATS: usize = 48 * 1024;
+
+/// A folded 1×1 convolution, its weights laid out `[C_in][C_out]` (each
+/// input channel's weights over the outputs side by side) and its bias.
+struct Pointwise<'a> {
+    by_input: &'a [f32],
+    bias: &'a [f32],
+}
+
+impl Pointwise<'_> {
+    fn cin(&self) -> usize {
+        self.by_input.len() / self.bias.len().max(1)
+    }
+
+    /// `out[p] += W · input[p]` for every pixel `p` of `input` (channels last).
+    fn accumulate(&self, input: &[f32], out: &mut [f32]) {
+        #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+        simd128::accumulate_pixels(input, self.by_input, self.cin(), out);
+        #[cfg(not(all(target_arch = "wasm32", target_feature = "simd128")))]
+        {
+            let (cin, cout) = (self.cin(), self.bias.len());
+            let pixels = input.len() / cin;
+            assert_eq!(out.len(), pixels * cout);
+            // SAFETY: `out` is written memory; the product only writes floats into it.
+            let out = unsafe { &mut *(out as *mut [f32] as *mut [MaybeUninit<f32>]) };
+            matmul(out, pixels, cout, cin, Mat::rows(input, cin), Mat::rows(self.by_input, cout), true, 1);
+        }
+    }
+}
+
+/// The inner loops of the 1×1 and depthwise convolutions in wasm, written
+/// with simd128 intrinsics. `gemm`'s simd128 path packs both operands on
+/// every call and keeps a 12 × 4 tile of outputs; for the network's shapes
+/// (few input channels, thousands of pixels) a 4-pixel × 8-channel tile read
+/// straight from the input is faster, and the depthwise loop autovectorised
+/// for native builds reloads its taps for every pixel.
+#[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+mod simd128 {
+    use core::arch::wasm32::{f32x4_add, f32x4_mul, f32x4_splat, v128, v128_load, v128_load32_splat, v128_store};
+
+    const PIXELS: usize = 4;
+    const CHANNELS: usize = 8;
+
+    /// `out[p][co] += Σ_ci input[p][ci] · by_input[ci][co]`.
+    pub(super) fn accumulate_pixels(input: &[f32], by_input: &[f32], cin: usize, out: &mut [f32]) {
+        let cout = by_input.len() / cin.max(1);
+        let pixels = input.len() / cin.max(1);
+        assert!(input.len() == pixels * cin && out.len() == pixels * cout, "1×1 convolution: operand sizes");
+        let wide = cout - cout % CHANNELS;
+        let tiled = pixels - pixels % PIXELS;
+        let (input, input_rest) = input.split_at(tiled * cin);
+        let (out, output_rest) = out.split_at_mut(tiled * cout);
+        for (x, o) in input.chunks_exact(PIXELS * cin).zip(out.chunks_exact_mut(PIXELS * cout)) {
+            for co in (0..wide).step_by(CHANNELS) {
+                // SAFETY: `x` holds 4 pixels of `cin` floats, `o` 4 of `cout`,
+                // `by_input` `cin` rows of `cout`; `co + 8 ≤ cout`, so every
+                // load and store below lies inside its slice (wasm's v128
+                // loads and stores need no alignment).
+                unsafe { tile(x.as_ptr(), by_input.as_ptr().add(co), o.as_mut_ptr().add(co), cin, cout) };
+            }
+            for q in 0..PIXELS {
+                accumulate_scalar(&x[q * cin..][..cin], by_input, wide, &mut o[q * cout..][..cout]);
+            }
+        }
+        for (x, o) in input_rest.chunks_exact(cin).zip(output_rest.chunks_exact_mut(cout)) {
+            accumulate_scalar(x, by_input, 0, o);
+        }
+    }
+
+    /// Four pixels × eight output channels, held in registers over all the
+    /// input channels.
+    #[inline(always)]
+    unsafe fn tile(x: *const f32, w: *const f32, o: *mut f32, cin: usize, cout: usize) {
+        unsafe {
+            let mut acc = [[v128_load(o as *const v128), v128_load(o.add(4) as *const v128)]; PIXELS];
+            for (q, a) in acc.iter_mut().enumerate().skip(1) {
+                *a = [v128_load(o.add(q * cout) as *const v128), v128_load(o.add(q * cout + 4) as *const v128)];
+            }
+            for ci in 0..cin {
+                let row = w.add(ci * cout);
+                let (w0, w1) = (v128_load(row as *const v128), v128_load(row.add(4) as *const v128));
+                for (q, a) in acc.iter_mut().enumerate() {
+                    let v = v128_load32_splat(x.add(q * cin + ci) as *const u32);
+                    a[0] = f32x4_add(a[0], f32x4_mul(v, w0));
+                    a[1] = f32x4_add(a[1], f32x4_mul(v, w1));
+                }
+            }
+            for (q, a) in acc.iter().enumerate() {
+                v128_store(o.add(q * cout) as *mut v128, a[0]);
+                v128_store(o.add(q * cout + 4) as *mut v128, a[1]);
+            }
+        }
+    }
+
+    /// The depthwise row's pixels whose three input columns all lie inside
+    /// the plane, accumulated into `out` (which holds the bias): four
+    /// channels at a time with their nine taps held in registers over the
+    /// whole row (zero taps for a row outside the plane), rather than the
+    /// taps reloaded for every pixel. Returns the pixels done, none when the
+    /// channels do not come in fours.
+    pub(super) fn depthwise_interior(
+        rows: [Option<&[f32]>; 3],
+        taps: &[f32],
+        stride: usize,
+        out: &mut [f32],
+    ) -> std::ops::Range<usize> {
+        let c = taps.len() / 9;
+        let Some(middle) = rows[1] else { return 0..0 };
+        let (w, ow) = (middle.len() / c.max(1), out.len() / c.max(1));
+        if c % 4 != 0 || w < 2 {
+            return 0..0;
+        }
+        // Inside: 1 ≤ ox and ox·stride + 1 < w.
+        let end = ((w - 2) / stride + 1).min(ow);
+        let lines = rows.map(|r| r.unwrap_or(middle));
+        for g in (0..c).step_by(4) {
+            let k: [v128; 9] = std::array::from_fn(|t| match rows[t / 3] {
+                // SAFETY: tap `t`'s weights are `taps[t·c..][..c]` and g + 4 ≤ c.
+                Some(_) => unsafe { v128_load(taps.as_ptr().add(t * c + g) as *const v128) },
+                None => f32x4_splat(0.0),
+            });
+            for ox in 1..end {
+                let base = (ox * stride - 1) * c + g;
+                // SAFETY: the input columns ox·stride − 1 ..= ox·stride + 1 lie
+                // inside each `w × c` line, so base + 2c + 4 ≤ w·c; the pixel
+                // ox < ow of `out` holds c ≥ g + 4 floats.
+                unsafe {
+                    let o = out.as_mut_ptr().add(ox * c + g);
+                    let mut acc = v128_load(o as *const v128);
+                    for (ky, line) in lines.iter().enumerate() {
+                        let p = line.as_ptr().add(base);
+                        for kx in 0..3 {
+                            let v = v128_load(p.add(kx * c) as *const v128);
+                            acc = f32x4_add(acc, f32x4_mul(v, k[ky * 3 + kx]));
+                        }
+                    }
+                    v128_store(o as *mut v128, acc);
+                }
+            }
+        }
+        1..end
+    }
+
+    /// One pixel's output channels `from..`, plainly.
+    fn accumulate_scalar(x: &[f32], by_input: &[f32], from: usize, o: &mut [f32]) {
+        let cout = o.len();
+        for (ci, &v) in x.iter().enumerate() {
+            for (o, w) in o[from..].iter_mut().zip(&by_input[ci * cout + from..][..cout - from]) {
+                *o += v * w;
+            }
+        }
+    }
+}
+
+/// The folded parts of one block and the size of its input plane.
+struct Bottleneck<'a> {
+    expand: Pointwise<'a>,
+    /// The depthwise kernel as [`taps_by_channel`] lays it out, and its bias.
+    taps: &'a [f32],
+    depthwise_bias: &'a [f32],
+    project: Pointwise<'a>,
+    stride: usize,
+    residual: bool,
+    height: usize,
+    width: usize,
+}
+
+impl Bottleneck<'_> {
+    fn hidden(&self) -> usize {
+        self.depthwise_bias.len()
+    }
+
+    /// Output rows per strip: as many as keep the strip's expanded input
+    /// rows within [`STRIP_FLOATS`].
+    fn strip_rows(&self) -> usize {
+        let rows_held = STRIP_FLOATS / (self.width * self.hidden()).max(1);
+        (rows_held.saturating_sub(2) / self.stride).max(1)
+    }
+
+    /// The output rows `rows` of one image: `input` is its whole
+    /// `height × width × C_in` plane, `out` exactly those rows.
+    fn run(&self, input: &[f32], rows: std::ops::Range<usize>, out: &mut [MaybeUninit<f32>]) {
+        let (h, w, s) = (self.height, self.width, self.stride);
+        let (cin, hidden, cout) = (self.expand.cin(), self.hidden(), self.project.bias.len());
+        let ow = output_side(w, s);
+        let line = w * hidden;
+        let strip = self.strip_rows();
+        let mut expanded = vec![0f32; (strip * s + 2).min(h) * line];
+        let mut depthwise = vec![0f32; strip * ow * hidden];
+        // `expanded` holds the expanded input rows `first..first + held`.
+        let (mut first, mut held) = (0, 0);
+        let out = start_from_bias(out, self.project.bias);
+        for oy0 in rows.clone().step_by(strip) {
+            let oy1 = (oy0 + strip).min(rows.end);
+            let (lo, hi) = ((oy0 * s).saturating_sub(1), ((oy1 - 1) * s + 2).min(h));
+            // Rows the last strip expanded that this one needs again.
+            // (`lo` never moves back, so they are the first ones it needs.)
+            let reused = (first + held).min(hi).saturating_sub(lo);
+            if reused > 0 {
+                expanded.copy_within((lo - first) * line..(lo - first + reused) * line, 0);
+            }
+            let fresh = &mut expanded[reused * line..(hi - lo) * line];
+            let fresh = start_from_bias_written(fresh, self.expand.bias);
+            self.expand.accumulate(&input[(lo + reused) * w * cin..hi * w * cin], fresh);
+            clamp_relu6(fresh);
+            (first, held) = (lo, hi - lo);
+
+            let strip_out = &mut depthwise[..(oy1 - oy0) * ow * hidden];
+            for (oy, dst) in (oy0..oy1).zip(strip_out.chunks_exact_mut(ow * hidden)) {
+                let rows = [0, 1, 2].map(|ky| {
+                    input_row(oy, ky, s, h).map(|iy| &expanded[(iy - first) * line..][..line])
+                });
+                start_from_bias_written(dst, self.depthwise_bias);
+                depthwise_row_channels_last(rows, self.taps, s, dst);
+            }
+
+            let dst = &mut out[(oy0 - rows.start) * ow * cout..(oy1 - rows.start) * ow * cout];
+            if self.residual {
+                let skip = &input[oy0 * w * cin..oy1 * w * cin];
+                for (o, v) in dst.iter_mut().zip(skip) {
+                    *o += v;
+                }
+            }
+            self.project.accumulate(strip_out, dst);
+        }
+    }
+}
+
+/// [`start_from_bias`] over floats already written.
+fn start_from_bias_written<'a>(out: &'a mut [f32], bias: &[f32]) -> &'a mut [f32] {
+    for pixel in out.chunks_mut(bias.len()) {
+        pixel.copy_from_slice(bias);
+    }
+    out
+}
+
+/// Inference, channels last: a whole inverted-residual block with an
+/// expansion — 1×1 expansion with bias and ReLU6, depthwise 3×3 at `stride`
+/// with bias and ReLU6, 1×1 projection with bias, plus the input when
+/// `residual` — strip by strip (see [`STRIP_FLOATS`]).
+#[allow(clippy::too_many_arguments)]
+pub fn bottleneck_channels_last(
+    x: FlexTensor,
+    expand_weight: FlexTensor,
+    expand_bias: FlexTensor,
+    depthwise_weight: FlexTensor,
+    depthwise_bias: FlexTensor,
+    project_weight: FlexTensor,
+    project_bias: FlexTensor,
+    stride: usize,
+    residual: bool,
+) -> FlexTensor {
+    let parts = [&x, &expand_weight, &expand_bias, &depthwise_weight, &depthwise_bias, &project_weight, &project_bias];
+    if !all_f32(&parts) {
+        return reference::bottleneck_channels_last::<Flex>(
+            x,
+            [expand_weight, expand_bias],
+            [depthwise_weight, depthwise_bias],
+            [project_weight, project_bias],
+            stride,
+            residual,
+        );
+    }
+    let [x, ew, eb, dw, db, pw, pb] = [
+        x,
+        expand_weight,
+        expand_bias,
+        depthwise_weight,
+        depthwise_bias,
+        project_weight,
+        project_bias,
+    ]
+    .map(contiguous);
+    let [n, h, w, cin] = dims4(&x);
+    let [hidden, cout] = [db.layout().shape().num_elements(), pb.layout().shape().num_elements()];
+    assert_eq!(dims(&ew), [cin, hidden], "bottleneck: expansion weights [{cin}, {hidden}] expected");
+    assert_eq!(dims4(&dw), [hidden, 1, 3, 3], "bottleneck: a [{hidden}, 1, 3, 3] depthwise kernel expected");
+    assert_eq!(dims(&pw), [hidden, cout], "bottleneck: projection weights [{hidden}, {cout}] expected");
+    assert!(!residual || (stride == 1 && cout == cin), "bottleneck: a residual needs stride 1 and C_out = C_in");
+    let taps = taps_by_channel(values(&dw), hidden, 1);
+    let block = Bottleneck {
+        expand: Pointwise { by_input: values(&ew), bias: values(&eb) },
+        taps: &taps,
+        depthwise_bias: values(&db),
+        project: Pointwise { by_input: values(&pw), bias: values(&pb) },
+        stride,
+        residual,
+        height: h,
+        width: w,
+    };
+    let xs = values(&x);
+    let (oh, ow) = (output_side(h, stride), output_side(w, stride));
+    let (image_in, image_out) = (h * w * cin, oh * ow * cout);
+    let mut out = unwritten(n * image_out);
+    let threads = parallel::threads();
+    if n >= threads {
+        parallel::for_each_chunk(&mut out, image_out, |i, out| {
+            with_wide_vectors(|| block.run(&xs[i * image_in..][..image_in], 0..oh, out));
+        });
+    } else {
+        // Fewer images than threads: each image's rows shared out, each
+        // share expanding the one or two rows above it again.
+        let share = oh.div_ceil(threads.div_ceil(n.max(1))).max(1);
+        for (i, out) in out.chunks_mut(image_out).enumerate() {
+            let input = &xs[i * image_in..][..image_in];
+            parallel::for_each_chunk(out, share * ow * cout, |part, out| {
+                let start = part * share;
+                let rows = start..start + out.len() / (ow * cout);
+                with_wide_vectors(|| block.run(input, rows, out));
+            });
+        }
+    }
+    // SAFETY: every image's rows were written in full.
+    tensor(unsafe { into_written(out) }, [n, oh, ow, cout])
 }
 
 /// Inference: a dense layer, `x [B, in] · W [in, out] + b` (Burn's `Linear`

@@ -8,7 +8,10 @@
 //! - the depthwise 3×3 convolution and its two gradients (Burn's grouped
 //!   convolution goes through a general im2col);
 //! - the 1×1 convolution as one matrix product per image, forward and
-//!   backward, and with bias and ReLU6 fused for inference.
+//!   backward, and with bias and ReLU6 fused for inference;
+//! - for inference on the CPU, channels last: the stem, and each inverted
+//!   residual block with an expansion as one kernel, a strip of rows at a
+//!   time, so its expanded activations never go through memory.
 //!
 //! On `flex` these run the hand-written loops of [`flex`]; on any other
 //! backend (WebGPU in the browser, wgpu or CUDA natively) the trait's default
@@ -136,14 +139,42 @@ pub trait NetOps: Backend {
         reference::through_nchw::<Self>(x, |x| Self::depthwise_bias_relu6(x, weight, bias, stride))
     }
 
-    /// Inference, channels last: [`NetOps::pointwise_bias`] on NHWC.
+    /// Inference, channels last: [`NetOps::pointwise_bias`] on NHWC, with
+    /// the weights `[C_in, C_out]` (see [`by_input`]).
     fn pointwise_channels_last(
         x: FloatTensor<Self>,
         weight: FloatTensor<Self>,
         bias: FloatTensor<Self>,
         relu6: bool,
     ) -> FloatTensor<Self> {
+        let weight = reference::by_output::<Self>(weight);
         reference::through_nchw::<Self>(x, |x| Self::pointwise_bias(x, weight, bias, relu6))
+    }
+
+    /// Inference, channels last: a folded inverted-residual block with an
+    /// expansion (1×1 with ReLU6, depthwise 3×3 at `stride` with ReLU6,
+    /// linear 1×1), plus its input when `residual`; the 1×1 weights
+    /// `[C_in, C_out]` (see [`by_input`]).
+    #[allow(clippy::too_many_arguments)]
+    fn bottleneck_channels_last(
+        x: FloatTensor<Self>,
+        expand_weight: FloatTensor<Self>,
+        expand_bias: FloatTensor<Self>,
+        depthwise_weight: FloatTensor<Self>,
+        depthwise_bias: FloatTensor<Self>,
+        project_weight: FloatTensor<Self>,
+        project_bias: FloatTensor<Self>,
+        stride: usize,
+        residual: bool,
+    ) -> FloatTensor<Self> {
+        reference::bottleneck_channels_last::<Self>(
+            x,
+            [expand_weight, expand_bias],
+            [depthwise_weight, depthwise_bias],
+            [project_weight, project_bias],
+            stride,
+            residual,
+        )
     }
 
     /// Inference: a dense layer `x [B, in] · W [in, out] + b`, Burn's
@@ -247,6 +278,30 @@ impl NetOps for burn::backend::Flex {
         flex::pointwise_channels_last(x, weight, bias, relu6)
     }
 
+    fn bottleneck_channels_last(
+        x: FloatTensor<Self>,
+        expand_weight: FloatTensor<Self>,
+        expand_bias: FloatTensor<Self>,
+        depthwise_weight: FloatTensor<Self>,
+        depthwise_bias: FloatTensor<Self>,
+        project_weight: FloatTensor<Self>,
+        project_bias: FloatTensor<Self>,
+        stride: usize,
+        residual: bool,
+    ) -> FloatTensor<Self> {
+        flex::bottleneck_channels_last(
+            x,
+            expand_weight,
+            expand_bias,
+            depthwise_weight,
+            depthwise_bias,
+            project_weight,
+            project_bias,
+            stride,
+            residual,
+        )
+    }
+
     fn dense(x: FloatTensor<Self>, weight: FloatTensor<Self>, bias: FloatTensor<Self>) -> FloatTensor<Self> {
         flex::dense(x, weight, bias)
     }
@@ -335,13 +390,61 @@ pub fn depthwise_channels_last(x: Tensor<4>, weight: Tensor<4>, bias: Tensor<1>,
     ))
 }
 
-/// See [`NetOps::pointwise_channels_last`]: NHWC in and out.
-pub fn pointwise_channels_last(x: Tensor<4>, weight: Tensor<4>, bias: Tensor<1>, relu6: bool) -> Tensor<4> {
+/// A 1×1 convolution's weights `[C_out, C_in, 1, 1]` laid out `[C_in, C_out]`,
+/// as the channels-last kernels take them: each input channel's weights
+/// over the outputs side by side, which is what their inner loop reads. The
+/// fold does this once per layer, not every call (for the 299² network
+/// that is 2.2 M weights moved, a few ms in wasm).
+pub fn by_input(weight: Tensor<4>) -> Tensor<2> {
+    let [cout, cin, _, _] = weight.dims();
+    let device = weight.device();
+    let transposed = weight.reshape([cout, cin]).transpose();
+    if kernels_read_memory_as_is(&device) {
+        // Laid out anew in memory, not a strided view of the old layout.
+        Tensor::from_data(transposed.into_data(), &device)
+    } else {
+        transposed
+    }
+}
+
+/// Whether `device` computes eagerly, in memory this thread may read at
+/// once (the CPU); a GPU's tensors are read back only asynchronously in wasm.
+fn kernels_read_memory_as_is(device: &Device) -> bool {
+    channels_last_on(device)
+}
+
+/// See [`NetOps::pointwise_channels_last`]: NHWC in and out, the weights
+/// `[C_in, C_out]` ([`by_input`]).
+pub fn pointwise_channels_last(x: Tensor<4>, weight: Tensor<2>, bias: Tensor<1>, relu6: bool) -> Tensor<4> {
     Tensor::from_dispatch(<Dispatch as NetOps>::pointwise_channels_last(
         x.into_dispatch(),
         weight.into_dispatch(),
         bias.into_dispatch(),
         relu6,
+    ))
+}
+
+/// See [`NetOps::bottleneck_channels_last`]: NHWC in and out; each part a
+/// folded unit's weight and bias, the 1×1 weights `[C_in, C_out]`
+/// ([`by_input`]).
+pub fn bottleneck_channels_last(
+    x: Tensor<4>,
+    (expand_weight, expand_bias): (Tensor<2>, Tensor<1>),
+    (depthwise_weight, depthwise_bias): (Tensor<4>, Tensor<1>),
+    (project_weight, project_bias): (Tensor<2>, Tensor<1>),
+    stride: usize,
+    residual: bool,
+) -> Tensor<4> {
+    Tensor::from_dispatch(<Dispatch as NetOps>::bottleneck_channels_last(
+        x.into_dispatch(),
+        expand_weight.into_dispatch(),
+        expand_bias.into_dispatch(),
+        depthwise_weight.into_dispatch(),
+        depthwise_bias.into_dispatch(),
+        project_weight.into_dispatch(),
+        project_bias.into_dispatch(),
+        stride,
+        residual,
     ))
 }
 

@@ -113,3 +113,30 @@ pub fn dense<B: Backend>(x: FloatTensor<B>, weight: FloatTensor<B>, bias: FloatT
     let bias = B::float_reshape(bias, burn::tensor::Shape::new([1, outputs]));
     B::float_add(B::float_matmul(x, weight), bias)
 }
+
+/// An inverted-residual block with an expansion, channels last, in NCHW
+/// through Burn's convolutions: each `[weight, bias]` a folded unit, the 1×1
+/// weights `[C_in, C_out]`.
+pub fn bottleneck_channels_last<B: Backend>(
+    x: FloatTensor<B>,
+    [expand_weight, expand_bias]: [FloatTensor<B>; 2],
+    [depthwise_weight, depthwise_bias]: [FloatTensor<B>; 2],
+    [project_weight, project_bias]: [FloatTensor<B>; 2],
+    stride: usize,
+    residual: bool,
+) -> FloatTensor<B> {
+    let (expand_weight, project_weight) = (by_output::<B>(expand_weight), by_output::<B>(project_weight));
+    let input = B::float_permute(x, &[0, 3, 1, 2]);
+    let hidden = relu6::<B>(pointwise::<B>(input.clone(), expand_weight, Some(expand_bias)));
+    let hidden = relu6::<B>(depthwise::<B>(hidden, depthwise_weight, Some(depthwise_bias), stride));
+    let y = pointwise::<B>(hidden, project_weight, Some(project_bias));
+    let y = if residual { B::float_add(y, input) } else { y };
+    B::float_permute(y, &[0, 2, 3, 1])
+}
+
+/// 1×1 weights `[C_in, C_out]` back in Burn's `[C_out, C_in, 1, 1]`.
+pub fn by_output<B: Backend>(weight: FloatTensor<B>) -> FloatTensor<B> {
+    let shape = weight.shape();
+    let (cin, cout) = (shape[0], shape[1]);
+    B::float_reshape(B::float_permute(weight, &[1, 0]), [cout, cin, 1, 1].into())
+}

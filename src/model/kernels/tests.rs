@@ -140,7 +140,7 @@ fn pointwise_matches_burns_1x1_convolution() {
 
 #[test]
 fn channels_last_kernels_match_their_nchw_forms() {
-    use super::{depthwise_channels_last, pointwise_channels_last, stem_channels_last};
+    use super::{by_input, depthwise_channels_last, pointwise_channels_last, stem_channels_last};
     let device = Device::flex();
     let nhwc = |t: Tensor<4>| t.permute([0, 2, 3, 1]);
     for (seed, shape) in SHAPES.into_iter().enumerate() {
@@ -165,8 +165,36 @@ fn channels_last_kernels_match_their_nchw_forms() {
         let bias = random([cout], seed + 6, -2.0, 4.0, &device);
         for relu6 in [false, true] {
             let expected = pointwise(x.clone(), w.clone(), Some(bias.clone()), relu6);
-            let actual = pointwise_channels_last(nhwc(x.clone()), w.clone(), bias.clone(), relu6);
+            let actual = pointwise_channels_last(nhwc(x.clone()), by_input(w.clone()), bias.clone(), relu6);
             assert_close("pointwise", actual, nhwc(expected));
+        }
+    }
+}
+
+#[test]
+fn bottleneck_matches_its_three_convolutions() {
+    use super::{bottleneck_channels_last, by_input};
+    let device = Device::flex();
+    let nhwc = |t: Tensor<4>| t.permute([0, 2, 3, 1]);
+    // The last two are wide enough (101 × 96 expanded floats a row) for
+    // several strips per image, rows shared between strips and threads.
+    let shapes = [[2, 3, 7, 6], [1, 2, 1, 1], [5, 8, 2, 3], [1, 16, 23, 101], [3, 16, 9, 101]];
+    for (seed, [n, c, h, w]) in shapes.into_iter().enumerate() {
+        let seed = 700 + seed as u64 * 10;
+        let hidden = 6 * c;
+        let x = random([n, c, h, w], seed, -4.0, 8.0, &device);
+        let expand = (random([hidden, c, 1, 1], seed + 1, -1.0, 1.0, &device), random([hidden], seed + 2, -2.0, 4.0, &device));
+        let dw = (random([hidden, 1, 3, 3], seed + 3, -1.0, 1.0, &device), random([hidden], seed + 4, -2.0, 4.0, &device));
+        for (stride, cout) in [(1, c), (1, c + 5), (2, c), (2, 2 * c + 1)] {
+            let project = (random([cout, hidden, 1, 1], seed + 5, -1.0, 1.0, &device), random([cout], seed + 6, -2.0, 4.0, &device));
+            let residual = stride == 1 && cout == c;
+            let hid = pointwise(x.clone(), expand.0.clone(), Some(expand.1.clone()), true);
+            let hid = depthwise(hid, dw.0.clone(), Some(dw.1.clone()), stride);
+            let y = pointwise(hid, project.0.clone(), Some(project.1.clone()), false);
+            let expected = if residual { y.add(x.clone()) } else { y };
+            let (e, p) = ((by_input(expand.0.clone()), expand.1.clone()), (by_input(project.0), project.1));
+            let actual = bottleneck_channels_last(nhwc(x.clone()), e, dw.clone(), p, stride, residual);
+            assert_close(&format!("bottleneck {:?} stride {stride} → {cout}", [n, c, h, w]), actual, nhwc(expected));
         }
     }
 }
