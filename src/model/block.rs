@@ -164,9 +164,10 @@ impl ConvUnit {
         Some((self.conv.weight.val(), bias.val()))
     }
 
-    /// A folded 1×1 unit's weights `[C_in, C_out]`, and its bias.
+    /// A folded 1×1 unit's weights `[C_in, C_out]`, and its bias (`None`
+    /// for any other unit).
     fn folded_by_input(&self) -> Option<(Tensor<2>, Tensor<1>)> {
-        let (_, bias) = self.folded()?;
+        let (_, bias) = self.folded().filter(|_| self.is_pointwise())?;
         Some((self.weight_by_input(), bias))
     }
 

@@ -896,8 +896,10 @@ impl Pointwise<'_> {
 /// with simd128 intrinsics. `gemm`'s simd128 path packs both operands on
 /// every call and keeps a 12 × 4 tile of outputs; for the network's shapes
 /// (few input channels, thousands of pixels) a 4-pixel × 8-channel tile read
-/// straight from the input is faster, and the depthwise loop autovectorised
-/// for native builds reloads its taps for every pixel.
+/// straight from the input is faster (with the block kernel, one 299² patch
+/// 60 → 55 ms, 16 patches 1.07–1.11 → 0.84–0.87 s). The depthwise loop
+/// keeps its taps in registers; it measured the same as the autovectorised
+/// one, which reloads them for every pixel.
 #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
 mod simd128 {
     use core::arch::wasm32::{f32x4_add, f32x4_mul, f32x4_splat, v128, v128_load, v128_load32_splat, v128_store};
