@@ -393,24 +393,19 @@ pub fn depthwise_channels_last(x: Tensor<4>, weight: Tensor<4>, bias: Tensor<1>,
 /// A 1×1 convolution's weights `[C_out, C_in, 1, 1]` laid out `[C_in, C_out]`,
 /// as the channels-last kernels take them: each input channel's weights
 /// over the outputs side by side, which is what their inner loop reads. The
-/// fold does this once per layer, not every call (for the 299² network
-/// that is 2.2 M weights moved, a few ms in wasm).
+/// fold does this once per layer: done on every call, it made one 128²
+/// patch in wasm 2.98 ms instead of 2.46.
 pub fn by_input(weight: Tensor<4>) -> Tensor<2> {
     let [cout, cin, _, _] = weight.dims();
     let device = weight.device();
     let transposed = weight.reshape([cout, cin]).transpose();
-    if kernels_read_memory_as_is(&device) {
-        // Laid out anew in memory, not a strided view of the old layout.
+    if channels_last_on(&device) {
+        // Laid out anew in memory, not a strided view of the old layout (a
+        // CPU tensor can be read at once; a GPU's only asynchronously in wasm).
         Tensor::from_data(transposed.into_data(), &device)
     } else {
         transposed
     }
-}
-
-/// Whether `device` computes eagerly, in memory this thread may read at
-/// once (the CPU); a GPU's tensors are read back only asynchronously in wasm.
-fn kernels_read_memory_as_is(device: &Device) -> bool {
-    channels_last_on(device)
 }
 
 /// See [`NetOps::pointwise_channels_last`]: NHWC in and out, the weights
