@@ -1,9 +1,9 @@
-//! The CPU inference kernels that have wasm-only inner loops (simd128
-//! intrinsics for the 1×1 and depthwise convolutions), in headless
-//! Chromium, against the NCHW kernels they replace, at shapes with every
-//! remainder: pixels not a multiple of the 1×1 tile's four, channels not a
-//! multiple of its eight or of four, planes one or two pixels wide, blocks
-//! wide enough for several strips.
+//! The CPU inference kernels in wasm (the 1×1 convolution's inner loop is
+//! wasm-only simd128 intrinsics), in headless Chromium, against the NCHW
+//! kernels they replace, at shapes with every remainder: pixels not a
+//! multiple of the 1×1 tile's four, channels not a multiple of its eight or
+//! of four, planes one or two pixels wide, blocks wide enough for several
+//! strips.
 //!
 //! `CHROMEDRIVER=/usr/bin/chromedriver cargo test --target wasm32-unknown-unknown --test wasm_kernels`
 

@@ -699,14 +699,7 @@ fn depthwise_row_channels_last(rows: [Option<&[f32]>; 3], taps: &[f32], stride: 
     let c = taps.len() / 9;
     let w = rows.iter().flatten().next().map_or(0, |r| r.len() / c);
     let all_rows = if let [Some(r0), Some(r1), Some(r2)] = rows { Some([r0, r1, r2]) } else { None };
-    #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
-    let done = simd128::depthwise_interior(rows, taps, stride, out);
-    #[cfg(not(all(target_arch = "wasm32", target_feature = "simd128")))]
-    let done = 0..0;
     for (ox, pixel) in out.chunks_exact_mut(c).enumerate() {
-        if done.contains(&ox) {
-            continue;
-        }
         match all_rows {
             // Inside the plane: all nine taps at once, one pass over the pixel.
             Some(rows) if ox * stride >= 1 && ox * stride + 1 < w => {
@@ -892,17 +885,17 @@ impl Pointwise<'_> {
     }
 }
 
-/// The inner loops of the 1×1 and depthwise convolutions in wasm, written
-/// with simd128 intrinsics. `gemm`'s simd128 path packs both operands on
-/// every call and keeps a 12 × 4 tile of outputs; for the network's shapes
-/// (few input channels, thousands of pixels) a 4-pixel × 8-channel tile read
-/// straight from the input is faster (with the block kernel, one 299² patch
-/// 60 → 55 ms, 16 patches 1.07–1.11 → 0.84–0.87 s). The depthwise loop
-/// keeps its taps in registers; it measured the same as the autovectorised
-/// one, which reloads them for every pixel.
+/// The 1×1 convolution's inner loop in wasm, written with simd128
+/// intrinsics. `gemm`'s simd128 path packs both operands on every call and
+/// keeps a 12 × 4 tile of outputs; for the network's shapes (few input
+/// channels, thousands of pixels) a 4-pixel × 8-channel tile read straight
+/// from the input is faster (with the block kernel, one 299² patch 60 → 55
+/// ms, 16 patches 1.07–1.11 → 0.84 s). (The depthwise loop written the same
+/// way, its taps held in registers, measured no faster than the
+/// autovectorised one, so there is none.)
 #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
 mod simd128 {
-    use core::arch::wasm32::{f32x4_add, f32x4_mul, f32x4_splat, v128, v128_load, v128_load32_splat, v128_store};
+    use core::arch::wasm32::{f32x4_add, f32x4_mul, v128, v128_load, v128_load32_splat, v128_store};
 
     const PIXELS: usize = 4;
     const CHANNELS: usize = 8;
@@ -956,55 +949,6 @@ mod simd128 {
                 v128_store(o.add(q * cout + 4) as *mut v128, a[1]);
             }
         }
-    }
-
-    /// The depthwise row's pixels whose three input columns all lie inside
-    /// the plane, accumulated into `out` (which holds the bias): four
-    /// channels at a time with their nine taps held in registers over the
-    /// whole row (zero taps for a row outside the plane), rather than the
-    /// taps reloaded for every pixel. Returns the pixels done, none when the
-    /// channels do not come in fours.
-    pub(super) fn depthwise_interior(
-        rows: [Option<&[f32]>; 3],
-        taps: &[f32],
-        stride: usize,
-        out: &mut [f32],
-    ) -> std::ops::Range<usize> {
-        let c = taps.len() / 9;
-        let Some(middle) = rows[1] else { return 0..0 };
-        let (w, ow) = (middle.len() / c.max(1), out.len() / c.max(1));
-        if c % 4 != 0 || w < 2 {
-            return 0..0;
-        }
-        // Inside: 1 ≤ ox and ox·stride + 1 < w.
-        let end = ((w - 2) / stride + 1).min(ow);
-        let lines = rows.map(|r| r.unwrap_or(middle));
-        for g in (0..c).step_by(4) {
-            let k: [v128; 9] = std::array::from_fn(|t| match rows[t / 3] {
-                // SAFETY: tap `t`'s weights are `taps[t·c..][..c]` and g + 4 ≤ c.
-                Some(_) => unsafe { v128_load(taps.as_ptr().add(t * c + g) as *const v128) },
-                None => f32x4_splat(0.0),
-            });
-            for ox in 1..end {
-                let base = (ox * stride - 1) * c + g;
-                // SAFETY: the input columns ox·stride − 1 ..= ox·stride + 1 lie
-                // inside each `w × c` line, so base + 2c + 4 ≤ w·c; the pixel
-                // ox < ow of `out` holds c ≥ g + 4 floats.
-                unsafe {
-                    let o = out.as_mut_ptr().add(ox * c + g);
-                    let mut acc = v128_load(o as *const v128);
-                    for (ky, line) in lines.iter().enumerate() {
-                        let p = line.as_ptr().add(base);
-                        for kx in 0..3 {
-                            let v = v128_load(p.add(kx * c) as *const v128);
-                            acc = f32x4_add(acc, f32x4_mul(v, k[ky * 3 + kx]));
-                        }
-                    }
-                    v128_store(o as *mut v128, acc);
-                }
-            }
-        }
-        1..end
     }
 
     /// One pixel's output channels `from..`, plainly.
