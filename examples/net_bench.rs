@@ -19,8 +19,8 @@
 use burn::module::Module;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{BatchNorm, BatchNormConfig, PaddingConfig2d};
-use burn::optim::momentum::MomentumConfig;
 use burn::optim::SgdConfig;
+use burn::optim::momentum::MomentumConfig;
 use burn::tensor::activation::{relu, relu6};
 use burn::tensor::ops::PadMode;
 use burn::tensor::{Device, Distribution, Slice, Tensor, Tolerance};

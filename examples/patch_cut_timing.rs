@@ -6,7 +6,7 @@
 
 use image::{GrayImage, Luma};
 use lise::geometry::Point;
-use lise::patches::{cut_patch, Patch};
+use lise::patches::{Patch, cut_patch};
 use std::time::Instant;
 
 fn main() {

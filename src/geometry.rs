@@ -139,10 +139,7 @@ impl Homography {
     pub fn apply(&self, p: Point) -> Point {
         let m = &self.0;
         let w = m[6] * p.x + m[7] * p.y + m[8];
-        Point::new(
-            (m[0] * p.x + m[1] * p.y + m[2]) / w,
-            (m[3] * p.x + m[4] * p.y + m[5]) / w,
-        )
+        Point::new((m[0] * p.x + m[1] * p.y + m[2]) / w, (m[3] * p.x + m[4] * p.y + m[5]) / w)
     }
 
     /// The composition `self ∘ other` (apply `other` first).
@@ -262,8 +259,13 @@ mod tests {
 
     #[test]
     fn lines_intersect() {
-        let p = line_intersection(Point::new(0.0, 0.0), Point::new(2.0, 2.0), Point::new(0.0, 2.0), Point::new(2.0, 0.0)).unwrap();
+        let p =
+            line_intersection(Point::new(0.0, 0.0), Point::new(2.0, 2.0), Point::new(0.0, 2.0), Point::new(2.0, 0.0))
+                .unwrap();
         assert!(p.distance(Point::new(1.0, 1.0)) < 1e-12);
-        assert!(line_intersection(Point::new(0.0, 0.0), Point::new(1.0, 0.0), Point::new(0.0, 1.0), Point::new(1.0, 1.0)).is_none());
+        assert!(
+            line_intersection(Point::new(0.0, 0.0), Point::new(1.0, 0.0), Point::new(0.0, 1.0), Point::new(1.0, 1.0))
+                .is_none()
+        );
     }
 }

@@ -8,8 +8,8 @@
 //! with a message that says which and why.
 
 use crate::model::{ScaleNet, ScaleNetConfig};
-use burn::store::burn_pack::{Reader, Writer};
 use burn::module::Module;
+use burn::store::burn_pack::{Reader, Writer};
 use burn::store::{BurnpackStore, HalfPrecisionAdapter, ModuleSnapshot};
 use burn::tensor::{Bytes, Device};
 use serde::{Deserialize, Serialize};
@@ -133,7 +133,11 @@ impl ModelMeta {
     pub fn summary(&self) -> String {
         format!(
             "MobileNetV2 ×{} on {} px input from {:.0} px patches, trained on {:.2}–{:.2} px/mm ({})",
-            self.network.width, self.network.input_px, self.patch_px, self.scale_range[0], self.scale_range[1],
+            self.network.width,
+            self.network.input_px,
+            self.patch_px,
+            self.scale_range[0],
+            self.scale_range[1],
             self.trained_on
         )
     }
@@ -209,7 +213,8 @@ pub fn read_meta(bytes: &[u8], name: &str) -> Result<ModelMeta, ModelFileError> 
 pub fn replace_meta(bytes: &[u8], name: &str, meta: &ModelMeta) -> Result<Vec<u8>, ModelFileError> {
     read_meta(bytes, name)?;
     meta.check().map_err(|reason| ModelFileError::Metadata { name: name.into(), reason })?;
-    let not_model = |e: burn::store::burn_pack::Error| ModelFileError::NotAModel { name: name.into(), reason: e.to_string() };
+    let not_model =
+        |e: burn::store::burn_pack::Error| ModelFileError::NotAModel { name: name.into(), reason: e.to_string() };
     let reader = Reader::from_bytes(Bytes::from_bytes_vec(bytes.to_vec())).map_err(not_model)?;
     let mut metadata = reader.metadata().clone();
     metadata.insert(META_KEY.into(), serde_json::to_string(meta).map_err(|e| ModelFileError::Write(e.to_string()))?);

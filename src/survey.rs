@@ -6,7 +6,7 @@
 //! keeps each scene on one side, so photos directly under the root, which
 //! belong to no scene, are reported rather than guessed at.
 
-use crate::marker::{detect, Detection, DetectorConfig, MarkerScale};
+use crate::marker::{Detection, DetectorConfig, MarkerScale, detect};
 use crate::photo;
 use serde::Serialize;
 use std::fmt;
@@ -127,7 +127,10 @@ pub fn label_photo(photo: &SurveyPhoto, marker_mm: f64, cfg: &DetectorConfig) ->
         marker: None,
         scale: None,
     };
-    let gray = match std::fs::read(&photo.path).map_err(|e| e.to_string()).and_then(|b| photo::decode_gray(&b).map_err(|e| e.to_string())) {
+    let gray = match std::fs::read(&photo.path)
+        .map_err(|e| e.to_string())
+        .and_then(|b| photo::decode_gray(&b).map_err(|e| e.to_string()))
+    {
         Ok(g) => g,
         Err(reason) => {
             label.reason = reason;
@@ -150,9 +153,18 @@ fn classify(label: &mut Label, mut found: Vec<Detection>, marker_mm: f64) {
             let marker = found.remove(0);
             let scale = MarkerScale::from_corners(&marker.corners, marker_mm);
             (label.status, label.reason) = if scale.opposite_side_ratio > MAX_OPPOSITE_SIDE_RATIO {
-                (LabelStatus::Implausible, format!("opposite sides differ by {:.2}×: the marker is seen too obliquely", scale.opposite_side_ratio))
+                (
+                    LabelStatus::Implausible,
+                    format!(
+                        "opposite sides differ by {:.2}×: the marker is seen too obliquely",
+                        scale.opposite_side_ratio
+                    ),
+                )
             } else if marker.quality < MIN_QUALITY {
-                (LabelStatus::Implausible, format!("marker cells read with low confidence (quality {:.2})", marker.quality))
+                (
+                    LabelStatus::Implausible,
+                    format!("marker cells read with low confidence (quality {:.2})", marker.quality),
+                )
             } else {
                 (LabelStatus::Ok, String::new())
             };
@@ -199,8 +211,25 @@ impl LabelSummary {
 
 /// The CSV header of `labels.csv`.
 pub const CSV_HEADER: [&str; 19] = [
-    "path", "scene", "width", "height", "px_per_mm", "dictionary", "marker_id", "tl_x", "tl_y", "tr_x", "tr_y", "br_x",
-    "br_y", "bl_x", "bl_y", "opposite_side_ratio", "quality", "status", "reason",
+    "path",
+    "scene",
+    "width",
+    "height",
+    "px_per_mm",
+    "dictionary",
+    "marker_id",
+    "tl_x",
+    "tl_y",
+    "tr_x",
+    "tr_y",
+    "br_x",
+    "br_y",
+    "bl_x",
+    "bl_y",
+    "opposite_side_ratio",
+    "quality",
+    "status",
+    "reason",
 ];
 
 impl Label {

@@ -4,9 +4,9 @@
 use image::GrayImage;
 use lise::geometry::Point;
 use lise::marker::dictionary::rotate_bits;
-use lise::marker::{detect, Detection, DetectorConfig, Dictionary, MarkerScale};
-use lise::synth::{render, MarkerSpec, SceneSpec};
+use lise::marker::{Detection, DetectorConfig, Dictionary, MarkerScale, detect};
 use lise::synth::texture::TextureKind;
+use lise::synth::{MarkerSpec, SceneSpec, render};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -26,7 +26,16 @@ struct Subset {
     decoys: usize,
 }
 
-const SHARP: Subset = Subset { size: (W, H), side_px: (40.0, 160.0), tilt_deg: (0.0, 10.0), blur_px: (0.0, 0.0), noise: (0.0, 0.0), jpeg: None, markers: 1, decoys: 0 };
+const SHARP: Subset = Subset {
+    size: (W, H),
+    side_px: (40.0, 160.0),
+    tilt_deg: (0.0, 10.0),
+    blur_px: (0.0, 0.0),
+    noise: (0.0, 0.0),
+    jpeg: None,
+    markers: 1,
+    decoys: 0,
+};
 
 fn range(rng: &mut ChaCha8Rng, (lo, hi): (f64, f64)) -> f64 {
     if hi > lo { rng.random_range(lo..hi) } else { lo }
@@ -122,17 +131,22 @@ fn run(subset: Subset, count: u64, dictionary: &str, cfg: &DetectorConfig) -> Ta
         let mut used = vec![false; found.len()];
         for m in &real {
             let true_corners = m.corners.map(|[x, y]| Point::new(x, y));
-            let hit = found.iter().enumerate().find(|(k, d)| !used[*k] && Some(d.id) == m.id && corners_close(d, &true_corners, 2.0));
+            let hit = found
+                .iter()
+                .enumerate()
+                .find(|(k, d)| !used[*k] && Some(d.id) == m.id && corners_close(d, &true_corners, 2.0));
             let hit = hit.or_else(|| {
                 // A code that looks the same after a half or quarter turn has
                 // no readable orientation: any of its symmetric orders counts.
                 let dict = Dictionary::by_name(&m.dictionary).unwrap();
                 found.iter().enumerate().find(|(k, d)| {
-                    !used[*k] && Some(d.id) == m.id && (1..4).any(|turns| {
-                        let turned = (0..turns).fold(dict.code(d.id), |c, _| rotate_bits(c, dict.marker_size));
-                        let shifted: [Point; 4] = std::array::from_fn(|i| true_corners[(i + turns) % 4]);
-                        turned == dict.code(d.id) && corners_close(d, &shifted, 2.0)
-                    })
+                    !used[*k]
+                        && Some(d.id) == m.id
+                        && (1..4).any(|turns| {
+                            let turned = (0..turns).fold(dict.code(d.id), |c, _| rotate_bits(c, dict.marker_size));
+                            let shifted: [Point; 4] = std::array::from_fn(|i| true_corners[(i + turns) % 4]);
+                            turned == dict.code(d.id) && corners_close(d, &shifted, 2.0)
+                        })
                 })
             });
             if let Some((k, d)) = hit {
@@ -204,7 +218,14 @@ fn tiny_markers_of_16_to_29_px_are_found() {
 #[test]
 fn tiny_markers_in_a_large_photo_are_found_without_a_full_resolution_pass() {
     // 3600 × 2400 px is above the size searched whole at full resolution.
-    let subset = Subset { size: (3600, 2400), side_px: (16.0, 29.0), markers: 3, noise: (0.0, 2.0), blur_px: (0.0, 0.6), ..SHARP };
+    let subset = Subset {
+        size: (3600, 2400),
+        side_px: (16.0, 29.0),
+        markers: 3,
+        noise: (0.0, 2.0),
+        blur_px: (0.0, 0.6),
+        ..SHARP
+    };
     let t = run(subset, 4, "ARUCO_ORIGINAL", &aruco());
     assert!(t.rate() >= 0.8, "{t:?}");
     assert_eq!(t.false_positives, 0);
@@ -237,4 +258,3 @@ fn two_markers_are_both_found() {
     assert_eq!(t.found, t.markers, "{t:?}");
     assert_eq!(t.false_positives, 0);
 }
-

@@ -16,11 +16,8 @@ const EXPECTED: &str = "tests/fixtures/estimate/expected.json";
 const MODEL: &str = "static/models/demo.lise";
 
 fn lise(args: &[&str]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_lise"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(args)
-        .output()
-        .unwrap();
+    let out =
+        Command::new(env!("CARGO_BIN_EXE_lise")).current_dir(env!("CARGO_MANIFEST_DIR")).args(args).output().unwrap();
     assert!(out.status.success(), "lise {args:?}: {}", String::from_utf8_lossy(&out.stderr));
     String::from_utf8(out.stdout).unwrap()
 }

@@ -10,14 +10,16 @@ fn lise(args: &[&str]) -> std::process::Output {
 }
 
 fn synth(out: &Path, extra: &[&str]) {
-    let mut args = vec!["synth", out.to_str().unwrap(), "--size", "800x600", "--px-per-mm", "1:2", "--tilt-deg", "0:15"];
+    let mut args =
+        vec!["synth", out.to_str().unwrap(), "--size", "800x600", "--px-per-mm", "1:2", "--tilt-deg", "0:15"];
     args.extend_from_slice(extra);
     let run = lise(&args);
     assert!(run.status.success(), "synth failed: {}", String::from_utf8_lossy(&run.stderr));
 }
 
 fn truth_px_per_mm(image: &Path) -> f64 {
-    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(image.with_extension("json")).unwrap()).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(image.with_extension("json")).unwrap()).unwrap();
     json["px_per_mm"].as_f64().unwrap()
 }
 
@@ -29,7 +31,10 @@ fn label_reports_every_photo_with_its_scale_or_the_reason() {
     // Odd photos: no marker, two markers, a corrupt file, one outside any scene.
     let odd = dir.path().join("odd");
     synth(&odd.join("none"), &["--scenes", "1", "--images-per-scene", "1", "--markers", "0", "--seed", "4"]);
-    synth(&odd.join("two"), &["--scenes", "1", "--images-per-scene", "1", "--markers", "2", "--seed", "5", "--marker-mm", "40"]);
+    synth(
+        &odd.join("two"),
+        &["--scenes", "1", "--images-per-scene", "1", "--markers", "2", "--seed", "5", "--marker-mm", "40"],
+    );
     let scene = root.join("scene_001");
     std::fs::copy(odd.join("none/scene_000/img_000.jpg"), scene.join("blank.JPG")).unwrap();
     std::fs::copy(odd.join("two/scene_000/img_000.jpg"), scene.join("two.jpeg")).unwrap();
@@ -41,7 +46,11 @@ fn label_reports_every_photo_with_its_scale_or_the_reason() {
     let stdout = String::from_utf8_lossy(&run.stdout);
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(run.status.success(), "{stderr}");
-    assert!(stdout.contains("7 photos in 2 scenes: 4 labelled, 1 no marker, 1 several markers, 0 implausible, 1 unreadable"), "{stdout}");
+    assert!(
+        stdout
+            .contains("7 photos in 2 scenes: 4 labelled, 1 no marker, 1 several markers, 0 implausible, 1 unreadable"),
+        "{stdout}"
+    );
     assert!(stderr.contains("stray.jpg") && stderr.contains("scene folder"), "{stderr}");
     assert!(stderr.contains("broken.jpg") && stderr.contains("unreadable"), "{stderr}");
 
@@ -88,10 +97,14 @@ fn detect_json_has_the_documented_shape() {
     let detections = line["detections"].as_array().unwrap();
     assert_eq!(detections.len(), 1);
     assert_eq!(detections[0]["dictionary"], "4X4_50");
-    let truth: serde_json::Value = serde_json::from_slice(&std::fs::read(image.with_extension("json")).unwrap()).unwrap();
+    let truth: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(image.with_extension("json")).unwrap()).unwrap();
     assert_eq!(detections[0]["id"], truth["markers"][0]["id"]);
-    for (got, want) in detections[0]["corners"].as_array().unwrap().iter().zip(truth["markers"][0]["corners"].as_array().unwrap()) {
-        let d = (got[0].as_f64().unwrap() - want[0].as_f64().unwrap()).hypot(got[1].as_f64().unwrap() - want[1].as_f64().unwrap());
+    for (got, want) in
+        detections[0]["corners"].as_array().unwrap().iter().zip(truth["markers"][0]["corners"].as_array().unwrap())
+    {
+        let d = (got[0].as_f64().unwrap() - want[0].as_f64().unwrap())
+            .hypot(got[1].as_f64().unwrap() - want[1].as_f64().unwrap());
         assert!(d < 0.5, "corner off by {d} px");
     }
 }
@@ -120,13 +133,25 @@ fn patches_cuts_a_labelled_survey_into_a_balanced_split_dataset() {
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let out = dir.path().join("ds");
     let run = lise(&[
-        "patches", "--labels", labels.to_str().unwrap(), "--out", out.to_str().unwrap(), "--out-px", "64",
-        "--train-per-bin", "6", "--validation-per-bin", "2", "--test-per-photo", "3",
+        "patches",
+        "--labels",
+        labels.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--out-px",
+        "64",
+        "--train-per-bin",
+        "6",
+        "--validation-per-bin",
+        "2",
+        "--test-per-photo",
+        "3",
     ]);
     let stdout = String::from_utf8_lossy(&run.stdout);
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     assert!(stdout.contains("patches cut from 10 photos"), "{stdout}");
-    let manifest: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
     let patches = manifest["patches"].as_array().unwrap();
     let scene_of_split = |split: &str| -> std::collections::BTreeSet<String> {
         patches.iter().filter(|p| p["split"] == split).map(|p| p["scene"].as_str().unwrap().to_owned()).collect()

@@ -12,7 +12,12 @@ fn lise(args: &[&str]) -> Output {
 }
 
 fn ok(out: Output, what: &str) {
-    assert!(out.status.success(), "{what} failed:\n{}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{what} failed:\n{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 fn json(path: &Path) -> serde_json::Value {
@@ -53,16 +58,62 @@ fn patches_of_tilted_photos_carry_the_surfaces_true_local_scale() {
     let d = dir.path();
     let survey = d.join("survey");
     ok(
-        lise(&["synth", survey.to_str().unwrap(), "--scenes", "5", "--images-per-scene", "3", "--size", "1600x1200",
-            "--px-per-mm", "2:6", "--marker-mm", "50", "--texture", "concrete", "--tilt-deg", "15:25", "--seed", "31"]),
+        lise(&[
+            "synth",
+            survey.to_str().unwrap(),
+            "--scenes",
+            "5",
+            "--images-per-scene",
+            "3",
+            "--size",
+            "1600x1200",
+            "--px-per-mm",
+            "2:6",
+            "--marker-mm",
+            "50",
+            "--texture",
+            "concrete",
+            "--tilt-deg",
+            "15:25",
+            "--seed",
+            "31",
+        ]),
         "synth",
     );
     let labels = d.join("labels.csv");
-    ok(lise(&["label", survey.to_str().unwrap(), "--marker-mm", "50", "-d", "ARUCO_ORIGINAL", "--out", labels.to_str().unwrap()]), "label");
+    ok(
+        lise(&[
+            "label",
+            survey.to_str().unwrap(),
+            "--marker-mm",
+            "50",
+            "-d",
+            "ARUCO_ORIGINAL",
+            "--out",
+            labels.to_str().unwrap(),
+        ]),
+        "label",
+    );
     let labels = labels.to_str().unwrap();
     fn patch_args<'a>(labels: &'a str, out: &'a str) -> Vec<&'a str> {
-        vec!["patches", "--labels", labels, "--out", out, "--out-px", "64", "--patch-px", "200", "--train-per-bin", "30",
-            "--validation-per-bin", "10", "--test-per-photo", "10", "--manifest-only"]
+        vec![
+            "patches",
+            "--labels",
+            labels,
+            "--out",
+            out,
+            "--out-px",
+            "64",
+            "--patch-px",
+            "200",
+            "--train-per-bin",
+            "30",
+            "--validation-per-bin",
+            "10",
+            "--test-per-photo",
+            "10",
+            "--manifest-only",
+        ]
     }
 
     let local_dir = d.join("local");

@@ -4,9 +4,9 @@
 
 use image::GrayImage;
 use lise::geometry::Point;
-use lise::marker::{detect, Dictionary, DetectorConfig};
+use lise::marker::{DetectorConfig, Dictionary, detect};
 use lise::synth::{
-    render, CameraPose, Effects, MarkerContent, MarkerSpec, SceneSpec, Span, SurveyOptions, TextureKind,
+    CameraPose, Effects, MarkerContent, MarkerSpec, SceneSpec, Span, SurveyOptions, TextureKind, render,
 };
 
 /// A clean frontal scene (no blur, noise or lighting) with one marker.
@@ -239,7 +239,12 @@ fn families_differ_and_none_is_flat() {
     for i in 0..3 {
         for j in i + 1..3 {
             let diff = all[i].0.iter().zip(all[j].0.iter()).map(|(&a, &b)| (a as f64 - b as f64).abs()).sum::<f64>();
-            assert!(diff / all[i].0.len() as f64 > 10.0, "{:?} and {:?} look alike", TextureKind::ALL[i], TextureKind::ALL[j]);
+            assert!(
+                diff / all[i].0.len() as f64 > 10.0,
+                "{:?} and {:?} look alike",
+                TextureKind::ALL[i],
+                TextureKind::ALL[j]
+            );
         }
     }
 }
@@ -330,7 +335,8 @@ fn the_cli_writes_a_survey_and_explains_its_flags() {
             assert_eq!(truth.camera.jpeg_quality, None);
         }
     }
-    let survey: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.path().join("survey.json")).unwrap()).unwrap();
+    let survey: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("survey.json")).unwrap()).unwrap();
     assert_eq!(survey["images"].as_array().unwrap().len(), 4);
     assert_eq!(survey["options"]["seed"], 5);
 

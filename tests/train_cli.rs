@@ -11,7 +11,12 @@ fn lise(args: &[&str]) -> Output {
 }
 
 fn ok(out: Output, what: &str) -> String {
-    assert!(out.status.success(), "{what} failed:\n{}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{what} failed:\n{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
@@ -22,8 +27,26 @@ fn dataset(dir: &Path) -> PathBuf {
     for (name, scales, seed) in [("near", "7:8.5", "12"), ("far", "2:2.5", "11")] {
         let out = dir.join(name);
         ok(
-            lise(&["synth", out.to_str().unwrap(), "--scenes", "5", "--images-per-scene", "4", "--size", "640x480",
-                "--px-per-mm", scales, "--marker-mm", "20", "--texture", "concrete", "--tilt-deg", "0:10", "--seed", seed]),
+            lise(&[
+                "synth",
+                out.to_str().unwrap(),
+                "--scenes",
+                "5",
+                "--images-per-scene",
+                "4",
+                "--size",
+                "640x480",
+                "--px-per-mm",
+                scales,
+                "--marker-mm",
+                "20",
+                "--texture",
+                "concrete",
+                "--tilt-deg",
+                "0:10",
+                "--seed",
+                seed,
+            ]),
             "synth",
         );
         for scene in std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().path()).filter(|p| p.is_dir()) {
@@ -37,16 +60,48 @@ fn dataset(dir: &Path) -> PathBuf {
     ok(lise(&["label", s, "--marker-mm", "20", "-d", "ARUCO_ORIGINAL", "--out", labels.to_str().unwrap()]), "label");
     let patches = dir.join("patches");
     ok(
-        lise(&["patches", "--labels", labels.to_str().unwrap(), "--out", patches.to_str().unwrap(), "--out-px", "64",
-            "--train-per-bin", "40", "--validation-per-bin", "10", "--test-per-photo", "12", "--seed", "2"]),
+        lise(&[
+            "patches",
+            "--labels",
+            labels.to_str().unwrap(),
+            "--out",
+            patches.to_str().unwrap(),
+            "--out-px",
+            "64",
+            "--train-per-bin",
+            "40",
+            "--validation-per-bin",
+            "10",
+            "--test-per-photo",
+            "12",
+            "--seed",
+            "2",
+        ]),
         "patches",
     );
     patches
 }
 
 fn train_args<'a>(patches: &'a str, out: &'a str, epochs: &'a str) -> Vec<&'a str> {
-    vec!["train", "--patches", patches, "--out", out, "--epochs", epochs, "--width", "0.35", "--head-width", "64",
-        "--lr", "3e-4", "--lr-decay", "0", "--seed", "5"]
+    vec![
+        "train",
+        "--patches",
+        patches,
+        "--out",
+        out,
+        "--epochs",
+        epochs,
+        "--width",
+        "0.35",
+        "--head-width",
+        "64",
+        "--lr",
+        "3e-4",
+        "--lr-decay",
+        "0",
+        "--seed",
+        "5",
+    ]
 }
 
 fn metrics(run: &Path) -> Vec<Vec<f64>> {
@@ -120,7 +175,16 @@ fn train_survives_sigkill_resumes_exactly_then_evaluates_and_estimates() {
     let report = dir.path().join("report");
     let model = killed.join("best.lise");
     let table = ok(
-        lise(&["evaluate", "--model", model.to_str().unwrap(), "--patches", p, "--out", report.to_str().unwrap(), "--record"]),
+        lise(&[
+            "evaluate",
+            "--model",
+            model.to_str().unwrap(),
+            "--patches",
+            p,
+            "--out",
+            report.to_str().unwrap(),
+            "--record",
+        ]),
         "evaluate",
     );
     assert!(table.contains("per image (median of patches)") && table.contains("no-skill"), "{table}");
@@ -133,7 +197,8 @@ fn train_survives_sigkill_resumes_exactly_then_evaluates_and_estimates() {
 
     // The model estimates a photo, in the specified JSON line.
     let photo = dir.path().join("survey/near_scene_000/img_000.jpg");
-    let line = ok(lise(&["estimate", "--json", "--model", model.to_str().unwrap(), photo.to_str().unwrap()]), "estimate");
+    let line =
+        ok(lise(&["estimate", "--json", "--model", model.to_str().unwrap(), photo.to_str().unwrap()]), "estimate");
     let v: serde_json::Value = serde_json::from_str(line.trim()).unwrap();
     assert_eq!(v.as_object().unwrap().len(), 6, "{line}");
     assert_eq!(v["image"], photo.to_str().unwrap());

@@ -18,26 +18,14 @@ use yew::Reducible;
 wasm_bindgen_test_configure!(run_in_browser);
 
 fn analysis(markers: Vec<FoundMarker>) -> Analysis {
-    Analysis {
-        width: 640,
-        height: 480,
-        markers,
-        decode_ms: 1.0,
-        detect_ms: 2.0,
-        ran_in: "worker".into(),
-    }
+    Analysis { width: 640, height: 480, markers, decode_ms: 1.0, detect_ms: 2.0, ran_in: "worker".into() }
 }
 
 fn marker(id: u32, side: f64, quality: f64) -> FoundMarker {
     FoundMarker {
         id,
         dictionary: "ARUCO_ORIGINAL".into(),
-        corners: [
-            Point::new(0.0, 0.0),
-            Point::new(side, 0.0),
-            Point::new(side, side),
-            Point::new(0.0, side),
-        ],
+        corners: [Point::new(0.0, 0.0), Point::new(side, 0.0), Point::new(side, side), Point::new(0.0, side)],
         quality,
         corrected_bits: 0,
     }
@@ -46,60 +34,24 @@ fn marker(id: u32, side: f64, quality: f64) -> FoundMarker {
 #[wasm_bindgen_test]
 fn a_failed_file_keeps_the_earlier_photo_and_stale_answers_are_ignored() {
     let s = Rc::new(AppState::new(94.0));
-    let s = s.reduce(Action::Started {
-        id: 1,
-        name: "a.jpg".into(),
-        at_ms: 0.0,
-    });
-    let s = s.reduce(Action::Progress {
-        id: 1,
-        stage: Stage::Detecting,
-    });
+    let s = s.reduce(Action::Started { id: 1, name: "a.jpg".into(), at_ms: 0.0 });
+    let s = s.reduce(Action::Progress { id: 1, stage: Stage::Detecting });
     assert_eq!(s.job.as_ref().unwrap().stage, Stage::Detecting);
-    let s = s.reduce(Action::Done {
-        id: 1,
-        analysis: analysis(vec![marker(7, 94.0, 1.0)]),
-        preview: None,
-    });
+    let s = s.reduce(Action::Done { id: 1, analysis: analysis(vec![marker(7, 94.0, 1.0)]), preview: None });
     assert!(s.job.is_none());
     assert_eq!(s.photo.as_ref().unwrap().name, "a.jpg");
 
-    let s = s.reduce(Action::Started {
-        id: 2,
-        name: "notes.txt".into(),
-        at_ms: 0.0,
-    });
+    let s = s.reduce(Action::Started { id: 2, name: "notes.txt".into(), at_ms: 0.0 });
     // An answer for another job changes nothing.
-    let s = s.reduce(Action::Failed {
-        id: 1,
-        message: "late".into(),
-    });
+    let s = s.reduce(Action::Failed { id: 1, message: "late".into() });
     assert!(s.error.is_none() && s.job.is_some());
-    let s = s.reduce(Action::Failed {
-        id: 2,
-        message: "not an image.".into(),
-    });
+    let s = s.reduce(Action::Failed { id: 2, message: "not an image.".into() });
     let error = s.error.clone().unwrap();
-    assert!(
-        error.contains("notes.txt") && error.contains("not an image") && !error.contains(".."),
-        "{error}"
-    );
-    assert_eq!(
-        s.photo.as_ref().unwrap().name,
-        "a.jpg",
-        "earlier photo kept"
-    );
+    assert!(error.contains("notes.txt") && error.contains("not an image") && !error.contains(".."), "{error}");
+    assert_eq!(s.photo.as_ref().unwrap().name, "a.jpg", "earlier photo kept");
 
-    let s = s.reduce(Action::Started {
-        id: 3,
-        name: "b.jpg".into(),
-        at_ms: 0.0,
-    });
-    let s = s.reduce(Action::Done {
-        id: 3,
-        analysis: analysis(vec![]),
-        preview: None,
-    });
+    let s = s.reduce(Action::Started { id: 3, name: "b.jpg".into(), at_ms: 0.0 });
+    let s = s.reduce(Action::Done { id: 3, analysis: analysis(vec![]), preview: None });
     assert!(s.error.is_none(), "a good photo clears the error");
     assert_eq!(s.photo.as_ref().unwrap().name, "b.jpg");
 }
@@ -115,10 +67,7 @@ fn marker_size_entry() {
     let s = s.reduce(Action::MarkerMmInput("47".into()));
     assert_eq!(s.marker_mm, 47.0);
     let s = s.reduce(Action::MarkerMmInput("4x".into()));
-    assert_eq!(
-        s.marker_mm, 47.0,
-        "an invalid entry keeps the last valid size"
-    );
+    assert_eq!(s.marker_mm, 47.0, "an invalid entry keeps the last valid size");
     assert!(!s.marker_mm_valid());
     assert_eq!(lise::app::storage::load_marker_mm(), 47.0, "remembered");
     let _ = s.reduce(Action::MarkerMmInput("94".into()));
@@ -126,20 +75,10 @@ fn marker_size_entry() {
 
 #[wasm_bindgen_test]
 fn the_surest_then_largest_marker_gives_the_scale() {
-    let photo = |markers| PhotoResult {
-        name: "p".into(),
-        analysis: analysis(markers),
-        preview: None,
-    };
+    let photo = |markers| PhotoResult { name: "p".into(), analysis: analysis(markers), preview: None };
     assert_eq!(photo(vec![]).primary_marker(), None);
-    assert_eq!(
-        photo(vec![marker(1, 50.0, 0.8), marker(2, 40.0, 1.0)]).primary_marker(),
-        Some(1)
-    );
-    assert_eq!(
-        photo(vec![marker(1, 50.0, 1.0), marker(2, 80.0, 1.0)]).primary_marker(),
-        Some(1)
-    );
+    assert_eq!(photo(vec![marker(1, 50.0, 0.8), marker(2, 40.0, 1.0)]).primary_marker(), Some(1));
+    assert_eq!(photo(vec![marker(1, 50.0, 1.0), marker(2, 80.0, 1.0)]).primary_marker(), Some(1));
     assert_eq!(format_sig(2.86051, 5), "2.8605");
     assert_eq!(format_sig(12.3456, 5), "12.346");
     assert_eq!(format_sig(0.34958, 3), "0.350");
@@ -154,20 +93,14 @@ fn preview_sizes_keep_the_shape() {
 
 #[wasm_bindgen_test]
 async fn the_browser_makes_a_preview_of_the_photo_in_display_size() {
-    let spec = SceneSpec {
-        width: 2400,
-        height: 1600,
-        ..SceneSpec::default()
-    };
+    let spec = SceneSpec { width: 2400, height: 1600, ..SceneSpec::default() };
     let image = render(&spec).unwrap().image;
     for format in [ImageFormat::Jpeg, ImageFormat::Png] {
         let bytes = encode(&image, format, 90).unwrap();
         let parts = js_sys::Array::of1(&js_sys::Uint8Array::from(bytes.as_slice()));
         let blob = web_sys::Blob::new_with_u8_array_sequence(&parts).unwrap();
         let gray = lise::photo::decode_gray(&bytes).unwrap();
-        let bitmap = make_preview(blob.unchecked_ref(), &gray)
-            .await
-            .expect("a preview");
+        let bitmap = make_preview(blob.unchecked_ref(), &gray).await.expect("a preview");
         assert_eq!((bitmap.width(), bitmap.height()), (2048, 1365));
         bitmap.close();
     }
@@ -239,14 +172,20 @@ fn on_a_tilted_photo_the_marker_measures_each_roi_on_the_surface_where_it_lies()
     let row = s.measurements().remove(0).unwrap();
     assert!((row.value - 40.0).abs() < 1e-6, "{} mm", row.value);
     assert!(row.low < row.value && row.value < row.high, "{row:?}");
-    assert!(row.px_per_mm < 0.9 * scale.px_per_mm, "measured at {} px/mm, the marker's {}", row.px_per_mm, scale.px_per_mm);
+    assert!(
+        row.px_per_mm < 0.9 * scale.px_per_mm,
+        "measured at {} px/mm, the marker's {}",
+        row.px_per_mm,
+        scale.px_per_mm
+    );
 }
 
 #[wasm_bindgen_test]
 fn the_reference_line_gives_a_scale_once_its_length_is_typed() {
     use lise::app::state::{ScaleChoice, Tool};
     let p = Point::new;
-    let s = after(vec![Action::Tool(Some(Tool::Reference)), Action::Point(p(0.0, 0.0)), Action::Point(p(300.0, 400.0))]);
+    let s =
+        after(vec![Action::Tool(Some(Tool::Reference)), Action::Point(p(0.0, 0.0)), Action::Point(p(300.0, 400.0))]);
     assert!(s.drawing.rois.is_empty(), "a reference line is not an ROI");
     assert_eq!(s.reference_scale(), None);
     let s = s.reduce(Action::ReferenceMm("250".into()));
@@ -276,8 +215,16 @@ fn shapes_are_selected_only_in_select_mode_and_only_if_they_exist() {
     let s = after(with_a_line());
     let s = s.clone().reduce(Action::Select(Some(Target::Roi(0))));
     assert_eq!(s.drawing.selected, Some(Target::Roi(0)));
-    assert_eq!(s.clone().reduce(Action::Select(Some(Target::Roi(3)))).drawing.selected, Some(Target::Roi(0)), "no such ROI");
-    assert_eq!(s.clone().reduce(Action::Select(Some(Target::Reference))).drawing.selected, Some(Target::Roi(0)), "no reference line");
+    assert_eq!(
+        s.clone().reduce(Action::Select(Some(Target::Roi(3)))).drawing.selected,
+        Some(Target::Roi(0)),
+        "no such ROI"
+    );
+    assert_eq!(
+        s.clone().reduce(Action::Select(Some(Target::Reference))).drawing.selected,
+        Some(Target::Roi(0)),
+        "no reference line"
+    );
     assert_eq!(s.clone().reduce(Action::Escape).drawing.selected, None, "Escape clears it");
     // Picking a drawing tool clears it, and drawing tools select nothing.
     let s = s.clone().reduce(Action::Tool(Some(Tool::Polyline)));
@@ -300,14 +247,17 @@ fn a_vertex_drag_is_one_undo_step() {
     let moved = drag(s.clone());
     assert_eq!(moved.drawing.rois, vec![Roi::Line { a: p(10.0, 10.0), b: p(160.0, 30.0) }]);
     let undone = moved.clone().reduce(Action::Undo);
-    assert_eq!(undone.drawing.rois, vec![Roi::Line { a: p(10.0, 10.0), b: p(110.0, 10.0) }], "the whole drag undone at once");
+    assert_eq!(
+        undone.drawing.rois,
+        vec![Roi::Line { a: p(10.0, 10.0), b: p(110.0, 10.0) }],
+        "the whole drag undone at once"
+    );
     assert_eq!(undone.clone().reduce(Action::Redo).drawing.rois, moved.drawing.rois);
     // The line's own undo step is still there below the drag's.
     assert!(undone.clone().reduce(Action::Undo).drawing.rois.is_empty());
     // A grab without a move leaves no undo step.
-    let still = s
-        .reduce(Action::MoveVertex { target: Target::Roi(0), vertex: 1, to: p(110.0, 10.0) })
-        .reduce(Action::EndMove);
+    let still =
+        s.reduce(Action::MoveVertex { target: Target::Roi(0), vertex: 1, to: p(110.0, 10.0) }).reduce(Action::EndMove);
     assert!(still.clone().reduce(Action::Undo).drawing.rois.is_empty(), "undo goes straight to before the line");
     // The reference line's ends move the same way, and change its scale.
     let s = after(vec![
@@ -354,9 +304,11 @@ fn zoom_and_pan_stay_out_of_the_undo_history_and_reset_with_a_new_photo() {
     assert!(undone.drawing.rois.is_empty());
     assert_eq!(undone.view, s.view, "undo leaves the view alone");
     assert_eq!(s.clone().reduce(Action::FitView).view, Viewport::FIT);
-    let s = s
-        .reduce(Action::Started { id: 2, name: "b.jpg".into(), at_ms: 0.0 })
-        .reduce(Action::Done { id: 2, analysis: analysis(vec![]), preview: None });
+    let s = s.reduce(Action::Started { id: 2, name: "b.jpg".into(), at_ms: 0.0 }).reduce(Action::Done {
+        id: 2,
+        analysis: analysis(vec![]),
+        preview: None,
+    });
     assert_eq!(s.view, Viewport::FIT);
     // Without a photo there is nothing to zoom.
     assert_eq!(after(vec![Action::ZoomBy(2.0)]).view, Viewport::FIT);
@@ -418,8 +370,21 @@ fn an_inspection_round_trips_through_its_json_with_the_documented_fields() {
     let v: serde_json::Value = serde_json::from_str(&record.to_json()).unwrap();
     assert_eq!(v["format"], FORMAT);
     assert_eq!(v["version"], VERSION);
-    for field in ["id", "name", "created_ms", "updated_ms", "marker_mm", "analysis", "rois", "reference",
-        "reference_mm_text", "scale_choice", "texture", "scale", "results"] {
+    for field in [
+        "id",
+        "name",
+        "created_ms",
+        "updated_ms",
+        "marker_mm",
+        "analysis",
+        "rois",
+        "reference",
+        "reference_mm_text",
+        "scale_choice",
+        "texture",
+        "scale",
+        "results",
+    ] {
         assert!(v.get(field).is_some(), "field {field} missing: {v}");
     }
     assert_eq!(v["photo"]["name"], "wall.jpg");
@@ -454,14 +419,26 @@ fn a_reopened_inspection_is_restored_when_its_photo_is_analysed_again() {
     let s = s.reduce(Action::EstimateStarted { id: 5 }).reduce(Action::EstimateDone {
         id: 5,
         estimate: TextureEstimate {
-            px_per_mm: 3.0, mean: 3.1, p25: 2.9, p75: 3.2, patches: 50, per_patch: vec![[1.0, 2.0, 3.0, 4.0]],
-            backend: "cpu".into(), fallback: None, ms: 12.0,
+            px_per_mm: 3.0,
+            mean: 3.1,
+            p25: 2.9,
+            p75: 3.2,
+            patches: 50,
+            per_patch: vec![[1.0, 2.0, 3.0, 4.0]],
+            backend: "cpu".into(),
+            fallback: None,
+            ms: 12.0,
         },
     });
     let record = Rc::new(s.inspection_record(42.0).unwrap());
 
     // A fresh page: reopen it, the photo analysed again under job 9.
-    let fresh = after(vec![Action::Reopen { job: 9, record: record.clone(), photo: photo_blob(b"not really a jpeg"), at_ms: 0.0 }]);
+    let fresh = after(vec![Action::Reopen {
+        job: 9,
+        record: record.clone(),
+        photo: photo_blob(b"not really a jpeg"),
+        at_ms: 0.0,
+    }]);
     assert_eq!(fresh.job.as_ref().map(|j| j.id), Some(9), "the photo is being analysed");
     let late = fresh.clone().reduce(Action::Done { id: 8, analysis: analysis(vec![]), preview: None });
     assert!(late.inspection.is_none(), "an answer for another job restores nothing");
@@ -550,13 +527,15 @@ async fn the_annotated_png_is_the_photo_with_its_rois_drawn() {
     let png = lise::app::annotate::annotated_png(&s).await.expect("a PNG");
     assert_eq!(png.type_(), "image/png");
     let window = web_sys::window().unwrap();
-    let bitmap: web_sys::ImageBitmap = wasm_bindgen_futures::JsFuture::from(window.create_image_bitmap_with_blob(&png).unwrap())
-        .await
-        .unwrap()
-        .unchecked_into();
+    let bitmap: web_sys::ImageBitmap =
+        wasm_bindgen_futures::JsFuture::from(window.create_image_bitmap_with_blob(&png).unwrap())
+            .await
+            .unwrap()
+            .unchecked_into();
     assert_eq!((bitmap.width(), bitmap.height()), (400, 300));
     // The line is drawn in the ROI colour (amber: much more red than blue).
-    let canvas: web_sys::HtmlCanvasElement = window.document().unwrap().create_element("canvas").unwrap().unchecked_into();
+    let canvas: web_sys::HtmlCanvasElement =
+        window.document().unwrap().create_element("canvas").unwrap().unchecked_into();
     (canvas.set_width(400), canvas.set_height(300));
     let ctx: web_sys::CanvasRenderingContext2d = canvas.get_context("2d").unwrap().unwrap().unchecked_into();
     ctx.draw_image_with_image_bitmap(&bitmap, 0.0, 0.0).unwrap();

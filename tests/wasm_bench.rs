@@ -55,7 +55,8 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn report(backend: &str, width: f64, px: usize, case: &str, ms: f64, runs: usize) {
-    let line = serde_json::json!({"backend": backend, "width": width, "input_px": px, "case": case, "ms": ms, "runs": runs});
+    let line =
+        serde_json::json!({"backend": backend, "width": width, "input_px": px, "case": case, "ms": ms, "runs": runs});
     web_sys::console::log_1(&format!("BENCH {line}").into());
 }
 
@@ -104,16 +105,31 @@ async fn bench_backend(prefer: Prefer) {
         let warm_up = if emulated { (1, 0.0) } else { (10, 3000.0) };
         report(&backend, width, px, "patch-b1", time_batches(&mut engine, &one, runs, warm_up).await, runs);
         let sixteen = vec![inputs(16, px)];
-        report(&backend, width, px, "batch-b16", time_batches(&mut engine, &sixteen, runs.min(5), (1, 0.0)).await, runs.min(5));
+        report(
+            &backend,
+            width,
+            px,
+            "batch-b16",
+            time_batches(&mut engine, &sixteen, runs.min(5), (1, 0.0)).await,
+            runs.min(5),
+        );
         if emulated && px > 200 {
             continue;
         }
         let photo = vec![inputs(16, px), inputs(16, px), inputs(16, px), inputs(2, px)];
         let photo_runs = if emulated { 1 } else { 3 };
-        report(&backend, width, px, "photo-50-net", time_batches(&mut engine, &photo, photo_runs, (1, 0.0)).await, photo_runs);
+        report(
+            &backend,
+            width,
+            px,
+            "photo-50-net",
+            time_batches(&mut engine, &photo, photo_runs, (1, 0.0)).await,
+            photo_runs,
+        );
 
         // The whole estimate on a photo-sized image (sampling and cutting too).
-        let image = image::GrayImage::from_fn(2400, 1800, |x, y| image::Luma([((x * 31 + y * 17 + x * y) % 253) as u8]));
+        let image =
+            image::GrayImage::from_fn(2400, 1800, |x, y| image::Luma([((x * 31 + y * 17 + x * y) % 253) as u8]));
         let options = EstimateOptions::default();
         let mut times = Vec::new();
         for _ in 0..photo_runs {

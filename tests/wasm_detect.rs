@@ -53,23 +53,13 @@ fn check(case: &Case, width: u32, height: u32) {
 
     let found: Vec<Detection> = detect(&gray, &DetectorConfig::default());
     let truth = &rendered.truth.markers[0];
-    assert_eq!(
-        found.len(),
-        1,
-        "{}: expected one marker, found {found:?}",
-        case.dictionary
-    );
+    assert_eq!(found.len(), 1, "{}: expected one marker, found {found:?}", case.dictionary);
     let d = &found[0];
     assert_eq!(d.dictionary, case.dictionary);
     assert_eq!(d.id, case.id);
     for (i, (got, want)) in d.corners.iter().zip(truth.corners.iter()).enumerate() {
         let err = got.distance(Point::new(want[0], want[1]));
-        assert!(
-            err < 1.0,
-            "{} #{}: corner {i} off by {err:.2} px ({got:?} vs {want:?})",
-            case.dictionary,
-            case.id
-        );
+        assert!(err < 1.0, "{} #{}: corner {i} off by {err:.2} px ({got:?} vs {want:?})", case.dictionary, case.id);
     }
     let got = MarkerScale::from_corners(&d.corners, case.side_mm).px_per_mm;
     let rel = (got - truth.px_per_mm).abs() / truth.px_per_mm;
@@ -130,12 +120,7 @@ fn small_4x4_marker_on_masonry() {
 #[wasm_bindgen_test]
 fn bad_files_are_errors() {
     assert!(lise::photo::decode_gray(b"not an image at all").is_err());
-    let png = encode(
-        &render(&SceneSpec::default()).unwrap().image,
-        ImageFormat::Png,
-        90,
-    )
-    .unwrap();
+    let png = encode(&render(&SceneSpec::default()).unwrap().image, ImageFormat::Png, 90).unwrap();
     assert!(lise::photo::decode_gray(&png[..png.len() / 2]).is_err());
     // A JPEG header followed by noise.
     let mut junk = vec![0xff, 0xd8, 0xff, 0xe0, 0x00, 0x10];

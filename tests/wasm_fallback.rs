@@ -40,7 +40,6 @@ fn shadow(target: &JsValue, name: &str, value: &JsValue) {
     js_sys::Object::define_property(target, &name.into(), &descriptor);
 }
 
-
 #[wasm_bindgen_test]
 async fn without_webgpu_the_cpu_runs_and_says_why() {
     let photo = image::GrayImage::from_fn(500, 400, |x, y| image::Luma([((x * 7 + y * 3) % 256) as u8]));
@@ -56,7 +55,10 @@ async fn without_webgpu_the_cpu_runs_and_says_why() {
     let why = engine.fallback().unwrap().to_owned();
     assert!(why.starts_with("WebGPU could not start"), "{why}");
     let got = estimate(&photo, &[], &[], &mut engine, &options, |_| ControlFlow::Continue(())).await.unwrap();
-    assert_eq!((got.backend, got.fallback.as_deref(), got.estimate.patches), (BackendName::Cpu, Some(why.as_str()), 10));
+    assert_eq!(
+        (got.backend, got.fallback.as_deref(), got.estimate.patches),
+        (BackendName::Cpu, Some(why.as_str()), 10)
+    );
 
     // No WebGPU at all.
     shadow(&navigator(), "gpu", &JsValue::UNDEFINED);

@@ -47,9 +47,8 @@ fn assert_close(what: &str, actual: Tensor<4>, expected: Tensor<4>) {
 
 #[wasm_bindgen_test]
 fn the_1x1_convolution_matches_its_nchw_form() {
-    for (seed, ([n, cin, h, w], cout)) in [([1, 5, 3, 7], 13), ([2, 16, 5, 5], 96), ([3, 24, 1, 1], 8), ([1, 1, 2, 2], 3)]
-        .into_iter()
-        .enumerate()
+    for (seed, ([n, cin, h, w], cout)) in
+        [([1, 5, 3, 7], 13), ([2, 16, 5, 5], 96), ([3, 24, 1, 1], 8), ([1, 1, 2, 2], 3)].into_iter().enumerate()
     {
         let seed = 10 * seed as u32;
         let x = random([n, cin, h, w], seed + 1, -4.0, 8.0);
@@ -65,7 +64,9 @@ fn the_1x1_convolution_matches_its_nchw_form() {
 
 #[wasm_bindgen_test]
 fn the_depthwise_convolution_matches_its_nchw_form() {
-    for (seed, shape) in [[1, 8, 1, 1], [2, 4, 2, 2], [1, 12, 3, 7], [1, 6, 5, 4], [2, 32, 9, 10]].into_iter().enumerate() {
+    for (seed, shape) in
+        [[1, 8, 1, 1], [2, 4, 2, 2], [1, 12, 3, 7], [1, 6, 5, 4], [2, 32, 9, 10]].into_iter().enumerate()
+    {
         let seed = 50 + 10 * seed as u32;
         let c = shape[1];
         let x = random(shape, seed, -4.0, 8.0);

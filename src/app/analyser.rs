@@ -26,7 +26,12 @@ pub enum Reply {
     /// A model described (and, for an import, checked and kept).
     Model(ModelInfo),
     /// A model that could not be read or was refused, and why.
-    ModelFailed { name: String, url: String, imported: bool, message: String },
+    ModelFailed {
+        name: String,
+        url: String,
+        imported: bool,
+        message: String,
+    },
 }
 
 /// Runs one photo at a time; a new photo cancels the one in progress.
@@ -231,12 +236,7 @@ impl Analyser {
         });
         worker.set_onmessage(Some(on_message.as_ref().unchecked_ref()));
         worker.set_onerror(Some(on_error.as_ref().unchecked_ref()));
-        Ok(Running {
-            worker,
-            ready: false,
-            _on_message: on_message,
-            _on_error: on_error,
-        })
+        Ok(Running { worker, ready: false, _on_message: on_message, _on_error: on_error })
     }
 
     fn on_message(&self, data: JsValue) {

@@ -49,21 +49,8 @@ pub fn find_markers(gray: &GrayImage) -> Vec<FoundMarker> {
 }
 
 /// Puts the timings and results together.
-pub fn analysis(
-    gray: &GrayImage,
-    markers: Vec<FoundMarker>,
-    decode_ms: f64,
-    detect_ms: f64,
-    ran_in: &str,
-) -> Analysis {
-    Analysis {
-        width: gray.width(),
-        height: gray.height(),
-        markers,
-        decode_ms,
-        detect_ms,
-        ran_in: ran_in.to_string(),
-    }
+pub fn analysis(gray: &GrayImage, markers: Vec<FoundMarker>, decode_ms: f64, detect_ms: f64, ran_in: &str) -> Analysis {
+    Analysis { width: gray.width(), height: gray.height(), markers, decode_ms, detect_ms, ran_in: ran_in.to_string() }
 }
 
 /// Size of a preview of a `w`×`h` photo: the same shape, its longer side at
@@ -74,10 +61,7 @@ pub fn preview_size(w: u32, h: u32) -> (u32, u32) {
         return (w.max(1), h.max(1));
     }
     let k = f64::from(PREVIEW_MAX_SIDE) / f64::from(long);
-    (
-        ((f64::from(w) * k).round() as u32).max(1),
-        ((f64::from(h) * k).round() as u32).max(1),
-    )
+    (((f64::from(w) * k).round() as u32).max(1), ((f64::from(h) * k).round() as u32).max(1))
 }
 
 /// A colour preview of the photo made by the browser's own decoder (which
@@ -90,10 +74,7 @@ pub async fn make_preview(file: &Blob, gray: &GrayImage) -> Option<ImageBitmap> 
         let (fw, fh) = (full.width(), full.height());
         let same_shape = fw > 0
             && fh > 0
-            && ((f64::from(fw) / f64::from(fh))
-                / (f64::from(gray.width()) / f64::from(gray.height()))
-                - 1.0)
-                .abs()
+            && ((f64::from(fw) / f64::from(fh)) / (f64::from(gray.width()) / f64::from(gray.height())) - 1.0).abs()
                 < 0.01;
         if same_shape {
             if (fw, fh) == (pw, ph) {
@@ -125,8 +106,7 @@ async fn gray_preview(gray: &GrayImage, pw: u32, ph: u32) -> Option<ImageBitmap>
     for &v in small.as_raw() {
         rgba.extend_from_slice(&[v, v, v, 255]);
     }
-    let data =
-        ImageData::new_with_u8_clamped_array_and_sh(wasm_bindgen::Clamped(&rgba), pw, ph).ok()?;
+    let data = ImageData::new_with_u8_clamped_array_and_sh(wasm_bindgen::Clamped(&rgba), pw, ph).ok()?;
     await_bitmap(create_image_bitmap(data.as_ref(), None)).await
 }
 

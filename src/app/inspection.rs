@@ -118,9 +118,10 @@ impl Inspection {
             created_ms: self.created_ms,
             updated_ms: self.updated_ms,
             roi_count: self.rois.len(),
-            scale: self.scale.as_ref().map(|s| {
-                format!("{} px/mm, {}", super::state::format_sig(s.scale.px_per_mm, 4), s.scale.source)
-            }),
+            scale: self
+                .scale
+                .as_ref()
+                .map(|s| format!("{} px/mm, {}", super::state::format_sig(s.scale.px_per_mm, 4), s.scale.source)),
         }
     }
 }
@@ -241,7 +242,12 @@ pub(super) fn reduce(s: &mut AppState, action: super::state::Action) {
     match action {
         Action::PhotoFile { id, file } => s.pending_photo = Some((id, file)),
         Action::Reopen { job, record, photo, at_ms } => {
-            s.job = Some(super::state::Job { id: job, name: record.photo.name.clone(), stage: super::protocol::Stage::Reading, started_ms: at_ms });
+            s.job = Some(super::state::Job {
+                id: job,
+                name: record.photo.name.clone(),
+                stage: super::protocol::Stage::Reading,
+                started_ms: at_ms,
+            });
             s.reopening = Some(Reopening { job, record, photo });
         }
         Action::RenameInspection(name) => {

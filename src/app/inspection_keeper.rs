@@ -75,7 +75,8 @@ pub fn use_kept_inspections(
                     Ok(Some((record, photo))) if !user_chose.get() => open_job(record, photo),
                     Ok(Some(_)) => {}
                     Ok(None) => remember_open(None),
-                    Err(e) => dispatcher.dispatch(Action::ShowError(format!("The last inspection could not be reopened: {e}."))),
+                    Err(e) => dispatcher
+                        .dispatch(Action::ShowError(format!("The last inspection could not be reopened: {e}."))),
                 }
             });
         });
@@ -94,8 +95,12 @@ pub fn use_kept_inspections(
             wasm_bindgen_futures::spawn_local(async move {
                 match store.load(&id).await {
                     Ok(Some((record, photo))) => open_job(record, photo),
-                    Ok(None) => dispatcher.dispatch(Action::ShowError("That inspection is no longer on this device.".into())),
-                    Err(e) => dispatcher.dispatch(Action::ShowError(format!("The inspection could not be opened: {e}."))),
+                    Ok(None) => {
+                        dispatcher.dispatch(Action::ShowError("That inspection is no longer on this device.".into()))
+                    }
+                    Err(e) => {
+                        dispatcher.dispatch(Action::ShowError(format!("The inspection could not be opened: {e}.")))
+                    }
                 }
             });
         })

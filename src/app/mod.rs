@@ -75,9 +75,7 @@ pub fn start() {
 /// Renders the app in place of the static first view.
 #[cfg(feature = "ui")]
 fn render() {
-    let root = web_sys::window()
-        .and_then(|w| w.document())
-        .and_then(|d| d.get_element_by_id("app"));
+    let root = web_sys::window().and_then(|w| w.document()).and_then(|d| d.get_element_by_id("app"));
     match root {
         Some(el) => {
             // The static first view in index.html goes: the app takes its place.

@@ -108,10 +108,7 @@ pub fn PhotoView(props: &PhotoViewProps) -> Html {
     use_wheel_zoom(&canvas_ref, &live);
 
     let label = match a.markers.len() {
-        0 => format!(
-            "Photo {} ({} × {} px), no marker found",
-            props.photo.name, a.width, a.height
-        ),
+        0 => format!("Photo {} ({} × {} px), no marker found", props.photo.name, a.width, a.height),
         n => format!(
             "Photo {} ({} × {} px) with {} marker{} outlined: {}",
             props.photo.name,
@@ -119,11 +116,7 @@ pub fn PhotoView(props: &PhotoViewProps) -> Html {
             a.height,
             n,
             if n == 1 { "" } else { "s" },
-            a.markers
-                .iter()
-                .map(|m| format!("{} #{}", m.dictionary, m.id))
-                .collect::<Vec<_>>()
-                .join(", ")
+            a.markers.iter().map(|m| format!("{} #{}", m.dictionary, m.id)).collect::<Vec<_>>().join(", ")
         ),
     };
     let handler = |f: fn(&PointerEvent, Frame, Point, &Live, &mut Pointers) -> Vec<Action>| {
@@ -414,7 +407,9 @@ fn use_detail(canvas_ref: &NodeRef, props: &PhotoViewProps) -> Option<Rc<Detail>
             move || drop(timer)
         });
     }
-    (*detail).clone().filter(|d| d.covers(props.view, (f64::from(props.photo.analysis.width), f64::from(props.photo.analysis.height))))
+    (*detail).clone().filter(|d| {
+        d.covers(props.view, (f64::from(props.photo.analysis.width), f64::from(props.photo.analysis.height)))
+    })
 }
 
 /// The rectangle to read (x, y, width, height, photo px: what is shown and a
@@ -486,7 +481,13 @@ fn canvas_frame(canvas: &HtmlCanvasElement, photo: &PhotoResult) -> Frame {
 
 /// The part of the photo the viewport shows, from the preview, and the
 /// markers over it.
-fn draw(canvas: &HtmlCanvasElement, photo: &PhotoResult, primary: Option<usize>, view: Viewport, detail: Option<&Detail>) {
+fn draw(
+    canvas: &HtmlCanvasElement,
+    photo: &PhotoResult,
+    primary: Option<usize>,
+    view: Viewport,
+    detail: Option<&Detail>,
+) {
     let Some(ctx) = context_2d(canvas) else { return };
     let (cw, ch) = (f64::from(canvas.width()), f64::from(canvas.height()));
     let frame = canvas_frame(canvas, photo);
@@ -494,9 +495,13 @@ fn draw(canvas: &HtmlCanvasElement, photo: &PhotoResult, primary: Option<usize>,
     ctx.fill_rect(0.0, 0.0, cw, ch);
     match (detail, &photo.preview) {
         (Some(d), _) => draw_visible_part(&ctx, &d.bitmap, (d.corner, d.size), frame, view),
-        (None, Some(bitmap)) => {
-            draw_visible_part(&ctx, bitmap, (Point::new(0.0, 0.0), Point::new(frame.photo.0, frame.photo.1)), frame, view)
-        }
+        (None, Some(bitmap)) => draw_visible_part(
+            &ctx,
+            bitmap,
+            (Point::new(0.0, 0.0), Point::new(frame.photo.0, frame.photo.1)),
+            frame,
+            view,
+        ),
         (None, None) => {}
     }
     let a = &photo.analysis;
@@ -507,11 +512,7 @@ fn draw(canvas: &HtmlCanvasElement, photo: &PhotoResult, primary: Option<usize>,
     // Line widths and text in screen pixels, whatever the photo's size and
     // however much the canvas is shrunk to fit.
     let css_width = f64::from(canvas.client_width());
-    let unit = if css_width > 0.0 {
-        cw / css_width
-    } else {
-        (cw.max(ch) / 800.0).max(1.0)
-    };
+    let unit = if css_width > 0.0 { cw / css_width } else { (cw.max(ch) / 800.0).max(1.0) };
     for (i, m) in a.markers.iter().enumerate() {
         let is_primary = Some(i) == primary;
         let colour = if is_primary { "#ffd400" } else { "#38d9ff" };
@@ -544,14 +545,8 @@ fn draw(canvas: &HtmlCanvasElement, photo: &PhotoResult, primary: Option<usize>,
         let text = format!("{} #{}", m.dictionary, m.id);
         let size = (unit * 14.0).round();
         ctx.set_font(&format!("600 {size}px system-ui, sans-serif"));
-        let top = pts.iter().copied().fold(
-            (f64::MAX, f64::MAX),
-            |acc, p| if p.1 < acc.1 { p } else { acc },
-        );
-        let tw = ctx
-            .measure_text(&text)
-            .map(|t| t.width())
-            .unwrap_or(size * text.len() as f64 * 0.6);
+        let top = pts.iter().copied().fold((f64::MAX, f64::MAX), |acc, p| if p.1 < acc.1 { p } else { acc });
+        let tw = ctx.measure_text(&text).map(|t| t.width()).unwrap_or(size * text.len() as f64 * 0.6);
         let pad = size * 0.3;
         let x = (top.0 - tw / 2.0).clamp(0.0, (cw - tw - 2.0 * pad).max(0.0));
         let mut y = top.1 - size * 1.6;

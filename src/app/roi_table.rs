@@ -149,7 +149,9 @@ fn ExportButtons(props: &ExportButtonsProps) -> Html {
     let json = {
         let (s, base) = (s.clone(), base.clone());
         move |_: MouseEvent| match s.inspection_record(super::analysis::now_ms()) {
-            Some(record) => download(&format!("{}.json", file_name(&base)), &record.to_json_pretty(), "application/json"),
+            Some(record) => {
+                download(&format!("{}.json", file_name(&base)), &record.to_json_pretty(), "application/json")
+            }
             None => s.dispatch(Action::ShowError("There is no inspection to export yet.".into())),
         }
     };
@@ -181,10 +183,8 @@ struct ExportButtonsProps {
 
 /// A name safe as a file name on every system: no path or reserved signs.
 fn file_name(name: &str) -> String {
-    let cleaned: String = name
-        .chars()
-        .map(|c| if c.is_alphanumeric() || matches!(c, '-' | '_' | '.') { c } else { '-' })
-        .collect();
+    let cleaned: String =
+        name.chars().map(|c| if c.is_alphanumeric() || matches!(c, '-' | '_' | '.') { c } else { '-' }).collect();
     let trimmed = cleaned.trim_matches(|c| c == '-' || c == '.');
     if trimmed.is_empty() { "inspection".into() } else { trimmed.into() }
 }

@@ -7,18 +7,18 @@ use super::error_banner::ErrorBanner;
 use super::inspection_keeper::use_kept_inspections;
 use super::inspection_list::InspectionList;
 use super::marker_size::MarkerSize;
+use super::model_panel::ModelPanel;
+use super::model_store::{self, BUNDLED_MODEL, BUNDLED_NAME};
 use super::photo_picker::PhotoPicker;
 use super::photo_view::PhotoView;
 use super::progress::Progress;
-use super::scale_readout::ScaleReadout;
-use super::model_panel::ModelPanel;
-use super::model_store::{self, BUNDLED_MODEL, BUNDLED_NAME};
 use super::roi_table::RoiTable;
+use super::scale_readout::ScaleReadout;
 use super::state::{Action, AppState, Texture, Tool};
+use super::storage;
+use super::texture_readout::TextureReadout;
 use super::toolbar::{Toolbar, ZOOM_STEP};
 use crate::view::Target;
-use super::texture_readout::TextureReadout;
-use super::storage;
 use wasm_bindgen::JsCast;
 use web_sys::File;
 use yew::prelude::*;
@@ -94,11 +94,7 @@ pub fn App() -> Html {
                 let excess = kept.len().saturating_sub(KEPT_FILES);
                 kept.drain(..excess);
             }
-            dispatcher.dispatch(Action::Started {
-                id,
-                name: file.name(),
-                at_ms: now_ms(),
-            });
+            dispatcher.dispatch(Action::Started { id, name: file.name(), at_ms: now_ms() });
             dispatcher.dispatch(Action::PhotoFile { id, file: file.clone().into() });
             analyser.submit(id, file);
         })

@@ -48,8 +48,10 @@ pub fn ScaleReadout(props: &ScaleReadoutProps) -> Html {
     let tilt_pct = (scale.opposite_side_ratio - 1.0) * 100.0;
     let (w, h) = (f64::from(photo.analysis.width), f64::from(photo.analysis.height));
     let across = SurfaceScale::from_marker(&m.corners, props.marker_mm).and_then(|plane| {
-        let at: Option<Vec<f64>> =
-            [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h)].iter().map(|&(x, y)| plane.px_per_mm_at(Point::new(x, y))).collect();
+        let at: Option<Vec<f64>> = [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h)]
+            .iter()
+            .map(|&(x, y)| plane.px_per_mm_at(Point::new(x, y)))
+            .collect();
         let at = at?;
         Some((at.iter().copied().fold(f64::INFINITY, f64::min), at.iter().copied().fold(0.0, f64::max)))
     });

@@ -1,12 +1,12 @@
 //! The app's state and the one reducer that changes it.
 
 use super::protocol::{Analysis, Stage, TextureEstimate};
+use super::storage::{self, valid_marker_mm};
+use crate::estimate::ScaleField;
 use crate::geometry::Point;
 use crate::marker::MarkerScale;
-use crate::estimate::ScaleField;
 use crate::measure::{Perspective, Roi, Scale, ScaleSource};
 use crate::view::{Target, Viewport, hit};
-use super::storage::{self, valid_marker_mm};
 use std::rc::Rc;
 use web_sys::ImageBitmap;
 use yew::Reducible;
@@ -34,8 +34,15 @@ pub struct Job {
 pub enum Texture {
     #[default]
     NotRun,
-    Running { id: u32, done: usize, total: usize },
-    Done { id: u32, estimate: Rc<TextureEstimate> },
+    Running {
+        id: u32,
+        done: usize,
+        total: usize,
+    },
+    Done {
+        id: u32,
+        estimate: Rc<TextureEstimate>,
+    },
     Failed(String),
 }
 
@@ -331,10 +338,22 @@ pub enum Action {
         message: String,
     },
     DismissError,
-    EstimateStarted { id: u32 },
-    EstimateProgress { id: u32, done: usize, total: usize },
-    EstimateDone { id: u32, estimate: TextureEstimate },
-    EstimateFailed { id: u32, message: String },
+    EstimateStarted {
+        id: u32,
+    },
+    EstimateProgress {
+        id: u32,
+        done: usize,
+        total: usize,
+    },
+    EstimateDone {
+        id: u32,
+        estimate: TextureEstimate,
+    },
+    EstimateFailed {
+        id: u32,
+        message: String,
+    },
     /// Picks a drawing tool (`None`: stop drawing); drops an unfinished shape.
     Tool(Option<Tool>),
     /// A point clicked on the photo, in photo pixels.
@@ -350,7 +369,11 @@ pub enum Action {
     Select(Option<Target>),
     /// A vertex of a shape dragged to a photo point; the drag's moves make
     /// one undo step when [`Action::EndMove`] comes.
-    MoveVertex { target: Target, vertex: usize, to: Point },
+    MoveVertex {
+        target: Target,
+        vertex: usize,
+        to: Point,
+    },
     EndMove,
     /// Removes the selected shape.
     DeleteSelected,
@@ -367,11 +390,22 @@ pub enum Action {
     /// Back to the bundled model, whose description follows.
     UseBundled,
     /// An imported file that is no model: the message; the model in use stays.
-    ModelRefused { name: String, message: String },
+    ModelRefused {
+        name: String,
+        message: String,
+    },
     /// The file of photo job `id`, kept as the new inspection's photo.
-    PhotoFile { id: u32, file: web_sys::Blob },
+    PhotoFile {
+        id: u32,
+        file: web_sys::Blob,
+    },
     /// A kept inspection is opened: its photo goes to analysis job `job`.
-    Reopen { job: u32, record: Rc<super::inspection::Inspection>, photo: web_sys::Blob, at_ms: f64 },
+    Reopen {
+        job: u32,
+        record: Rc<super::inspection::Inspection>,
+        photo: web_sys::Blob,
+        at_ms: f64,
+    },
     RenameInspection(String),
     /// Leaves the inspection shown (it was deleted): an empty app.
     CloseInspection,
@@ -395,33 +429,20 @@ impl Reducible for AppState {
                 s.marker_mm_text = text;
             }
             Action::Started { id, name, at_ms } => {
-                s.job = Some(Job {
-                    id,
-                    name,
-                    stage: Stage::Reading,
-                    started_ms: at_ms,
-                });
+                s.job = Some(Job { id, name, stage: Stage::Reading, started_ms: at_ms });
             }
             Action::Progress { id, stage } => match s.job.as_mut() {
                 Some(job) if job.id == id => job.stage = stage,
                 _ => return self,
             },
-            Action::Done {
-                id,
-                analysis,
-                preview,
-            } => {
+            Action::Done { id, analysis, preview } => {
                 let Some(job) = s.job.take_if(|j| j.id == id) else {
                     return self;
                 };
                 if let Some(old) = s.photo.as_ref().and_then(|p| p.preview.as_ref()) {
                     old.close();
                 }
-                s.photo = Some(Rc::new(PhotoResult {
-                    name: job.name,
-                    analysis,
-                    preview,
-                }));
+                s.photo = Some(Rc::new(PhotoResult { name: job.name, analysis, preview }));
                 s.photo_id = id;
                 s.texture = Texture::NotRun;
                 s.drawing = Drawing::default();
@@ -512,7 +533,8 @@ impl Reducible for AppState {
             }
             Action::ModelRefused { name, message } => {
                 let message = message.trim().trim_end_matches('.');
-                s.error = Some(format!("“{name}” was not imported as a model: {message}. The model in use is unchanged."));
+                s.error =
+                    Some(format!("“{name}” was not imported as a model: {message}. The model in use is unchanged."));
             }
             a @ (Action::PhotoFile { .. }
             | Action::Reopen { .. }
@@ -521,7 +543,9 @@ impl Reducible for AppState {
             | Action::ShowError(_)) => super::inspection::reduce(&mut s, a),
             Action::ModelUnavailable(message) => {
                 let message = message.trim().trim_end_matches('.');
-                s.error = Some(format!("The texture model could not be read: {message}. Marker and reference scales still work."));
+                s.error = Some(format!(
+                    "The texture model could not be read: {message}. Marker and reference scales still work."
+                ));
             }
         }
         Rc::new(s)
@@ -531,11 +555,7 @@ impl Reducible for AppState {
 /// A marker side typed by the user, if it is a sensible one. Accepts a comma
 /// as the decimal separator.
 pub fn parse_mm(text: &str) -> Option<f64> {
-    text.trim()
-        .replace(',', ".")
-        .parse::<f64>()
-        .ok()
-        .filter(|v| valid_marker_mm(*v))
+    text.trim().replace(',', ".").parse::<f64>().ok().filter(|v| valid_marker_mm(*v))
 }
 
 pub fn format_mm(mm: f64) -> String {
@@ -585,7 +605,9 @@ impl AppState {
         let analysis = &self.photo.as_ref()?.analysis;
         let (lowest, highest) = field.range_over(analysis.width, analysis.height);
         let photo = self.photo.as_ref()?;
-        let at_marker = photo.primary_marker().map(|i| field.px_per_mm_at(crate::geometry::mean_point(&analysis.markers[i].corners)));
+        let at_marker = photo
+            .primary_marker()
+            .map(|i| field.px_per_mm_at(crate::geometry::mean_point(&analysis.markers[i].corners)));
         Some(TextureTilt { lowest, highest, at_marker })
     }
 
@@ -605,10 +627,7 @@ impl AppState {
             ScaleChoice::Reference => self.reference_scale(),
         };
         let order = [ScaleChoice::Marker, ScaleChoice::Reference, ScaleChoice::Texture];
-        self.scale_choice
-            .into_iter()
-            .chain(order)
-            .find_map(|c| of(c).map(|s| (c, s)))
+        self.scale_choice.into_iter().chain(order).find_map(|c| of(c).map(|s| (c, s)))
     }
 }
 
@@ -619,10 +638,9 @@ impl PhotoResult {
         let markers = &self.analysis.markers;
         (0..markers.len()).max_by(|&a, &b| {
             let (ma, mb) = (&markers[a], &markers[b]);
-            ma.quality.total_cmp(&mb.quality).then(
-                crate::geometry::perimeter(&ma.corners)
-                    .total_cmp(&crate::geometry::perimeter(&mb.corners)),
-            )
+            ma.quality
+                .total_cmp(&mb.quality)
+                .then(crate::geometry::perimeter(&ma.corners).total_cmp(&crate::geometry::perimeter(&mb.corners)))
         })
     }
 }

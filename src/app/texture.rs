@@ -97,7 +97,8 @@ impl Texture {
         let kept = self.engine.borrow_mut().take();
         match kept {
             Some((url, asked, engine))
-                if url == model_url && (asked == prefer || (prefer == Prefer::Cpu && engine.backend() == BackendName::Cpu)) =>
+                if url == model_url
+                    && (asked == prefer || (prefer == Prefer::Cpu && engine.backend() == BackendName::Cpu)) =>
             {
                 Ok(engine)
             }

@@ -102,7 +102,8 @@ async fn run(scope: &DedicatedWorkerGlobalScope, id: u32, file: &Blob) {
 async fn describe_model(url: &str, name: &str, imported: bool, bytes: Option<Vec<u8>>) -> Result<ModelInfo, String> {
     let (meta, bytes) = match bytes {
         Some(bytes) => {
-            let loaded = model_file::from_bytes(&bytes, name, &burn::tensor::Device::flex()).map_err(|e| e.to_string())?;
+            let loaded =
+                model_file::from_bytes(&bytes, name, &burn::tensor::Device::flex()).map_err(|e| e.to_string())?;
             super::model_cache::keep(url, &bytes).await?;
             (loaded.meta, bytes)
         }
@@ -129,13 +130,7 @@ async fn estimate(scope: &DedicatedWorkerGlobalScope, id: u32, photo: u32, model
     }
 }
 
-fn post(
-    scope: &DedicatedWorkerGlobalScope,
-    id: u32,
-    kind: &str,
-    text: &str,
-    bitmap: Option<&web_sys::ImageBitmap>,
-) {
+fn post(scope: &DedicatedWorkerGlobalScope, id: u32, kind: &str, text: &str, bitmap: Option<&web_sys::ImageBitmap>) {
     let msg = Object::new();
     let _ = Reflect::set(&msg, &"id".into(), &JsValue::from(id));
     let _ = Reflect::set(&msg, &"kind".into(), &JsValue::from_str(kind));
@@ -158,7 +153,11 @@ fn post(
         let failed = Object::new();
         let _ = Reflect::set(&failed, &"id".into(), &JsValue::from(id));
         let _ = Reflect::set(&failed, &"kind".into(), &JsValue::from_str("failed"));
-        let _ = Reflect::set(&failed, &"text".into(), &JsValue::from_str("the analysis could not send its result back to the page"));
+        let _ = Reflect::set(
+            &failed,
+            &"text".into(),
+            &JsValue::from_str("the analysis could not send its result back to the page"),
+        );
         let _ = scope.post_message(&failed);
     }
 }

@@ -488,7 +488,8 @@ mod tests {
                 let s = row.px_per_mm.unwrap();
                 let to_plane = Homography([1.0 / s, 0.0, -200.0 / s, 0.0, 1.0 / s, -150.0 / s, 3e-4, 0.0, 1.0]);
                 let h = to_plane.inverse().unwrap();
-                let corners = [(0.0, 0.0), (50.0, 0.0), (50.0, 50.0), (0.0, 50.0)].map(|(x, y)| h.apply(Point::new(x, y)));
+                let corners =
+                    [(0.0, 0.0), (50.0, 0.0), (50.0, 50.0), (0.0, 50.0)].map(|(x, y)| h.apply(Point::new(x, y)));
                 row.px_per_mm = Some(side_lengths(&corners).iter().sum::<f64>() / 4.0 / 50.0);
                 row.corners = Some(corners);
                 row
@@ -524,8 +525,12 @@ mod tests {
     fn a_marker_that_gives_no_plausible_plane_is_refused_by_photo() {
         let mut rows = survey(6, 2);
         // A square seen nearly edge-on: the plane's horizon runs through the photo at y = 150.
-        rows[3].corners =
-            Some([Point::new(100.0, 100.0), Point::new(200.0, 100.0), Point::new(190.0, 110.0), Point::new(110.0, 110.0)]);
+        rows[3].corners = Some([
+            Point::new(100.0, 100.0),
+            Point::new(200.0, 100.0),
+            Point::new(190.0, 110.0),
+            Point::new(110.0, 110.0),
+        ]);
         let err = plan_dataset(&rows, &small_config()).unwrap_err().to_string();
         assert!(err.starts_with(&rows[3].path) && err.contains("implausible"), "{err}");
         let cfg = DatasetConfig { patch_label: PatchLabel::Photo, ..small_config() };

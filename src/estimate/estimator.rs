@@ -142,7 +142,8 @@ impl<'a> Estimator<'a> {
     /// The batch that starts at patch `first`, if one does.
     fn batch_at(&self, first: usize) -> Option<BatchId> {
         let total = self.patches.len();
-        (first < total && first.is_multiple_of(self.batch)).then(|| BatchId { first, len: self.batch.min(total - first) })
+        (first < total && first.is_multiple_of(self.batch))
+            .then(|| BatchId { first, len: self.batch.min(total - first) })
     }
 
     fn network_input(&self, patch: &Patch) -> Vec<f32> {

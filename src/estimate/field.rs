@@ -56,7 +56,8 @@ impl ScaleField {
             return Some(flat);
         }
         let tilted = fit_tilt(&points, flat)?;
-        let corners = [(0.0, 0.0), (f64::from(width), 0.0), (0.0, f64::from(height)), (f64::from(width), f64::from(height))];
+        let corners =
+            [(0.0, 0.0), (f64::from(width), 0.0), (0.0, f64::from(height)), (f64::from(width), f64::from(height))];
         let bases: Vec<f64> = corners.iter().map(|&(x, y)| tilted.base(Point::new(x, y))).collect();
         let visible = bases.iter().all(|&b| b > 0.0);
         let matters = bases.iter().any(|&b| (b.powf(1.5) - 1.0).abs() > MIN_TILT_EFFECT);
@@ -223,7 +224,12 @@ mod tests {
         for p in [Point::new(100.0, 750.0), Point::new(1900.0, 750.0)] {
             let err = (field.px_per_mm_at(p) / truth(p) - 1.0).abs();
             let flat_err = (median / truth(p) - 1.0).abs();
-            assert!(err < 0.15 && err < flat_err / 2.0, "{p:?}: {:.1} % (the median: {:.1} %)", 100.0 * err, 100.0 * flat_err);
+            assert!(
+                err < 0.15 && err < flat_err / 2.0,
+                "{p:?}: {:.1} % (the median: {:.1} %)",
+                100.0 * err,
+                100.0 * flat_err
+            );
         }
     }
 
@@ -240,7 +246,8 @@ mod tests {
                 assert!((field.px_per_mm_at(Point::new(0.0, 0.0)) - median).abs() < 1e-12);
             }
         }
-        let tilted = (0..20).filter(|s| ScaleField::fit(&patches(50, 0.2, |_| 4.0, 10 + s), W, H).unwrap().is_tilted()).count();
+        let tilted =
+            (0..20).filter(|s| ScaleField::fit(&patches(50, 0.2, |_| 4.0, 10 + s), W, H).unwrap().is_tilted()).count();
         assert!(tilted <= 1, "{tilted} of 20 flat photos fitted with a tilt");
     }
 

@@ -108,7 +108,8 @@ mod tests {
     #[test]
     fn the_field_reads_a_tilted_photos_marker_where_the_median_cannot() {
         let tilted = |p: Point| 4.0 * (1.0 + 0.4 * (p.x - 1000.0) / 2000.0).powf(1.5);
-        let photos = [photo("a.jpg", tilted, Point::new(1800.0, 300.0)), photo("b.jpg", |_| 3.0, Point::new(200.0, 200.0))];
+        let photos =
+            [photo("a.jpg", tilted, Point::new(1800.0, 300.0)), photo("b.jpg", |_| 3.0, Point::new(200.0, 200.0))];
         let report = AtMarkerReport::new(&photos).unwrap();
         assert_eq!((report.median.count, report.tilted), (2, 1));
         assert!(report.field.mean_abs_pct < 1e-6, "{report:?}");

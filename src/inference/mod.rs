@@ -192,7 +192,12 @@ pub struct WarmUpSpeed {
 
 /// The network's outputs for a batch, read back asynchronously (the only
 /// way WebGPU can; on the CPU the read is ready at once).
-pub async fn run_net(net: &ScaleNet, inputs: &[Vec<f32>], input_px: u32, device: &Device) -> Result<Vec<f32>, PredictError> {
+pub async fn run_net(
+    net: &ScaleNet,
+    inputs: &[Vec<f32>],
+    input_px: u32,
+    device: &Device,
+) -> Result<Vec<f32>, PredictError> {
     let x = batch_tensor(inputs, input_px, device)?;
     let data = net.forward(x).into_data_async().await.map_err(|e| PredictError(format!("{e:?}")))?;
     data.convert::<f32>().try_into_vec::<f32>().map_err(|e| PredictError(format!("{e:?}")))
@@ -347,7 +352,8 @@ mod tests {
     fn breaking_cancels_and_names_how_far_it_got() {
         let mut engine = tiny_engine();
         let options = EstimateOptions { patches: 12, batch: 5, ..Default::default() };
-        let err = block_on(estimate(&photo(), &[], &[], &mut engine, &options, |_| ControlFlow::Break(()))).unwrap_err();
+        let err =
+            block_on(estimate(&photo(), &[], &[], &mut engine, &options, |_| ControlFlow::Break(()))).unwrap_err();
         assert_eq!(err, EstimateError::Cancelled { done: 5, total: 12 });
     }
 

@@ -10,10 +10,10 @@
 //! level points out the small dark regions that could be tiny markers, and
 //! full resolution is searched only around them.
 
-use super::components::{threshold_dark, Component, Components};
+use super::components::{Component, Components, threshold_dark};
 use crate::geometry::{self, Point};
 use image::GrayImage;
-use imageproc::contours::{find_contours, BorderType};
+use imageproc::contours::{BorderType, find_contours};
 use imageproc::geometry::approximate_polygon_dp;
 
 /// Smallest side, in pixels of the level it is found on, of an outline that
@@ -92,7 +92,13 @@ pub(crate) fn find_candidates(img: &GrayImage, min_side_px: f64, threshold_delta
 /// Full-resolution search around regions a coarser level found too small for
 /// itself (bounding boxes in that level's pixels, `scale` full-resolution
 /// pixels each), for sides in `side_range` full-resolution pixels.
-fn search_hints(img: &GrayImage, hints: &[Component], scale: f64, side_range: (f64, f64), delta: i32) -> Vec<Candidate> {
+fn search_hints(
+    img: &GrayImage,
+    hints: &[Component],
+    scale: f64,
+    side_range: (f64, f64),
+    delta: i32,
+) -> Vec<Candidate> {
     let k = scale as u32;
     crate::parallel::flat_map(hints, |hint| {
         let x0 = (hint.x0 * k).saturating_sub(HINT_PADDING);
@@ -193,7 +199,12 @@ fn halve(img: &GrayImage) -> GrayImage {
 /// Convex quadrilaterals in `image` with sides in `side_range` (its own
 /// pixels), and the dark regions with sides from `hint_min_side` up to the
 /// range, which are too small to outline here.
-fn scan(image: &GrayImage, side_range: (f64, f64), hint_min_side: Option<f64>, delta: i32) -> (Vec<[Point; 4]>, Vec<Component>) {
+fn scan(
+    image: &GrayImage,
+    side_range: (f64, f64),
+    hint_min_side: Option<f64>,
+    delta: i32,
+) -> (Vec<[Point; 4]>, Vec<Component>) {
     let (lo, hi) = side_range;
     let (w, h) = (image.width(), image.height());
     let binary = threshold_dark(image, THRESHOLD_RADIUS, delta);
@@ -235,7 +246,13 @@ fn scan(image: &GrayImage, side_range: (f64, f64), hint_min_side: Option<f64>, d
 }
 
 /// The component's outer outline as a quadrilateral, if it is one.
-fn outline_quadrilateral(components: &Components, c: &Component, (lo, hi): (f64, f64), w: f64, h: f64) -> Option<[Point; 4]> {
+fn outline_quadrilateral(
+    components: &Components,
+    c: &Component,
+    (lo, hi): (f64, f64),
+    w: f64,
+    h: f64,
+) -> Option<[Point; 4]> {
     let (mask, (ox, oy)) = components.mask(c);
     let outline = find_contours::<i32>(&mask).into_iter().find(|o| o.border_type == BorderType::Outer)?;
     // An outline's length in 8-connected steps is within [perimeter/√2, perimeter].
@@ -246,7 +263,8 @@ fn outline_quadrilateral(components: &Components, c: &Component, (lo, hi): (f64,
     let quad = quadrilateral(&outline.points, lo, hi)?;
     let origin = Point::new(f64::from(ox), f64::from(oy));
     let quad = quad.map(|p| p.add(origin));
-    let near_edge = quad.iter().any(|p| p.x < EDGE_MARGIN || p.y < EDGE_MARGIN || p.x > w - EDGE_MARGIN || p.y > h - EDGE_MARGIN);
+    let near_edge =
+        quad.iter().any(|p| p.x < EDGE_MARGIN || p.y < EDGE_MARGIN || p.x > w - EDGE_MARGIN || p.y > h - EDGE_MARGIN);
     (!near_edge).then_some(quad)
 }
 
@@ -304,7 +322,8 @@ fn quadrilateral(points: &[IPoint], lo: f64, hi: f64) -> Option<[Point; 4]> {
         return None;
     }
     // Contour points are pixel indices; their centres sit at +0.5.
-    let mut quad: [Point; 4] = std::array::from_fn(|i| Point::new(f64::from(poly[i].x) + 0.5, f64::from(poly[i].y) + 0.5));
+    let mut quad: [Point; 4] =
+        std::array::from_fn(|i| Point::new(f64::from(poly[i].x) + 0.5, f64::from(poly[i].y) + 0.5));
     if geometry::signed_area(&quad) < 0.0 {
         quad.reverse();
     }

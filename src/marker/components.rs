@@ -212,7 +212,10 @@ impl Components {
             .map(|&i| {
                 let run = self.runs[i as usize];
                 let start = run.y as usize * w;
-                image.as_raw()[start + run.x0 as usize..start + run.x1 as usize].iter().map(|&p| u64::from(p)).sum::<u64>()
+                image.as_raw()[start + run.x0 as usize..start + run.x1 as usize]
+                    .iter()
+                    .map(|&p| u64::from(p))
+                    .sum::<u64>()
             })
             .sum();
         sum as f64 / f64::from(c.area.max(1))

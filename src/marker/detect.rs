@@ -1,11 +1,11 @@
 //! The detector: candidates from the pyramid, cells read and matched against
 //! each dictionary in all four rotations, corners refined, duplicates merged.
 
+use super::Detection;
 use super::bits::read_cells;
-use super::candidates::{find_candidates, Candidate};
+use super::candidates::{Candidate, find_candidates};
 use super::dictionary::Dictionary;
 use super::refine::refine_corners;
-use super::Detection;
 use crate::geometry::Point;
 use image::GrayImage;
 
@@ -75,7 +75,8 @@ fn decode_candidate(img: &GrayImage, candidate: &Candidate, cfg: &DetectorConfig
     let finest_grid = cfg.dictionaries.iter().map(|d| d.marker_size + 2).max()?;
     // A corner found on pyramid level k is off by up to about 2^k pixels.
     let initial_error = f64::from(1u32 << candidate.level.min(8));
-    let refined = if cfg.refine_corners { refine_corners(img, &candidate.corners, finest_grid, initial_error) } else { None };
+    let refined =
+        if cfg.refine_corners { refine_corners(img, &candidate.corners, finest_grid, initial_error) } else { None };
     let corners = refined.unwrap_or(candidate.corners);
     let mut best: Option<(Detection, usize, f64)> = None;
     for (n, reading) in plausible_grids(img, &corners, cfg) {
@@ -85,11 +86,14 @@ fn decode_candidate(img: &GrayImage, candidate: &Candidate, cfg: &DetectorConfig
         for dict in cfg.dictionaries.iter().filter(|d| d.marker_size == n) {
             let allowed = (ERROR_CORRECTION_RATE * f64::from(dict.max_correction_bits)).floor() as u32;
             let Some(m) = dict.identify_within(reading.bits, allowed) else { continue };
-            let better = best.as_ref().is_none_or(|(b, _, fit)| (m.distance, -reading.grid_fit) < (b.corrected_bits, -fit));
+            let better =
+                best.as_ref().is_none_or(|(b, _, fit)| (m.distance, -reading.grid_fit) < (b.corrected_bits, -fit));
             if better {
-                let quality = quality(reading.contrast_margin, m.distance, dict.max_correction_bits, reading.border_errors);
+                let quality =
+                    quality(reading.contrast_margin, m.distance, dict.max_correction_bits, reading.border_errors);
                 let corners = printed_order(&corners, m.rotation);
-                let detection = Detection { id: m.id, dictionary: dict.name, corners, quality, corrected_bits: m.distance };
+                let detection =
+                    Detection { id: m.id, dictionary: dict.name, corners, quality, corrected_bits: m.distance };
                 best = Some((detection, n, reading.grid_fit));
             }
         }
@@ -128,7 +132,9 @@ fn plausible_grids(img: &GrayImage, corners: &[Point; 4], cfg: &DetectorConfig) 
         .into_iter()
         .filter_map(|n| read_cells(img, corners, n).map(|r| (n, r)))
         .filter(|(n, r)| {
-            r.grid_fit >= MIN_GRID_FIT && r.grid_fit >= fit(n - 1) - GRID_FIT_TIE && r.grid_fit >= fit(n + 1) - GRID_FIT_TIE
+            r.grid_fit >= MIN_GRID_FIT
+                && r.grid_fit >= fit(n - 1) - GRID_FIT_TIE
+                && r.grid_fit >= fit(n + 1) - GRID_FIT_TIE
         })
         .collect()
 }

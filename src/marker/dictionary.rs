@@ -60,14 +60,7 @@ const TABLE_FILES: &[(&str, &str)] = &[
 const INDEX: &str = include_str!("dictionaries/index.txt");
 
 /// The default search set of [`Dictionary::common`].
-const COMMON: &[&str] = &[
-    "ARUCO_ORIGINAL",
-    "4X4_1000",
-    "5X5_1000",
-    "6X6_1000",
-    "7X7_1000",
-    "APRILTAG_36h11",
-];
+const COMMON: &[&str] = &["ARUCO_ORIGINAL", "4X4_1000", "5X5_1000", "6X6_1000", "7X7_1000", "APRILTAG_36h11"];
 
 /// One table file, parsed: its codes and their rotations.
 struct Table {
@@ -147,10 +140,7 @@ fn parse_table(file: &'static str, text: &'static str, marker_size: usize) -> Ta
         .lines()
         .map(str::trim)
         .filter(|l| !l.is_empty() && !l.starts_with('#'))
-        .map(|l| {
-            u64::from_str_radix(l, 16)
-                .unwrap_or_else(|_| panic!("bad code {l:?} in dictionary table {file}"))
-        })
+        .map(|l| u64::from_str_radix(l, 16).unwrap_or_else(|_| panic!("bad code {l:?} in dictionary table {file}")))
         .collect();
     let m = mask(marker_size);
     let mut rotations = Vec::with_capacity(codes.len() * 4);
@@ -243,10 +233,7 @@ impl Dictionary {
     /// reported under the larger name (see the module docs); the 5×5 and 6×6
     /// entries overlap each other at low distances, so pick the closest match.
     pub fn common() -> Vec<&'static Dictionary> {
-        COMMON
-            .iter()
-            .map(|n| Self::by_name(n).expect("common dictionary missing from the index"))
-            .collect()
+        COMMON.iter().map(|n| Self::by_name(n).expect("common dictionary missing from the index")).collect()
     }
 
     /// Number of markers (ids `0..len`).

@@ -15,7 +15,7 @@ pub mod dictionary;
 mod refine;
 pub mod scale;
 
-pub use detect::{detect, DetectorConfig};
+pub use detect::{DetectorConfig, detect};
 pub use dictionary::Dictionary;
 pub use scale::{MarkerScale, SurfaceScale};
 

@@ -7,7 +7,7 @@
 //! edge), a line is fitted through those points, and the corners are where the
 //! fitted lines meet. Near the corners the edge is left out: blur bends it.
 
-use crate::geometry::{line_intersection, Point};
+use crate::geometry::{Point, line_intersection};
 use crate::photo::sample_bilinear;
 use image::GrayImage;
 
@@ -19,7 +19,12 @@ const CORNER_EXCLUSION: f64 = 0.12;
 /// Refined corners (same order as given), or `None` when an edge cannot be
 /// located or the fit moves a corner further than about a cell.
 /// `initial_error` is how far off, in pixels, the given corners may be.
-pub(crate) fn refine_corners(img: &GrayImage, corners: &[Point; 4], n_cells: usize, initial_error: f64) -> Option<[Point; 4]> {
+pub(crate) fn refine_corners(
+    img: &GrayImage,
+    corners: &[Point; 4],
+    n_cells: usize,
+    initial_error: f64,
+) -> Option<[Point; 4]> {
     let side = crate::marker::scale::side_lengths(corners).iter().sum::<f64>() / 4.0;
     let cell = side / n_cells as f64;
     let max_shift = cell.max(1.5).max(1.5 * initial_error);
@@ -30,9 +35,8 @@ pub(crate) fn refine_corners(img: &GrayImage, corners: &[Point; 4], n_cells: usi
     // one makes an edge as strong as the marker's own.
     let wide = (0.6 * cell).max(2.0).max((1.5 * initial_error).min(1.2 * cell));
     for reach in [wide, wide, (0.25 * cell).clamp(1.5, 4.0)] {
-        let lines: Vec<(Point, Point)> = (0..4)
-            .map(|i| fit_edge(img, current[i], current[(i + 1) % 4], reach))
-            .collect::<Option<_>>()?;
+        let lines: Vec<(Point, Point)> =
+            (0..4).map(|i| fit_edge(img, current[i], current[(i + 1) % 4], reach)).collect::<Option<_>>()?;
         let mut next = current;
         for i in 0..4 {
             let (a0, a1) = lines[(i + 3) % 4];
@@ -69,7 +73,8 @@ fn fit_edge(img: &GrayImage, a: Point, b: Point, reach: f64) -> Option<(Point, P
     let mut sorted = residuals.clone();
     sorted.sort_by(f64::total_cmp);
     let limit = (3.0 * sorted[sorted.len() / 2]).max(0.3);
-    let kept: Vec<(Point, f64)> = points.iter().zip(&residuals).filter(|(_, r)| **r <= limit).map(|(p, _)| *p).collect();
+    let kept: Vec<(Point, f64)> =
+        points.iter().zip(&residuals).filter(|(_, r)| **r <= limit).map(|(p, _)| *p).collect();
     if kept.len() < 4 {
         return Some(line);
     }
@@ -90,7 +95,8 @@ fn edge_offset(img: &GrayImage, base: Point, outward: Point, reach: f64) -> Opti
         })
         .collect();
     // slope[i] is the rise at offset (i - steps) · PROFILE_STEP.
-    let slope: Vec<f64> = (1..profile.len() - 1).map(|i| (profile[i + 1] - profile[i - 1]) / (2.0 * PROFILE_STEP)).collect();
+    let slope: Vec<f64> =
+        (1..profile.len() - 1).map(|i| (profile[i + 1] - profile[i - 1]) / (2.0 * PROFILE_STEP)).collect();
     let (peak, &best) = slope.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
     // A real edge rises by a clear margin; texture noise gives small slopes.
     if best < 4.0 {

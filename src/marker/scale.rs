@@ -120,8 +120,10 @@ mod tests {
         for p in [Point::new(100.0, 80.0), Point::new(1900.0, 1400.0), Point::new(1500.0, 200.0)] {
             // The Jacobian of photo → plane by central differences.
             let d = 1e-3;
-            let dx = to_plane.apply(Point::new(p.x + d, p.y)).sub(to_plane.apply(Point::new(p.x - d, p.y))).scale(0.5 / d);
-            let dy = to_plane.apply(Point::new(p.x, p.y + d)).sub(to_plane.apply(Point::new(p.x, p.y - d))).scale(0.5 / d);
+            let dx =
+                to_plane.apply(Point::new(p.x + d, p.y)).sub(to_plane.apply(Point::new(p.x - d, p.y))).scale(0.5 / d);
+            let dy =
+                to_plane.apply(Point::new(p.x, p.y + d)).sub(to_plane.apply(Point::new(p.x, p.y - d))).scale(0.5 / d);
             let expected = 1.0 / dx.cross(dy).abs().sqrt();
             let got = s.px_per_mm_at(p).unwrap();
             assert!((got - expected).abs() < 1e-6 * expected, "{p:?}: {got} vs {expected}");

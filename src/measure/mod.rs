@@ -231,7 +231,11 @@ mod tests {
         assert!((flat.value_mm - 100.0).abs() > 10.0, "{} mm", flat.value_mm);
         assert!(close(flat.px_per_mm, marker));
         // A 100 × 50 mm patch of the surface drawn as a rectangle's image.
-        let square = Roi::Polygon { points: [(300.0, 100.0), (400.0, 100.0), (400.0, 150.0), (300.0, 150.0)].map(|(x, y)| h.apply(p(x, y))).to_vec() };
+        let square = Roi::Polygon {
+            points: [(300.0, 100.0), (400.0, 100.0), (400.0, 150.0), (300.0, 150.0)]
+                .map(|(x, y)| h.apply(p(x, y)))
+                .to_vec(),
+        };
         let m = measure(&square, &scale).unwrap();
         assert!((m.value_mm - 5000.0).abs() < 1e-6 && (m.perimeter.unwrap().0 - 300.0).abs() < 1e-6, "{m:?}");
     }

@@ -79,7 +79,11 @@ impl Perspective {
                 for i in 0..8 {
                     let mut moved = *corners;
                     let c = &mut moved[i / 2];
-                    if i % 2 == 0 { c.x += step } else { c.y += step }
+                    if i % 2 == 0 {
+                        c.x += step
+                    } else {
+                        c.y += step
+                    }
                     let d = (marker_ratio(&moved, *side_mm, p)? - ratio) / step;
                     variance += d * d;
                 }
@@ -253,7 +257,9 @@ mod tests {
         assert!(lo < 0.995 && lo > 0.9 && hi > 1.005 && hi < 1.1, "{lo} {hi}");
         // A marker a quarter the size leaves a wider range at the same place.
         let small = corners.map(|c| centre.add(c.sub(centre).scale(0.25)));
-        let s_small = Scale::exact(marker, s.source.clone()).unwrap().with_perspective(Perspective::Marker { corners: small, side_mm: 12.5 });
+        let s_small = Scale::exact(marker, s.source.clone())
+            .unwrap()
+            .with_perspective(Perspective::Marker { corners: small, side_mm: 12.5 });
         let l = s_small.at(far);
         assert!(l.high / l.px_per_mm - 1.0 > 2.0 * (hi - 1.0), "{l:?}");
         assert!(local.px_per_mm < 0.9 * marker, "{} vs {marker}", local.px_per_mm);
@@ -274,7 +280,9 @@ mod tests {
         let p = Point::new(1900.0, 700.0);
         let local = s.at(p);
         assert!((local.px_per_mm - field.px_per_mm_at(p)).abs() < 1e-12);
-        assert!((local.low / local.px_per_mm - 0.9).abs() < 1e-12 && (local.high / local.px_per_mm - 1.1).abs() < 1e-12);
+        assert!(
+            (local.low / local.px_per_mm - 0.9).abs() < 1e-12 && (local.high / local.px_per_mm - 1.1).abs() < 1e-12
+        );
         // Without a perspective a scale is the same everywhere.
         let flat = Scale::with_range(4.0, 3.6, 4.4, texture()).unwrap();
         assert_eq!(flat.at(p), flat);
@@ -282,7 +290,8 @@ mod tests {
 
     #[test]
     fn a_stored_scale_without_a_perspective_reads_back() {
-        let json = r#"{"px_per_mm": 4.0, "low": 4.0, "high": 4.0, "source": {"kind": "reference", "length_mm": 100.0}}"#;
+        let json =
+            r#"{"px_per_mm": 4.0, "low": 4.0, "high": 4.0, "source": {"kind": "reference", "length_mm": 100.0}}"#;
         let s: Scale = serde_json::from_str(json).unwrap();
         assert_eq!(s.perspective, None);
         assert!(!serde_json::to_string(&s).unwrap().contains("perspective"));

@@ -131,7 +131,9 @@ impl ConvUnit {
     /// The stem of a folded network: NCHW patches in, NHWC out.
     pub fn forward_stem_channels_last(&self, x: Tensor<4>) -> Tensor<4> {
         match &self.conv.bias {
-            Some(bias) if self.norm.is_none() && self.relu6 && self.conv.kernel_size == [3, 3] && self.conv.groups == 1 => {
+            Some(bias)
+                if self.norm.is_none() && self.relu6 && self.conv.kernel_size == [3, 3] && self.conv.groups == 1 =>
+            {
                 kernels::stem_channels_last(x, self.conv.weight.val(), bias.val(), self.conv.stride[0])
             }
             _ => self.forward(x).permute([0, 2, 3, 1]),
@@ -151,7 +153,8 @@ impl ConvUnit {
             Some(b) => b.val().mul(scale).add(shift),
             None => shift,
         };
-        let by_input = (pointwise && kernels::channels_last_on(&weight.device())).then(|| kernels::by_input(weight.clone()));
+        let by_input =
+            (pointwise && kernels::channels_last_on(&weight.device())).then(|| kernels::by_input(weight.clone()));
         let mut conv = self.conv;
         conv.weight = Param::from_tensor(weight);
         conv.bias = Some(Param::from_tensor(bias));
@@ -230,8 +233,11 @@ impl InvertedResidual {
     /// [`InvertedResidual::forward`] of a folded block, channels last: one
     /// kernel for the whole block where it has an expansion.
     pub fn forward_channels_last(&self, input: Tensor<4>) -> Tensor<4> {
-        let parts =
-            (self.expand.as_ref().and_then(ConvUnit::folded_by_input), self.depthwise.folded(), self.project.folded_by_input());
+        let parts = (
+            self.expand.as_ref().and_then(ConvUnit::folded_by_input),
+            self.depthwise.folded(),
+            self.project.folded_by_input(),
+        );
         if let (Some(expand), Some(depthwise), Some(project)) = parts
             && self.depthwise.is_depthwise()
             && self.depthwise.relu6

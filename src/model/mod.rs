@@ -22,8 +22,8 @@
 //! model code only says which operation, never which device.
 
 mod block;
-pub mod kernels;
 pub mod device;
+pub mod kernels;
 pub mod predictor;
 
 pub use block::{ConvUnit, InvertedResidual};

@@ -115,11 +115,7 @@ fn axis_rotation(axis_angle: f64, angle: f64) -> [[f64; 3]; 3] {
     let (ux, uy) = (axis_angle.cos(), axis_angle.sin());
     let (s, c) = angle.sin_cos();
     let t = 1.0 - c;
-    [
-        [c + ux * ux * t, ux * uy * t, uy * s],
-        [ux * uy * t, c + uy * uy * t, -ux * s],
-        [-uy * s, ux * s, c],
-    ]
+    [[c + ux * ux * t, ux * uy * t, uy * s], [ux * uy * t, c + uy * uy * t, -ux * s], [-uy * s, ux * s, c]]
 }
 
 fn matmul3(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {

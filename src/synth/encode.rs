@@ -2,8 +2,8 @@
 //! browser too). Both encoders are deterministic, so same pixels and settings
 //! give the same bytes.
 
-use super::sample::ImageFormat;
 use super::SynthError;
+use super::sample::ImageFormat;
 use image::codecs::jpeg::JpegEncoder;
 use image::codecs::png::PngEncoder;
 use image::{GrayImage, ImageEncoder};
@@ -13,9 +13,15 @@ pub fn encode(image: &GrayImage, format: ImageFormat, jpeg_quality: u8) -> Resul
     let mut bytes = Vec::new();
     let (w, h) = image.dimensions();
     match format {
-        ImageFormat::Jpeg => JpegEncoder::new_with_quality(&mut bytes, jpeg_quality.clamp(1, 100))
-            .write_image(image.as_raw(), w, h, image::ExtendedColorType::L8)?,
-        ImageFormat::Png => PngEncoder::new(&mut bytes).write_image(image.as_raw(), w, h, image::ExtendedColorType::L8)?,
+        ImageFormat::Jpeg => JpegEncoder::new_with_quality(&mut bytes, jpeg_quality.clamp(1, 100)).write_image(
+            image.as_raw(),
+            w,
+            h,
+            image::ExtendedColorType::L8,
+        )?,
+        ImageFormat::Png => {
+            PngEncoder::new(&mut bytes).write_image(image.as_raw(), w, h, image::ExtendedColorType::L8)?
+        }
     }
     Ok(bytes)
 }

@@ -39,10 +39,10 @@ pub use camera::{CameraPose, PlaneView};
 pub use effects::Effects;
 pub use encode::encode;
 pub use print::{MarkerContent, MarkerSpec};
-pub use render::{render, Rendered, SceneSpec};
-pub use sample::{scene_spec, ImageFormat, Span, SurveyOptions, TextureChoice};
+pub use render::{Rendered, SceneSpec, render};
+pub use sample::{ImageFormat, Span, SurveyOptions, TextureChoice, scene_spec};
 #[cfg(not(target_arch = "wasm32"))]
-pub use survey::{write_survey, WrittenImage};
+pub use survey::{WrittenImage, write_survey};
 pub use texture::TextureKind;
 pub use truth::{CameraTruth, GroundTruth, MarkerTruth};
 

@@ -117,9 +117,7 @@ impl Print {
     /// Point at print coordinates `(a, b)` in cells from the outer top-left corner.
     fn world_at(&self, a: f64, b: f64) -> Point {
         let half = (self.n + 2) as f64 / 2.0;
-        self.centre
-            .add(self.x_axis.scale((a - half) * self.cell_mm))
-            .add(self.y_axis.scale((b - half) * self.cell_mm))
+        self.centre.add(self.x_axis.scale((a - half) * self.cell_mm)).add(self.y_axis.scale((b - half) * self.cell_mm))
     }
 
     /// The outer black square's corners: top-left, top-right, bottom-right,

@@ -8,13 +8,13 @@
 //! S × S grid, since a print's black-on-white cells are the sharpest edges in
 //! the scene and their position is what the truth records.
 
+use super::SynthError;
 use super::camera::{CameraPose, PlaneView};
 use super::effects::{self, Effects};
-use super::print::{decoy_cells, MarkerContent, MarkerSpec, Print};
+use super::print::{MarkerContent, MarkerSpec, Print, decoy_cells};
 use super::rows::for_each_row;
 use super::texture::{self, Rect, Surface, TextureKind};
 use super::truth::{CameraTruth, GroundTruth, MarkerTruth};
-use super::SynthError;
 use crate::geometry::Point;
 use crate::marker::Dictionary;
 use image::GrayImage;
@@ -334,9 +334,15 @@ mod tests {
 
     #[test]
     fn bad_specs_are_refused_with_a_reason() {
-        let unknown = SceneSpec { markers: vec![MarkerSpec::code("NO_SUCH", 0, 94.0, Point::new(1.0, 1.0), 0.0)], ..small_scene() };
+        let unknown = SceneSpec {
+            markers: vec![MarkerSpec::code("NO_SUCH", 0, 94.0, Point::new(1.0, 1.0), 0.0)],
+            ..small_scene()
+        };
         assert!(matches!(render(&unknown), Err(SynthError::UnknownDictionary(_))));
-        let id = SceneSpec { markers: vec![MarkerSpec::code("4X4_50", 50, 94.0, Point::new(1.0, 1.0), 0.0)], ..small_scene() };
+        let id = SceneSpec {
+            markers: vec![MarkerSpec::code("4X4_50", 50, 94.0, Point::new(1.0, 1.0), 0.0)],
+            ..small_scene()
+        };
         assert!(matches!(render(&id), Err(SynthError::Invalid(m)) if m.contains("out of range")));
         let empty = SceneSpec { width: 0, ..small_scene() };
         assert!(render(&empty).is_err());
@@ -347,12 +353,15 @@ mod tests {
     #[test]
     fn the_label_comes_from_the_first_real_marker() {
         let mut spec = small_scene();
-        spec.markers.insert(0, MarkerSpec {
-            content: decoy_content("ARUCO_ORIGINAL", 1).unwrap(),
-            side_mm: 40.0,
-            centre_px: Point::new(40.0, 40.0),
-            ..spec.markers[0].clone()
-        });
+        spec.markers.insert(
+            0,
+            MarkerSpec {
+                content: decoy_content("ARUCO_ORIGINAL", 1).unwrap(),
+                side_mm: 40.0,
+                centre_px: Point::new(40.0, 40.0),
+                ..spec.markers[0].clone()
+            },
+        );
         let truth = render(&spec).unwrap().truth;
         assert!(truth.markers[0].decoy);
         // Over a 94 mm marker the scale barely changes: label and local scale agree.

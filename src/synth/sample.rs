@@ -9,13 +9,13 @@
 //! All images of a scene show the same surface (one location photographed
 //! several times), each from its own camera.
 
+use super::SynthError;
 use super::camera::{CameraPose, PlaneView};
 use super::effects::Effects;
 use super::noise::derive;
 use super::print::{MarkerContent, MarkerSpec};
-use super::render::{decoy_content, place_print, plane_view, SceneSpec};
+use super::render::{SceneSpec, decoy_content, place_print, plane_view};
 use super::texture::TextureKind;
-use super::SynthError;
 use crate::geometry::Point;
 use crate::marker::Dictionary;
 use rand::{RngExt, SeedableRng};
@@ -362,14 +362,14 @@ fn draw_ids(options: &SurveyOptions, dictionary: &Dictionary, rng: &mut ChaCha8R
     let last = dictionary.len() as f64 - 1.0;
     let span = options.ids.unwrap_or(Span::new(0.0, last));
     if span.max > last || span.min < 0.0 {
-        return Err(SynthError::Invalid(format!(
-            "ids {span} are outside {} (ids 0:{last})",
-            dictionary.name
-        )));
+        return Err(SynthError::Invalid(format!("ids {span} are outside {} (ids 0:{last})", dictionary.name)));
     }
     let available = (span.max.floor() - span.min.ceil() + 1.0).max(0.0) as usize;
     if available < options.markers {
-        return Err(SynthError::Invalid(format!("{} markers need {} distinct ids, the range {span} has {available}", options.markers, options.markers)));
+        return Err(SynthError::Invalid(format!(
+            "{} markers need {} distinct ids, the range {span} has {available}",
+            options.markers, options.markers
+        )));
     }
     let mut ids: Vec<u32> = Vec::with_capacity(options.markers);
     while ids.len() < options.markers {
@@ -396,7 +396,8 @@ fn place_marker(
     let side_px_wanted = options.marker_side_px.map(|s| s.uniform(rng));
     let side_mm_drawn = options.marker_mm.uniform(rng);
     for _ in 0..PLACEMENT_TRIES {
-        let centre = if cut { border_point(w, h, rng) } else { Point::new(rng.random_range(0.0..w), rng.random_range(0.0..h)) };
+        let centre =
+            if cut { border_point(w, h, rng) } else { Point::new(rng.random_range(0.0..w), rng.random_range(0.0..h)) };
         let side_mm = match side_px_wanted {
             Some(px) => px / view.px_per_mm_at(centre),
             None => side_mm_drawn,

@@ -7,10 +7,10 @@
 //! <out>/scene_000/img_000.json
 //! ```
 
+use super::SynthError;
 use super::encode::encode;
 use super::render::render;
-use super::sample::{scene_spec, ImageFormat, SurveyOptions};
-use super::SynthError;
+use super::sample::{ImageFormat, SurveyOptions, scene_spec};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 

@@ -130,10 +130,8 @@ pub fn start_run(run_dir: &Path, run_file: &Path, cfg: &TrainConfig) -> Result<(
 
 /// The settings of the run being resumed.
 pub fn read_run_config(run_file: &Path) -> Result<TrainConfig, TrainError> {
-    let bytes = std::fs::read(run_file).map_err(|e| TrainError::Run {
-        path: run_file.into(),
-        reason: format!("no run to resume here ({e})"),
-    })?;
+    let bytes = std::fs::read(run_file)
+        .map_err(|e| TrainError::Run { path: run_file.into(), reason: format!("no run to resume here ({e})") })?;
     serde_json::from_slice(&bytes)
         .map_err(|e| TrainError::Run { path: run_file.into(), reason: format!("damaged run settings: {e}") })
 }

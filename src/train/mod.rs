@@ -105,7 +105,10 @@ impl TrainConfig {
             return bad("epochs and batch size must be at least 1".into());
         }
         if self.replicas == 0 || self.replicas > self.batch_size {
-            return bad(format!("replicas must be between 1 and the batch size ({}), not {}", self.batch_size, self.replicas));
+            return bad(format!(
+                "replicas must be between 1 and the batch size ({}), not {}",
+                self.batch_size, self.replicas
+            ));
         }
         if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
             return bad(format!("learning rate {} must be positive", self.learning_rate));
@@ -291,7 +294,8 @@ pub fn train(
     for epoch in first_epoch..=cfg.epochs {
         let started = Instant::now();
         let train_mape;
-        (net, train_mape) = train_epoch(net, &mut optim, &train_set, &cfg, epoch, &mut state.steps, &autodiff, observer);
+        (net, train_mape) =
+            train_epoch(net, &mut optim, &train_set, &cfg, epoch, &mut state.steps, &autodiff, observer);
         if !train_mape.is_finite() {
             return Err(TrainError::Diverged { epoch, loss: train_mape });
         }

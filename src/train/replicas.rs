@@ -107,7 +107,12 @@ mod tests {
     fn tiny() -> (ScaleNet, Tensor<4>, Tensor<2>) {
         let device = Device::flex().autodiff();
         device.seed(5);
-        let net = ScaleNetConfig::new().with_width(0.35).with_input_px(32).with_head_width(16).init(&device).with_output_bias(4.0);
+        let net = ScaleNetConfig::new()
+            .with_width(0.35)
+            .with_input_px(32)
+            .with_head_width(16)
+            .init(&device)
+            .with_output_bias(4.0);
         let x = Tensor::<4>::random([6, 1, 32, 32], Distribution::Uniform(-1.0, 1.0), &device);
         let y = Tensor::<2>::random([6, 1], Distribution::Uniform(2.0, 8.0), &device);
         (net, x, y)
@@ -146,7 +151,8 @@ mod tests {
         let (plain_net, _, _) = tiny();
         let _ = one_replica(&plain_net, x.clone(), y.clone());
         let _ = step_gradients(&net, x, y, 2);
-        let (replicated, plain) = (net.valid().forward(probe.clone()).into_data(), plain_net.valid().forward(probe).into_data());
+        let (replicated, plain) =
+            (net.valid().forward(probe.clone()).into_data(), plain_net.valid().forward(probe).into_data());
         assert_ne!(replicated, untouched, "the running statistics moved");
         // Halves' statistics average to the whole batch's mean (not its variance): close, not equal.
         replicated.assert_approx_eq::<f32>(&plain, Tolerance::relative(0.05));
@@ -158,7 +164,9 @@ mod tests {
         let (loss, grads) = step_gradients(&net, x.clone(), y.clone(), 1);
         let (plain_loss, plain) = one_replica(&net, x.clone(), y);
         assert_eq!(loss, plain_loss);
-        after_step(&net, grads, x.clone()).into_data().assert_approx_eq::<f32>(&after_step(&net, plain, x).into_data(), Tolerance::absolute(1e-6));
+        after_step(&net, grads, x.clone())
+            .into_data()
+            .assert_approx_eq::<f32>(&after_step(&net, plain, x).into_data(), Tolerance::absolute(1e-6));
     }
 
     #[test]

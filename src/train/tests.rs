@@ -14,7 +14,9 @@ fn striped_set(n: usize) -> PatchSet {
     let mut labels = Vec::new();
     for i in 0..n {
         let (period, label) = if i % 2 == 0 { (2, 8.0) } else { (8, 2.0) };
-        images.push(GrayImage::from_fn(32, 32, |x, y| Luma([if ((x + y + i as u32) / period) % 2 == 0 { 60 } else { 190 }])));
+        images.push(GrayImage::from_fn(32, 32, |x, y| {
+            Luma([if ((x + y + i as u32) / period) % 2 == 0 { 60 } else { 190 }])
+        }));
         labels.push(label);
     }
     PatchSet { images, labels, indices: (0..n).collect(), side: 32 }
@@ -143,9 +145,6 @@ fn a_later_checkpoint_replaces_the_earlier_files() {
     names.sort();
     assert_eq!(names, ["model-0003.bpk", "optim-0003.bpk", "state.json"]);
 }
-
-
-
 
 #[test]
 fn a_warm_start_takes_the_model_files_weights_and_refuses_another_shape() {

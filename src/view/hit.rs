@@ -124,7 +124,13 @@ pub fn target_vertices(rois: &[Roi], reference: Option<(Point, Point)>, target: 
 }
 
 /// The vertex of `target` under a click at `p`, if any: what a drag moves.
-pub fn grab(rois: &[Roi], reference: Option<(Point, Point)>, target: Target, p: Point, tolerance: f64) -> Option<usize> {
+pub fn grab(
+    rois: &[Roi],
+    reference: Option<(Point, Point)>,
+    target: Target,
+    p: Point,
+    tolerance: f64,
+) -> Option<usize> {
     nearest_vertex(&target_vertices(rois, reference, target)?, p, tolerance)
 }
 

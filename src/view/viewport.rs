@@ -87,10 +87,8 @@ impl Viewport {
     pub fn zoomed_about(self, anchor: Point, factor: f64, photo: (f64, f64)) -> Viewport {
         let zoom = clamp_zoom(self.zoom * factor);
         let keep = self.zoom / zoom;
-        let origin = Point::new(
-            anchor.x - (anchor.x - self.origin.x) * keep,
-            anchor.y - (anchor.y - self.origin.y) * keep,
-        );
+        let origin =
+            Point::new(anchor.x - (anchor.x - self.origin.x) * keep, anchor.y - (anchor.y - self.origin.y) * keep);
         Viewport { zoom, origin }.clamped(photo)
     }
 

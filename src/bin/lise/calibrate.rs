@@ -29,7 +29,12 @@ pub fn run(args: Args) -> Result<()> {
     let loaded = model_file::from_bytes(&bytes, &name, &device)?;
     let manifest = Manifest::read(&args.patches.join("manifest.json"))?;
     if manifest.out_px as usize != loaded.meta.network.input_px {
-        bail!("{name} reads {} px inputs but the patches in {} are {} px", loaded.meta.network.input_px, args.patches.display(), manifest.out_px);
+        bail!(
+            "{name} reads {} px inputs but the patches in {} are {} px",
+            loaded.meta.network.input_px,
+            args.patches.display(),
+            manifest.out_px
+        );
     }
     let set = PatchSet::load(&manifest, &args.patches, Split::Validation)?;
     if set.is_empty() {

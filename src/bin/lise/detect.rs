@@ -1,7 +1,7 @@
 //! `lise detect`: markers in each image, as JSON lines or a table.
 
-use anyhow::{bail, Context, Result};
-use lise::marker::{detect, DetectorConfig, Dictionary};
+use anyhow::{Context, Result, bail};
+use lise::marker::{DetectorConfig, Dictionary, detect};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -34,9 +34,8 @@ pub fn detector_config(names: &[String], min_side: f64, refine: bool) -> Result<
         let dicts = names
             .iter()
             .map(|n| {
-                Dictionary::by_name(n).with_context(|| {
-                    format!("unknown dictionary '{n}'; known: {}", Dictionary::names().join(", "))
-                })
+                Dictionary::by_name(n)
+                    .with_context(|| format!("unknown dictionary '{n}'; known: {}", Dictionary::names().join(", ")))
             })
             .collect::<Result<Vec<_>>>()?;
         DetectorConfig::with_dictionaries(dicts)
@@ -56,7 +55,10 @@ pub fn run(args: Args) -> Result<()> {
     rayon::broadcast(|_| ());
     let path_width = args.images.iter().map(|p| p.display().to_string().chars().count()).max().unwrap_or(5).max(5);
     if !args.json {
-        println!("{:<path_width$} {:>11} {:>16} {:>5} {:>7} {:>6}  corners (TL TR BR BL)", "image", "size", "dictionary", "id", "quality", "ms");
+        println!(
+            "{:<path_width$} {:>11} {:>16} {:>5} {:>7} {:>6}  corners (TL TR BR BL)",
+            "image", "size", "dictionary", "id", "quality", "ms"
+        );
     }
     for path in &args.images {
         let gray = match std::fs::read(path)
@@ -90,7 +92,16 @@ pub fn run(args: Args) -> Result<()> {
             }
             for d in &found {
                 let corners: Vec<String> = d.corners.iter().map(|p| format!("({:.2},{:.2})", p.x, p.y)).collect();
-                println!("{:<path_width$} {:>11} {:>16} {:>5} {:>7.2} {:>6.1}  {}", path.display(), size, d.dictionary, d.id, d.quality, ms, corners.join(" "));
+                println!(
+                    "{:<path_width$} {:>11} {:>16} {:>5} {:>7.2} {:>6.1}  {}",
+                    path.display(),
+                    size,
+                    d.dictionary,
+                    d.id,
+                    d.quality,
+                    ms,
+                    corners.join(" ")
+                );
             }
         }
     }

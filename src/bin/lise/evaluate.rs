@@ -4,12 +4,14 @@
 
 use anyhow::{Context, Result};
 use lise::dataset::{Manifest, Split};
-use lise::evaluate::{AccuracyReport, AtMarkerReport, MarkerPhoto, PatchPrediction, read_metrics, write_predictions, write_report};
+use lise::evaluate::{
+    AccuracyReport, AtMarkerReport, MarkerPhoto, PatchPrediction, read_metrics, write_predictions, write_report,
+};
 use lise::geometry::Point;
-use std::collections::BTreeMap;
 use lise::model::Backend;
 use lise::model_file::{self, TestError};
 use lise::train::predict_split;
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -66,7 +68,8 @@ pub fn run(args: Args) -> Result<()> {
         let mut text = std::fs::read_to_string(&files.accuracy_md).unwrap_or_default();
         text.push('\n');
         text.push_str(&md);
-        std::fs::write(&files.accuracy_md, text).with_context(|| format!("cannot write {}", files.accuracy_md.display()))?;
+        std::fs::write(&files.accuracy_md, text)
+            .with_context(|| format!("cannot write {}", files.accuracy_md.display()))?;
         let json = serde_json::to_string_pretty(&at_marker)? + "\n";
         let path = args.out.join("at_marker.json");
         std::fs::write(&path, json).with_context(|| format!("cannot write {}", path.display()))?;

@@ -1,8 +1,8 @@
 //! `lise label`: every photo of a survey labelled with its scale from its marker.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use lise::survey::{label_photo, list_survey, Label, LabelStatus, LabelSummary, CSV_HEADER};
+use lise::survey::{CSV_HEADER, Label, LabelStatus, LabelSummary, label_photo, list_survey};
 use rayon::prelude::*;
 use std::path::PathBuf;
 
@@ -32,7 +32,8 @@ pub fn run(args: Args) -> Result<()> {
         bail!("--marker-mm must be a positive length in mm, got {}", args.marker_mm);
     }
     let cfg = super::detect::detector_config(&args.dictionaries, args.min_side, true)?;
-    let survey = list_survey(&args.root).with_context(|| format!("cannot read survey folder {}", args.root.display()))?;
+    let survey =
+        list_survey(&args.root).with_context(|| format!("cannot read survey folder {}", args.root.display()))?;
     for stray in &survey.outside_scenes {
         eprintln!("lise: skipped {}: photos must sit in a scene folder (<root>/<scene>/<photo>)", stray.display());
     }
@@ -43,7 +44,8 @@ pub fn run(args: Args) -> Result<()> {
         bail!("no photos (jpg, jpeg, png) in scene folders under {}", args.root.display());
     }
     let bar = ProgressBar::new(survey.photos.len() as u64).with_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} photos  {elapsed} (eta {eta})  {msg}").expect("valid template"),
+        ProgressStyle::with_template("{bar:40} {pos}/{len} photos  {elapsed} (eta {eta})  {msg}")
+            .expect("valid template"),
     );
     // Each photo being labelled holds its decoded copy and pyramid (~150 MB
     // at 20 MP): at most PHOTOS_AT_ONCE at a time, each detected in parallel.
@@ -67,7 +69,14 @@ pub fn run(args: Args) -> Result<()> {
     let scenes: std::collections::BTreeSet<&str> = labels.iter().map(|l| l.photo.scene.as_str()).collect();
     println!(
         "{} photos in {} scenes: {} labelled, {} no marker, {} several markers, {} implausible, {} unreadable; written to {}",
-        s.total(), scenes.len(), s.ok, s.no_marker, s.several_markers, s.implausible, s.unreadable, args.out.display()
+        s.total(),
+        scenes.len(),
+        s.ok,
+        s.no_marker,
+        s.several_markers,
+        s.implausible,
+        s.unreadable,
+        args.out.display()
     );
     Ok(())
 }

@@ -2,10 +2,10 @@
 //! every patch (balanced by scale, split by scene) and, unless asked not to,
 //! the patch images themselves.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use lise::dataset::cut::write_patch_images;
-use lise::dataset::{plan_dataset, read_labels, DatasetConfig, PatchLabel, PatchSizeRule};
+use lise::dataset::{DatasetConfig, PatchLabel, PatchSizeRule, plan_dataset, read_labels};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -70,7 +70,8 @@ pub fn run(args: Args) -> Result<()> {
         patch_label: if args.photo_labels { PatchLabel::Photo } else { PatchLabel::Local },
         ..defaults
     };
-    let mut manifest = plan_dataset(&labels, &cfg).with_context(|| format!("planning patches from {}", args.labels.display()))?;
+    let mut manifest =
+        plan_dataset(&labels, &cfg).with_context(|| format!("planning patches from {}", args.labels.display()))?;
     manifest.labels_file = Some(args.labels.display().to_string());
     for skipped in &manifest.skipped {
         eprintln!("lise: {} not used ({}): {}", skipped.path, skipped.status, skipped.reason);
@@ -80,7 +81,12 @@ pub fn run(args: Args) -> Result<()> {
     manifest.write(&manifest_path)?;
     println!("{}", manifest.patch_size_note);
     println!("{}", manifest.balance);
-    println!("{} patches from {} photos planned; manifest written to {}", manifest.patches.len(), manifest.photos.len(), manifest_path.display());
+    println!(
+        "{} patches from {} photos planned; manifest written to {}",
+        manifest.patches.len(),
+        manifest.photos.len(),
+        manifest_path.display()
+    );
     if args.manifest_only {
         return Ok(());
     }

@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use lise::synth::{write_survey, ImageFormat, Span, SurveyOptions, TextureChoice};
+use lise::synth::{ImageFormat, Span, SurveyOptions, TextureChoice, write_survey};
 use std::path::PathBuf;
 
 /// Shown after the flags in `lise synth --help`.
@@ -164,7 +164,8 @@ pub fn run(args: Args) -> Result<()> {
     let total = options.scenes * options.images_per_scene;
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let bar = ProgressBar::new(total as u64).with_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} images  {elapsed} (eta {eta})  {msg}").expect("valid template"),
+        ProgressStyle::with_template("{bar:40} {pos}/{len} images  {elapsed} (eta {eta})  {msg}")
+            .expect("valid template"),
     );
     let written = write_survey(&options, &args.out, |w| {
         bar.set_message(format!("{} ({:.2} px/mm)", w.image.display(), w.px_per_mm));

@@ -149,9 +149,11 @@ impl Bars {
 impl TrainObserver for Bars {
     fn epoch_started(&mut self, epoch: usize, steps: usize) {
         self.bar = ProgressBar::new(steps as u64).with_style(
-            ProgressStyle::with_template("epoch {prefix:>3} [{bar:30}] {pos}/{len} batches {msg} ({elapsed}, eta {eta})")
-                .expect("valid template")
-                .progress_chars("=> "),
+            ProgressStyle::with_template(
+                "epoch {prefix:>3} [{bar:30}] {pos}/{len} batches {msg} ({elapsed}, eta {eta})",
+            )
+            .expect("valid template")
+            .progress_chars("=> "),
         );
         self.bar.set_prefix(epoch.to_string());
     }

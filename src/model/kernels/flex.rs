@@ -730,8 +730,17 @@ fn nine_taps(pixel: &mut [f32], rows: [&[f32]; 3], base: usize, taps: &[f32]) {
     let c = pixel.len();
     let input = |ky: usize, kx: usize| &rows[ky][base + kx * c..][..c];
     let tap = |t: usize| &taps[t * c..][..c];
-    let (i0, i1, i2, i3, i4, i5, i6, i7, i8) =
-        (input(0, 0), input(0, 1), input(0, 2), input(1, 0), input(1, 1), input(1, 2), input(2, 0), input(2, 1), input(2, 2));
+    let (i0, i1, i2, i3, i4, i5, i6, i7, i8) = (
+        input(0, 0),
+        input(0, 1),
+        input(0, 2),
+        input(1, 0),
+        input(1, 1),
+        input(1, 2),
+        input(2, 0),
+        input(2, 1),
+        input(2, 2),
+    );
     let (k0, k1, k2, k3, k4, k5, k6, k7, k8) = (tap(0), tap(1), tap(2), tap(3), tap(4), tap(5), tap(6), tap(7), tap(8));
     for ch in 0..c {
         pixel[ch] += k0[ch] * i0[ch]
@@ -1017,9 +1026,8 @@ impl Bottleneck<'_> {
 
             let strip_out = &mut depthwise[..(oy1 - oy0) * ow * hidden];
             for (oy, dst) in (oy0..oy1).zip(strip_out.chunks_exact_mut(ow * hidden)) {
-                let rows = [0, 1, 2].map(|ky| {
-                    input_row(oy, ky, s, h).map(|iy| &expanded[(iy - first) * line..][..line])
-                });
+                let rows =
+                    [0, 1, 2].map(|ky| input_row(oy, ky, s, h).map(|iy| &expanded[(iy - first) * line..][..line]));
                 start_from_bias_written(dst, self.depthwise_bias);
                 depthwise_row_channels_last(rows, self.taps, s, dst);
             }
@@ -1071,16 +1079,8 @@ pub fn bottleneck_channels_last(
             residual,
         );
     }
-    let [x, ew, eb, dw, db, pw, pb] = [
-        x,
-        expand_weight,
-        expand_bias,
-        depthwise_weight,
-        depthwise_bias,
-        project_weight,
-        project_bias,
-    ]
-    .map(contiguous);
+    let [x, ew, eb, dw, db, pw, pb] =
+        [x, expand_weight, expand_bias, depthwise_weight, depthwise_bias, project_weight, project_bias].map(contiguous);
     let [n, h, w, cin] = dims4(&x);
     let [hidden, cout] = [db.layout().shape().num_elements(), pb.layout().shape().num_elements()];
     assert_eq!(dims(&ew), [cin, hidden], "bottleneck: expansion weights [{cin}, {hidden}] expected");

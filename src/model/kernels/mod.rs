@@ -348,12 +348,9 @@ pub fn depthwise(x: Tensor<4>, weight: Tensor<4>, bias: Option<Tensor<1>>, strid
 /// when `relu6` (the folded inference form).
 pub fn pointwise(x: Tensor<4>, weight: Tensor<4>, bias: Option<Tensor<1>>, relu6: bool) -> Tensor<4> {
     let y = match bias {
-        Some(bias) => <Dispatch as NetOps>::pointwise_bias(
-            x.into_dispatch(),
-            weight.into_dispatch(),
-            bias.into_dispatch(),
-            relu6,
-        ),
+        Some(bias) => {
+            <Dispatch as NetOps>::pointwise_bias(x.into_dispatch(), weight.into_dispatch(), bias.into_dispatch(), relu6)
+        }
         None => {
             assert!(!relu6, "pointwise: ReLU6 is fused only with a bias (inference)");
             <Dispatch as NetOps>::pointwise(x.into_dispatch(), weight.into_dispatch())

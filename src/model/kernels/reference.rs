@@ -79,7 +79,11 @@ pub fn depthwise_backward<B: Backend>(
     (x_grad, weight_grad)
 }
 
-pub fn pointwise<B: Backend>(x: FloatTensor<B>, weight: FloatTensor<B>, bias: Option<FloatTensor<B>>) -> FloatTensor<B> {
+pub fn pointwise<B: Backend>(
+    x: FloatTensor<B>,
+    weight: FloatTensor<B>,
+    bias: Option<FloatTensor<B>>,
+) -> FloatTensor<B> {
     B::conv2d(x, weight, bias, pointwise_options())
 }
 

@@ -183,10 +183,15 @@ fn bottleneck_matches_its_three_convolutions() {
         let seed = 700 + seed as u64 * 10;
         let hidden = 6 * c;
         let x = random([n, c, h, w], seed, -4.0, 8.0, &device);
-        let expand = (random([hidden, c, 1, 1], seed + 1, -1.0, 1.0, &device), random([hidden], seed + 2, -2.0, 4.0, &device));
-        let dw = (random([hidden, 1, 3, 3], seed + 3, -1.0, 1.0, &device), random([hidden], seed + 4, -2.0, 4.0, &device));
+        let expand =
+            (random([hidden, c, 1, 1], seed + 1, -1.0, 1.0, &device), random([hidden], seed + 2, -2.0, 4.0, &device));
+        let dw =
+            (random([hidden, 1, 3, 3], seed + 3, -1.0, 1.0, &device), random([hidden], seed + 4, -2.0, 4.0, &device));
         for (stride, cout) in [(1, c), (1, c + 5), (2, c), (2, 2 * c + 1)] {
-            let project = (random([cout, hidden, 1, 1], seed + 5, -1.0, 1.0, &device), random([cout], seed + 6, -2.0, 4.0, &device));
+            let project = (
+                random([cout, hidden, 1, 1], seed + 5, -1.0, 1.0, &device),
+                random([cout], seed + 6, -2.0, 4.0, &device),
+            );
             let residual = stride == 1 && cout == c;
             let hid = pointwise(x.clone(), expand.0.clone(), Some(expand.1.clone()), true);
             let hid = depthwise(hid, dw.0.clone(), Some(dw.1.clone()), stride);

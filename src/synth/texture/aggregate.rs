@@ -16,9 +16,9 @@
 //! their share of the area shifts the matrix tone instead, and the matrix's
 //! own noise carries the sand-sized detail.
 
-use super::grid::{Grid, Rect};
 use super::Surface;
-use crate::synth::noise::{derive, hash2, CellRng, Fbm};
+use super::grid::{Grid, Rect};
+use crate::synth::noise::{CellRng, Fbm, derive, hash2};
 
 /// How a particulate surface is made, in physical units.
 #[derive(Debug, Clone, PartialEq)]
@@ -192,7 +192,11 @@ impl AggregateSurface {
             scatter(class, class_seed, area, Material::Stone, &recipe, &mut particles, &mut outlines);
         }
         let (void_intensity, (void_min, void_max), _) = recipe.voids;
-        let voids = SizeClass { min_mm: void_min.max(smallest_drawn.min(void_max)), max_mm: void_max, intensity: void_intensity };
+        let voids = SizeClass {
+            min_mm: void_min.max(smallest_drawn.min(void_max)),
+            max_mm: void_max,
+            intensity: void_intensity,
+        };
         if voids.max_mm >= smallest_drawn {
             scatter(&voids, derive(seed, 0x7010), area, Material::Void, &recipe, &mut particles, &mut outlines);
         }
@@ -208,8 +212,20 @@ impl AggregateSurface {
             outlines,
             grid,
             matrix_tone,
-            mottle: Fbm { seed: derive(seed, 0x3077), wavelength_mm: recipe.mottle.1, octaves: 3, gain: 0.5, amplitude: recipe.mottle.0 },
-            sand: Fbm { seed: derive(seed, 0x5A4D), wavelength_mm: recipe.sand.1, octaves: 3, gain: 0.7, amplitude: recipe.sand.0 },
+            mottle: Fbm {
+                seed: derive(seed, 0x3077),
+                wavelength_mm: recipe.mottle.1,
+                octaves: 3,
+                gain: 0.5,
+                amplitude: recipe.mottle.0,
+            },
+            sand: Fbm {
+                seed: derive(seed, 0x5A4D),
+                wavelength_mm: recipe.sand.1,
+                octaves: 3,
+                gain: 0.7,
+                amplitude: recipe.sand.0,
+            },
             grain_amplitude: recipe.stone_grain,
             relief: {
                 let (s, c) = recipe.light_deg.to_radians().sin_cos();
@@ -460,7 +476,8 @@ mod tests {
             for k in 0..64 {
                 let t = k as f64 / 64.0 * std::f64::consts::TAU;
                 let (x, y) = (bound * 1.0001 * t.cos(), bound * 1.0001 * t.sin());
-                let d = outlines.iter().map(|o| o[0] as f64 * x + o[1] as f64 * y - o[2] as f64).fold(f64::MIN, f64::max);
+                let d =
+                    outlines.iter().map(|o| o[0] as f64 * x + o[1] as f64 * y - o[2] as f64).fold(f64::MIN, f64::max);
                 assert!(d >= -1e-3, "inside beyond bound: {d}");
             }
         }
@@ -490,7 +507,12 @@ mod tests {
         let r = Recipe::concrete(5);
         let fine = AggregateSurface::new(r.clone(), 5, area(200.0), 0.1);
         let coarse = AggregateSurface::new(r, 5, area(200.0), 2.0);
-        assert!(coarse.particle_count() < fine.particle_count() / 2, "{} vs {}", coarse.particle_count(), fine.particle_count());
+        assert!(
+            coarse.particle_count() < fine.particle_count() / 2,
+            "{} vs {}",
+            coarse.particle_count(),
+            fine.particle_count()
+        );
     }
 
     #[test]

@@ -44,8 +44,15 @@ impl Grid {
     pub fn build(area: Rect, cell_mm: f64, circles: &[(f64, f64, f64)]) -> Grid {
         let columns = ((area.width() / cell_mm).ceil() as usize).max(1);
         let rows = ((area.height() / cell_mm).ceil() as usize).max(1);
-        let mut grid =
-            Grid { origin_x: area.min_x, origin_y: area.min_y, cell_mm, columns, rows, offsets: vec![], entries: vec![] };
+        let mut grid = Grid {
+            origin_x: area.min_x,
+            origin_y: area.min_y,
+            cell_mm,
+            columns,
+            rows,
+            offsets: vec![],
+            entries: vec![],
+        };
         let mut counts = vec![0u32; columns * rows + 1];
         for &c in circles {
             grid.for_cells_touching(c, |cell| counts[cell] += 1);

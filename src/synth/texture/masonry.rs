@@ -8,7 +8,7 @@
 //! antialiased from the signed distance to the worn unit outline.
 
 use super::Surface;
-use crate::synth::noise::{derive, hash2, mix64, octave_weight, unit, CellRng, Fbm};
+use crate::synth::noise::{CellRng, Fbm, derive, hash2, mix64, octave_weight, unit};
 
 /// What a masonry wall is made of, in millimetres.
 #[derive(Debug, Clone, PartialEq)]
@@ -43,7 +43,11 @@ impl Recipe {
             joint_mm: r.range(8.0, 12.0),
             unit_tone: (unit_tone, r.range(0.02, 0.08)),
             mortar_tone: r.range(0.55, 0.8),
-            grain: (r.range(0.02, 0.06), r.range(6.0, 20.0), if block { r.range(0.06, 0.12) } else { r.range(0.03, 0.07) }),
+            grain: (
+                r.range(0.02, 0.06),
+                r.range(6.0, 20.0),
+                if block { r.range(0.06, 0.12) } else { r.range(0.03, 0.07) },
+            ),
             wear_mm: r.range(0.3, 2.0),
             joint_shadow: r.range(0.0, 0.35),
             pits: r.range(0.05, 0.3),
@@ -66,8 +70,20 @@ pub struct MasonrySurface {
 impl MasonrySurface {
     pub fn new(recipe: Recipe, seed: u64) -> MasonrySurface {
         MasonrySurface {
-            coarse: Fbm { seed: derive(seed, 1), wavelength_mm: recipe.grain.1, octaves: 3, gain: 0.5, amplitude: recipe.grain.0 },
-            speckle: Fbm { seed: derive(seed, 2), wavelength_mm: 1.6, octaves: 2, gain: 0.6, amplitude: recipe.grain.2 },
+            coarse: Fbm {
+                seed: derive(seed, 1),
+                wavelength_mm: recipe.grain.1,
+                octaves: 3,
+                gain: 0.5,
+                amplitude: recipe.grain.0,
+            },
+            speckle: Fbm {
+                seed: derive(seed, 2),
+                wavelength_mm: 1.6,
+                octaves: 2,
+                gain: 0.6,
+                amplitude: recipe.grain.2,
+            },
             wear: Fbm { seed: derive(seed, 3), wavelength_mm: 8.0, octaves: 3, gain: 0.5, amplitude: recipe.wear_mm },
             mortar_sand: Fbm { seed: derive(seed, 4), wavelength_mm: 1.5, octaves: 2, gain: 0.6, amplitude: 0.06 },
             wear_reach: recipe.wear_mm * (1.0 + 0.5 + 0.25),
@@ -165,7 +181,8 @@ impl Surface for MasonrySurface {
         }
         // Wear eats into the units from their outline; it only matters within
         // its reach of an edge, so the noise is skipped elsewhere.
-        let near_edge = candidates[..n].iter().any(|&(_, _, d)| d > -self.wear_reach - 0.5 * mm_per_px && d < 0.5 * mm_per_px);
+        let near_edge =
+            candidates[..n].iter().any(|&(_, _, d)| d > -self.wear_reach - 0.5 * mm_per_px && d < 0.5 * mm_per_px);
         if near_edge {
             let wear = self.wear.at(x, y, mm_per_px.max(0.5)).abs();
             candidates[..n].iter_mut().for_each(|c| c.2 += wear);

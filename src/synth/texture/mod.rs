@@ -75,7 +75,13 @@ pub trait Surface: Sync {
 /// `mix_seed` (or from `seed` when there is none), with its features prepared
 /// over `area` (world mm) at detail down to `finest_mm_per_px`, the smallest
 /// pixel footprint that will sample it.
-pub fn build(kind: TextureKind, seed: u64, mix_seed: Option<u64>, area: Rect, finest_mm_per_px: f64) -> Box<dyn Surface> {
+pub fn build(
+    kind: TextureKind,
+    seed: u64,
+    mix_seed: Option<u64>,
+    area: Rect,
+    finest_mm_per_px: f64,
+) -> Box<dyn Surface> {
     let mix = mix_seed.unwrap_or(seed);
     match kind {
         TextureKind::Concrete => {
