@@ -9,6 +9,9 @@ export PATH="$PWD/node_modules/.bin:$HOME/.cargo/bin:$PATH"
 
 step() { printf '\n== %s ==\n' "$*"; }
 
+step "formatting (cargo fmt --check)"
+cargo fmt --all -- --check
+
 step "set-up"
 scripts/setup.sh
 
