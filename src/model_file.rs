@@ -7,7 +7,7 @@
 //! before trusting it and refuses a foreign, truncated or mismatched file
 //! with a message that says which and why.
 
-use crate::model::{ScaleNet, ScaleNetConfig};
+use crate::model::{ScaleHead, ScaleNet, ScaleNetConfig};
 use burn::module::Module;
 use burn::store::burn_pack::{Reader, Writer};
 use burn::store::{BurnpackStore, HalfPrecisionAdapter, ModuleSnapshot};
@@ -20,8 +20,12 @@ pub const KIND_KEY: &str = "lise.kind";
 pub const KIND: &str = "lise-scale-model";
 /// Metadata key of the JSON [`ModelMeta`].
 pub const META_KEY: &str = "lise.meta";
-/// The layout of [`ModelMeta`] this code writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The layout of [`ModelMeta`] this code writes. Version 2 added
+/// [`ModelMeta::head`] (the scale-free output); version 1 files, whose
+/// networks all end in a softplus, still load.
+pub const FORMAT_VERSION: u32 = 2;
+/// The oldest layout this code reads.
+pub const OLDEST_FORMAT_VERSION: u32 = 1;
 /// The usual file name extension.
 pub const EXTENSION: &str = "lise";
 
@@ -60,10 +64,23 @@ pub struct ModelMeta {
     /// Files without it read as 1.
     #[serde(default = "no_calibration")]
     pub output_scale: f64,
+    /// How the network's last layer becomes a scale; format-1 files have
+    /// none and read as [`ScaleHead::Softplus`]. Written from the network
+    /// itself by [`to_bytes`].
+    #[serde(default = "format_1_head")]
+    pub head: ScaleHead,
+    /// How far its photo estimates held on validation photos, for the
+    /// interval each estimate states (`lise calibrate` fits it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reliability: Option<crate::estimate::Reliability>,
 }
 
 fn no_calibration() -> f64 {
     1.0
+}
+
+fn format_1_head() -> ScaleHead {
+    ScaleHead::Softplus
 }
 
 /// The calibration factor of [`ModelMeta::output_scale`] for predictions of
@@ -107,6 +124,8 @@ impl ModelMeta {
             half_precision: false,
             note: String::new(),
             output_scale: 1.0,
+            head: ScaleHead::LogRelative { centre_px_per_mm: (scale_range[0] * scale_range[1]).sqrt() },
+            reliability: None,
         }
     }
 
@@ -126,7 +145,13 @@ impl ModelMeta {
         if !(self.output_scale.is_finite() && (0.5..=2.0).contains(&self.output_scale)) {
             return Err(format!("output scale {} is not a calibration factor (0.5–2)", self.output_scale));
         }
-        Ok(())
+        self.head.check()?;
+        self.reliability.as_ref().map_or(Ok(()), crate::estimate::Reliability::check)
+    }
+
+    /// What the estimator needs to judge an estimate of this model.
+    pub fn limits(&self) -> crate::estimate::ModelLimits<'_> {
+        crate::estimate::ModelLimits { scale_range: self.scale_range, reliability: self.reliability.as_ref() }
     }
 
     /// One line for people: "MobileNetV2 ×0.35, 128 px input from 384 px patches, 2.0–10.0 px/mm".
@@ -150,7 +175,10 @@ pub enum ModelFileError {
     NotAModel { name: String, reason: String },
     #[error("{name}: a burnpack file, but not a LISE scale model (no {KIND_KEY:?} = {KIND:?} in its metadata)")]
     Foreign { name: String },
-    #[error("{name}: model format version {found}; this program reads version {FORMAT_VERSION}")]
+    #[error(
+        "{name}: model format version {found}; this program reads versions {OLDEST_FORMAT_VERSION} to {FORMAT_VERSION} \
+         (a newer LISE wrote it?)"
+    )]
     Version { name: String, found: u32 },
     #[error("{name}: damaged model metadata: {reason}")]
     Metadata { name: String, reason: String },
@@ -170,11 +198,18 @@ pub struct LoadedModel {
 }
 
 /// The model file's bytes for `net` with `meta` (its `half_precision` field
-/// decides how the weights are stored).
+/// decides how the weights are stored; the head recorded is the network's
+/// own, whatever `meta` says, since the weights mean nothing without it).
 pub fn to_bytes(net: &ScaleNet, meta: &ModelMeta) -> Result<Vec<u8>, ModelFileError> {
+    let meta = &ModelMeta { head: net.scale_head(), ..meta.clone() };
     let json = serde_json::to_string(meta).map_err(|e| ModelFileError::Write(e.to_string()))?;
+    to_bytes_with_meta_json(net, json, meta.half_precision)
+}
+
+/// The model file's bytes for `net` with the metadata `json` as it stands.
+fn to_bytes_with_meta_json(net: &ScaleNet, json: String, half_precision: bool) -> Result<Vec<u8>, ModelFileError> {
     let mut store = BurnpackStore::from_bytes(None).metadata(KIND_KEY, KIND).metadata(META_KEY, json);
-    if meta.half_precision {
+    if half_precision {
         store = store.with_to_adapter(HalfPrecisionAdapter::new());
     }
     // `valid` settles the lazily updated batch-norm statistics of a network
@@ -198,7 +233,7 @@ pub fn read_meta(bytes: &[u8], name: &str) -> Result<ModelMeta, ModelFileError> 
     let value: serde_json::Value = serde_json::from_str(json)
         .map_err(|e| ModelFileError::Metadata { name: name.into(), reason: format!("not JSON: {e}") })?;
     match value.get("format_version").and_then(|v| v.as_u64()) {
-        Some(v) if v == u64::from(FORMAT_VERSION) => {}
+        Some(v) if (u64::from(OLDEST_FORMAT_VERSION)..=u64::from(FORMAT_VERSION)).contains(&v) => {}
         Some(v) => return Err(ModelFileError::Version { name: name.into(), found: v as u32 }),
         None => return Err(ModelFileError::Metadata { name: name.into(), reason: "no format_version".into() }),
     }
@@ -209,9 +244,9 @@ pub fn read_meta(bytes: &[u8], name: &str) -> Result<ModelMeta, ModelFileError> 
 }
 
 /// The same file with new metadata (e.g. the test error once measured): the
-/// weights are copied as they are.
+/// weights, and the head they were trained with, are kept as they are.
 pub fn replace_meta(bytes: &[u8], name: &str, meta: &ModelMeta) -> Result<Vec<u8>, ModelFileError> {
-    read_meta(bytes, name)?;
+    let meta = &ModelMeta { head: read_meta(bytes, name)?.head, ..meta.clone() };
     meta.check().map_err(|reason| ModelFileError::Metadata { name: name.into(), reason })?;
     let not_model =
         |e: burn::store::burn_pack::Error| ModelFileError::NotAModel { name: name.into(), reason: e.to_string() };
@@ -231,7 +266,8 @@ pub fn from_bytes(bytes: &[u8], name: &str, device: &Device) -> Result<LoadedMod
     let meta = read_meta(bytes, name)?;
     let mut net = meta.network.init(device);
     load_weights(&mut net, bytes, name, meta.half_precision)?;
-    Ok(LoadedModel { net: net.valid().fold_for_inference().with_output_scale(meta.output_scale), meta })
+    let net = net.valid().fold_for_inference().with_scale_head(meta.head).with_output_scale(meta.output_scale);
+    Ok(LoadedModel { net, meta })
 }
 
 /// Loads the weights of a model (or checkpoint) file into `net`, refusing

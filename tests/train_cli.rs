@@ -218,3 +218,93 @@ fn bad_model_files_are_refused_by_name() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("fake.lise") && err.contains("not a model file"), "{err}");
 }
+
+/// A survey of concrete at `scales` px/mm (a 10× range) with a marker of
+/// `marker_mm`, cut into 48 px patches; the patches folder.
+fn survey_at(dir: &Path, scales: &str, marker_mm: &str) -> PathBuf {
+    let survey = dir.join("survey");
+    let s = survey.to_str().unwrap();
+    let synth = [
+        "synth",
+        s,
+        "--scenes",
+        "6",
+        "--images-per-scene",
+        "4",
+        "--size",
+        "800x600",
+        "--px-per-mm",
+        scales,
+        "--marker-mm",
+        marker_mm,
+        "--texture",
+        "concrete",
+        "--tilt-deg",
+        "0:5",
+        "--seed",
+        "21",
+    ];
+    ok(lise(&synth), "synth");
+    let labels = dir.join("labels.csv");
+    ok(
+        lise(&["label", s, "--marker-mm", marker_mm, "-d", "ARUCO_ORIGINAL", "--out", labels.to_str().unwrap()]),
+        "label",
+    );
+    let patches = dir.join("patches");
+    let cut = [
+        "patches",
+        "--labels",
+        labels.to_str().unwrap(),
+        "--out",
+        patches.to_str().unwrap(),
+        "--out-px",
+        "48",
+        "--train-per-bin",
+        "24",
+        "--validation-per-bin",
+        "8",
+        "--test-per-photo",
+        "4",
+        "--seed",
+        "3",
+    ];
+    ok(lise(&cut), "patches");
+    patches
+}
+
+/// The validation MAPE (%) of the best constant guess in MAPE's sense of
+/// the manifest's validation labels: a weighted median, searched on a grid.
+fn constant_guess_mape(patches: &Path) -> f64 {
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(patches.join("manifest.json")).unwrap()).unwrap();
+    let labels: Vec<f64> = manifest["patches"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|p| p["split"] == "validation")
+        .map(|p| p["label_px_per_mm"].as_f64().unwrap())
+        .collect();
+    let mape = |c: f64| labels.iter().map(|l| (c - l).abs() / l * 100.0).sum::<f64>() / labels.len() as f64;
+    let (lo, hi) = labels.iter().fold((f64::MAX, 0f64), |(a, b), &l| (a.min(l), b.max(l)));
+    (0..=200).map(|i| mape(lo * (hi / lo).powf(i as f64 / 200.0))).fold(f64::MAX, f64::min)
+}
+
+/// The default recipe, untuned, learns on a survey at a tenth of a px/mm
+/// and on one at ten times that: the scale-free output neither collapses
+/// nor needs another learning rate for other units.
+#[test]
+fn the_default_recipe_learns_at_both_ends_of_the_scale() {
+    for (scales, marker_mm) in [("0.3:3", "100"), ("2:20", "15")] {
+        let dir = tempfile::tempdir().unwrap();
+        let patches = survey_at(dir.path(), scales, marker_mm);
+        let run = dir.path().join("run");
+        let (p, r) = (patches.to_str().unwrap(), run.to_str().unwrap());
+        ok(
+            lise(&["train", "--patches", p, "--out", r, "--epochs", "6", "--width", "0.35", "--head-width", "64"]),
+            &format!("train at {scales} px/mm"),
+        );
+        let best = metrics(&run).iter().map(|m| m[1]).fold(f64::MAX, f64::min);
+        let constant = constant_guess_mape(&patches);
+        assert!(best < 0.8 * constant, "{scales} px/mm: best validation MAPE {best:.1} %, a constant {constant:.1} %");
+    }
+}

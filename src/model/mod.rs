@@ -2,15 +2,18 @@
 //! one-channel patch, with its regression head (global average pool,
 //! Dense 1280, Dense 1 with a non-negative output).
 //!
-//! Two choices in the head keep training from dying, both seen on small
-//! runs: the Dense 1280 layer is linear (the thesis gives an activation only
-//! for the output; with a ReLU there every unit went dark within 80 steps and
-//! the network settled on one constant), and the output is kept
-//! non-negative by a softplus rather than a ReLU, which passes no gradient
-//! once a batch goes negative. Softplus equals ReLU beyond a few px/mm. Too
-//! high a learning rate can still push every output towards 0, where
-//! softplus is flat too (MAPE pushes down harder than up): keep it near the
-//! method's 1e-4…1e-3 for SGD.
+//! The output is scale-free ([`ScaleHead::LogRelative`]): the last layer
+//! gives `z`, and the scale is `centre · exp(z)`, where the centre is the
+//! median label of the training patches. A target in log units learns the
+//! same on a survey at 0.3–3 px/mm as on one at 2–20, every layer starts
+//! where its gradients are useful (a fresh network reads the centre), and
+//! the output can never collapse to 0: the thesis's non-negative output,
+//! first built as a softplus ([`ScaleHead::Softplus`], what format-1 model
+//! files hold), could be pushed so far negative by MAPE that it went flat and
+//! stopped learning, which a survey at 0.5–2.5 px/mm did at the method's
+//! learning rate. The Dense 1280 layer is linear (the thesis gives an
+//! activation only for the output; with a ReLU there every unit went dark
+//! within 80 steps and the network settled on one constant).
 //!
 //! The model code knows no device: the same `ScaleNet` trains on an autodiff
 //! device natively and runs inference on the CPU or WebGPU in the browser.
@@ -36,6 +39,7 @@ use burn::nn::pool::{AdaptiveAvgPool2d, AdaptiveAvgPool2dConfig};
 use burn::nn::{Linear, LinearConfig};
 use burn::tensor::activation::softplus;
 use burn::tensor::{Device, Tensor};
+use serde::{Deserialize, Serialize};
 
 /// The bottleneck stages of MobileNetV2 (Table 5.2): expansion `t`, output
 /// channels `c`, repeats `n`, stride of the first repeat `s`.
@@ -111,7 +115,40 @@ impl ScaleNetConfig {
             pool: AdaptiveAvgPool2dConfig::new([1, 1]).init(),
             dense: LinearConfig::new(self.last_channels(), self.head_width).init(device),
             output: LinearConfig::new(self.head_width, 1).init(device),
+            scale_head: ScaleHead::LogRelative { centre_px_per_mm: 1.0 },
             output_scale: 1.0,
+        }
+    }
+}
+
+/// How the last layer's value `z` becomes a scale in px/mm.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ScaleHead {
+    /// `centre · exp(z)`: `z` is the log of the scale relative to the
+    /// training set's median label (the centre).
+    LogRelative { centre_px_per_mm: f64 },
+    /// `softplus(z)`: the first output, kept so that format-1 model files
+    /// and runs load and give what they gave.
+    Softplus,
+}
+
+impl ScaleHead {
+    /// Why this head cannot give scales, if it cannot.
+    pub fn check(&self) -> Result<(), String> {
+        match *self {
+            ScaleHead::LogRelative { centre_px_per_mm: c } if !(c.is_finite() && c > 0.0) => {
+                Err(format!("output centre {c} px/mm is not a positive scale"))
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// The `z` that gives `scale` px/mm.
+    pub fn raw_for(&self, scale: f64) -> f64 {
+        match *self {
+            ScaleHead::LogRelative { centre_px_per_mm } => (scale.max(1e-9) / centre_px_per_mm).ln(),
+            ScaleHead::Softplus => inverse_softplus(scale),
         }
     }
 }
@@ -163,6 +200,9 @@ pub struct ScaleNet {
     pool: AdaptiveAvgPool2d,
     dense: Linear,
     output: Linear,
+    /// Not a parameter: the model file keeps it in its metadata.
+    #[module(skip)]
+    scale_head: ScaleHead,
     /// A calibration factor on the output (1 while training); not a
     /// parameter: a model file keeps it in its metadata.
     output_scale: f64,
@@ -172,6 +212,13 @@ impl ScaleNet {
     /// Patches `[batch, channels, px, px]`, normalised to [−1, 1] →
     /// scales `[batch, 1]` in px/mm, never negative.
     pub fn forward(&self, patches: Tensor<4>) -> Tensor<2> {
+        self.scale_from_raw(self.forward_raw(patches))
+    }
+
+    /// Patches → the last layer's value `z` `[batch, 1]`, before the head
+    /// turns it into a scale (for [`ScaleHead::LogRelative`], the log of the
+    /// scale over the centre: what a loss in log units compares).
+    pub fn forward_raw(&self, patches: Tensor<4>) -> Tensor<2> {
         if self.is_folded() && kernels::channels_last_on(&patches.device()) {
             return self.head(self.features_channels_last(patches), true);
         }
@@ -182,6 +229,15 @@ impl ScaleNet {
         let x = self.last.forward(x);
         let [batch, channels, _, _] = x.dims();
         self.head(self.pool.forward(x).reshape([batch, channels]), false)
+    }
+
+    /// The scale for the last layer's value `z`, calibration included.
+    pub fn scale_from_raw(&self, z: Tensor<2>) -> Tensor<2> {
+        let scale = match self.scale_head {
+            ScaleHead::LogRelative { centre_px_per_mm } => z.exp().mul_scalar(centre_px_per_mm),
+            ScaleHead::Softplus => softplus(z, 1.0),
+        };
+        if self.output_scale == 1.0 { scale } else { scale.mul_scalar(self.output_scale) }
     }
 
     /// The folded network up to the pooled features, channels last (NHWC),
@@ -196,16 +252,26 @@ impl ScaleNet {
         x.reshape([batch, h * w, channels]).mean_dim(1).reshape([batch, channels])
     }
 
-    /// Pooled features `[batch, channels]` → scales `[batch, 1]`; through
-    /// the CPU's inference kernel for dense layers when `cpu_kernels`.
+    /// Pooled features `[batch, channels]` → the last layer's `[batch, 1]`;
+    /// through the CPU's inference kernel for dense layers when `cpu_kernels`.
     fn head(&self, features: Tensor<2>, cpu_kernels: bool) -> Tensor<2> {
         let dense = |layer: &Linear, x: Tensor<2>| match &layer.bias {
             Some(bias) if cpu_kernels => kernels::dense(x, layer.weight.val(), bias.val()),
             _ => layer.forward(x),
         };
         let x = dense(&self.dense, features);
-        let scale = softplus(dense(&self.output, x), 1.0);
-        if self.output_scale == 1.0 { scale } else { scale.mul_scalar(self.output_scale) }
+        dense(&self.output, x)
+    }
+
+    /// How this network's last layer becomes a scale.
+    pub fn scale_head(&self) -> ScaleHead {
+        self.scale_head
+    }
+
+    /// The same network read through `head`: set before training from
+    /// random weights, or as a model file records it.
+    pub fn with_scale_head(self, head: ScaleHead) -> Self {
+        ScaleNet { scale_head: head, ..self }
     }
 
     /// The same network with its output multiplied by `factor` (see
@@ -214,11 +280,11 @@ impl ScaleNet {
         ScaleNet { output_scale: factor, ..self }
     }
 
-    /// Starts the output near `scale` px/mm (the mean training label), so
+    /// Starts the output near `scale` px/mm (a typical training label), so
     /// the first epochs learn the texture rather than the offset.
     pub fn with_output_bias(mut self, scale: f64) -> Self {
         let device = self.output.weight.device();
-        let bias = Tensor::<1>::from_floats([inverse_softplus(scale) as f32], &device);
+        let bias = Tensor::<1>::from_floats([self.scale_head.raw_for(scale) as f32], &device);
         self.output.bias = Some(Param::from_tensor(bias));
         self
     }

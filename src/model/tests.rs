@@ -26,22 +26,39 @@ fn table_5_2_network_has_the_published_parameter_count() {
 #[test]
 fn output_is_one_non_negative_scale_per_patch() {
     let device = Device::flex();
-    let net = tiny().init(&device).with_output_bias(-5.0);
+    for head in [ScaleHead::LogRelative { centre_px_per_mm: 2.0 }, ScaleHead::Softplus] {
+        let net = tiny().init(&device).with_scale_head(head).with_output_bias(-5.0);
+        let x = Tensor::<4>::random([3, 1, 64, 64], Distribution::Uniform(-1.0, 1.0), &device);
+        let y = net.forward(x);
+        assert_eq!(y.dims(), [3, 1]);
+        let values = y.into_data().try_to_vec::<f32>().unwrap();
+        assert!(values.iter().all(|v| *v >= 0.0), "{head:?}: {values:?}");
+    }
+}
+
+#[test]
+fn the_log_relative_head_reads_the_centre_times_exp_of_the_last_layer() {
+    let device = Device::flex();
+    let net = tiny().init(&device).with_scale_head(ScaleHead::LogRelative { centre_px_per_mm: 0.7 });
     let x = Tensor::<4>::random([3, 1, 64, 64], Distribution::Uniform(-1.0, 1.0), &device);
-    let y = net.forward(x);
-    assert_eq!(y.dims(), [3, 1]);
-    let values = y.into_data().try_to_vec::<f32>().unwrap();
-    assert!(values.iter().all(|v| *v >= 0.0), "{values:?}");
+    let raw = net.forward_raw(x.clone()).into_data().try_to_vec::<f32>().unwrap();
+    let scale = net.forward(x).into_data().try_to_vec::<f32>().unwrap();
+    for (z, s) in raw.iter().zip(&scale) {
+        assert!((0.7 * z.exp() - s).abs() < 1e-5 * s.max(1.0), "z {z} → {s}");
+    }
+    assert!((ScaleHead::LogRelative { centre_px_per_mm: 0.7 }.raw_for(1.4) - 2f64.ln()).abs() < 1e-12);
 }
 
 #[test]
 fn output_bias_sets_the_starting_scale() {
     let device = Device::flex();
-    let net = tiny().init(&device).with_output_bias(4.0);
-    let x = Tensor::<4>::zeros([2, 1, 64, 64], &device);
-    let values = net.forward(x).into_data().try_to_vec::<f32>().unwrap();
-    // The dense layers add something, but the bias dominates a fresh network.
-    assert!(values.iter().all(|v| (v - 4.0).abs() < 2.0), "{values:?}");
+    for head in [ScaleHead::LogRelative { centre_px_per_mm: 9.0 }, ScaleHead::Softplus] {
+        let net = tiny().init(&device).with_scale_head(head).with_output_bias(4.0);
+        let x = Tensor::<4>::zeros([2, 1, 64, 64], &device);
+        let values = net.forward(x).into_data().try_to_vec::<f32>().unwrap();
+        // The dense layers add something, but the bias dominates a fresh network.
+        assert!(values.iter().all(|v| (v - 4.0).abs() < 2.0), "{head:?}: {values:?}");
+    }
 }
 
 #[test]

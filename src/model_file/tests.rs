@@ -8,7 +8,8 @@ fn tiny_meta() -> ModelMeta {
 
 fn tiny_model() -> (ScaleNet, ModelMeta) {
     let meta = tiny_meta();
-    (meta.network.init(&Device::flex()).with_output_bias(5.0), meta)
+    let net = meta.network.init(&Device::flex()).with_scale_head(meta.head).with_output_bias(5.0);
+    (net, meta)
 }
 
 fn outputs(net: &ScaleNet) -> Vec<f32> {
@@ -130,4 +131,31 @@ fn the_calibration_factor_is_the_median_ratio_of_label_to_prediction() {
     // Ratios 1.1, 1.0, 1.2 (the others unusable): the median is 1.1.
     assert!((calibration_factor(&predicted, &labels).unwrap() - 1.1).abs() < 1e-12);
     assert_eq!(calibration_factor(&[], &[]), None);
+}
+
+#[test]
+fn a_format_1_file_loads_with_its_softplus_output() {
+    let (net, meta) = tiny_model();
+    let net = net.with_scale_head(ScaleHead::Softplus).with_output_bias(5.0);
+    let mut json = serde_json::to_value(&meta).unwrap();
+    json["format_version"] = 1.into();
+    json.as_object_mut().unwrap().remove("head");
+    let bytes = to_bytes_with_meta_json(&net, json.to_string(), false).unwrap();
+    let loaded = from_bytes(&bytes, "old.lise", &Device::flex()).unwrap();
+    assert_eq!(loaded.meta.head, ScaleHead::Softplus);
+    assert_eq!(loaded.meta.format_version, 1);
+    let x = Tensor::<4>::random([2, 1, 64, 64], Distribution::Uniform(-1.0, 1.0), &Device::flex());
+    let want = net.valid().forward(x.clone()).into_data();
+    loaded.net.forward(x).into_data().assert_approx_eq::<f32>(&want, Tolerance::relative(1e-4));
+}
+
+#[test]
+fn the_file_records_the_networks_own_head() {
+    let (net, meta) = tiny_model();
+    let centred = net.with_scale_head(ScaleHead::LogRelative { centre_px_per_mm: 0.8 });
+    let claimed = ModelMeta { head: ScaleHead::Softplus, ..meta };
+    let loaded = from_bytes(&to_bytes(&centred, &claimed).unwrap(), "m.lise", &Device::flex()).unwrap();
+    assert_eq!(loaded.meta.head, ScaleHead::LogRelative { centre_px_per_mm: 0.8 });
+    let bad = ModelMeta { head: ScaleHead::LogRelative { centre_px_per_mm: -1.0 }, ..loaded.meta };
+    assert!(bad.check().unwrap_err().contains("centre"));
 }

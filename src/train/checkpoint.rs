@@ -9,7 +9,7 @@
 use super::{TrainConfig, TrainError};
 use crate::evaluate::EpochMetrics;
 use crate::fsutil::write_atomically;
-use crate::model::ScaleNet;
+use crate::model::{ScaleHead, ScaleNet};
 use crate::model_file;
 use burn::module::Module;
 use burn::optim::ModuleOptimizer;
@@ -27,6 +27,11 @@ pub struct RunState {
     /// Epoch and validation MAPE of the best model so far.
     pub best: Option<(usize, f64)>,
     pub metrics: Vec<EpochMetrics>,
+    /// How the network's last layer becomes a scale (fixed when the run
+    /// starts: by the training labels' median, or by the model it started
+    /// from); runs from before the field had the softplus output.
+    #[serde(default)]
+    pub head: Option<ScaleHead>,
 }
 
 /// A run's checkpoint folder.
@@ -88,7 +93,7 @@ impl Checkpoint {
     ) -> Result<(ScaleNet, ModuleOptimizer), TrainError> {
         let model_path = self.model_file(state.epochs_done);
         let bytes = read(&model_path)?;
-        let mut net = cfg.network.init(device);
+        let mut net = cfg.network.init(device).with_scale_head(state.head.unwrap_or(ScaleHead::Softplus));
         model_file::load_weights(&mut net, &bytes, &model_path.display().to_string(), false)?;
         let optim_path = self.optim_file(state.epochs_done);
         let optim = cfg

@@ -58,6 +58,13 @@ impl PatchSet {
         [f64::from(lo), f64::from(hi)]
     }
 
+    /// The median label: the centre of the scale-free output.
+    pub fn median_label(&self) -> f64 {
+        let mut labels: Vec<f64> = self.labels.iter().map(|&l| f64::from(l)).collect();
+        labels.sort_by(f64::total_cmp);
+        crate::estimate::quantile(&labels, 0.5).unwrap_or(1.0)
+    }
+
     pub fn mean_label(&self) -> f64 {
         self.labels.iter().map(|&l| f64::from(l)).sum::<f64>() / self.labels.len().max(1) as f64
     }

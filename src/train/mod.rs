@@ -1,7 +1,10 @@
-//! Training the scale estimator (native only): the method's loop — MAPE
-//! loss, SGD with momentum and time-based learning-rate decay, batch 32 —
-//! with a checkpoint after every epoch, exact resumption after a kill, and
-//! the best model by validation MAPE kept as a model file.
+//! Training the scale estimator (native only): batch 32, a loss in log units
+//! on the scale-free output (see [`crate::model::ScaleHead`]), AdamW with a
+//! warm-up and a cosine learning rate — or the method's own recipe (MAPE,
+//! SGD with momentum and time-based decay), each part switchable — with a
+//! checkpoint after every epoch, exact resumption after a kill, and the best
+//! model by validation MAPE kept as a model file. MAPE stays the reported
+//! metric whatever the loss.
 //!
 //! A run lives in one folder:
 //! - `run.json`: the settings, so `--resume` continues the same run;
@@ -23,12 +26,12 @@ pub use data::PatchSet;
 
 use crate::dataset::{Manifest, Split};
 use crate::evaluate::{EpochMetrics, PatchPrediction};
-use crate::model::{ScaleNet, ScaleNetConfig};
+use crate::model::{ScaleHead, ScaleNet, ScaleNetConfig};
 use crate::model_file::{self, ModelMeta};
 use crate::patches::AugmentConfig;
 use burn::module::Module;
 use burn::optim::momentum::MomentumConfig;
-use burn::optim::{AdamConfig, ModuleOptimizer, SgdConfig, decay::WeightDecayConfig};
+use burn::optim::{AdamConfig, AdamWConfig, ModuleOptimizer, SgdConfig, decay::WeightDecayConfig};
 use burn::tensor::{Device, Tensor};
 use checkpoint::{Checkpoint, RunState};
 use serde::{Deserialize, Serialize};
@@ -44,17 +47,35 @@ pub struct TrainConfig {
     pub network: ScaleNetConfig,
     pub epochs: usize,
     pub batch_size: usize,
-    /// Starting learning rate.
+    /// Peak learning rate (after the warm-up; the starting one for time decay).
     pub learning_rate: f64,
+    /// How the learning rate moves over the run. Runs from before the field
+    /// had time decay.
+    #[serde(default = "time_decay")]
+    pub schedule: Schedule,
+    /// Epochs over which the learning rate climbs linearly from near 0 to
+    /// its peak (cosine schedule only): the first steps of a fresh network
+    /// have the largest gradients, and batch norm's statistics are not yet
+    /// settled.
+    #[serde(default)]
+    pub warmup_epochs: f64,
     /// Time-based decay per step: `lr / (1 + decay · step)` (the "decay" of
-    /// the method's SGD).
+    /// the method's SGD; time-decay schedule only).
     pub lr_decay: f64,
     pub momentum: f64,
-    /// L2 penalty on the weights (0: none).
+    /// Weight decay: an L2 penalty for SGD and Adam, decoupled for AdamW (0: none).
     pub weight_decay: f64,
-    /// The method's SGD, or Adam (faster to converge on small budgets).
+    /// AdamW, the method's SGD, or Adam. Runs from before AdamW had SGD by default.
     #[serde(default)]
     pub optimizer: OptimizerKind,
+    /// What the weights are moved to reduce. Runs from before the field used MAPE.
+    #[serde(default = "mape_loss_kind")]
+    pub loss: LossKind,
+    /// The scale-free output ([`ScaleHead::LogRelative`], centred on the
+    /// median training label); false: the softplus output that runs from
+    /// before the field had.
+    #[serde(default)]
+    pub log_output: bool,
     /// Copies of the network that share each batch, side by side on threads
     /// (see [`replicas`]); 1: the whole batch in one.
     #[serde(default = "one")]
@@ -85,10 +106,14 @@ impl TrainConfig {
             epochs: 30,
             batch_size: 32,
             learning_rate: 1e-3,
+            schedule: Schedule::Cosine,
+            warmup_epochs: 1.0,
             lr_decay: 1e-3,
             momentum: 0.9,
-            weight_decay: 0.0,
-            optimizer: OptimizerKind::Sgd,
+            weight_decay: 1e-4,
+            optimizer: OptimizerKind::AdamW,
+            loss: LossKind::LogL1,
+            log_output: true,
             replicas: 1,
             seed: 1,
             augment: AugmentConfig { zoom: None, ..AugmentConfig::default() },
@@ -116,21 +141,55 @@ impl TrainConfig {
         if !(self.lr_decay >= 0.0 && self.weight_decay >= 0.0 && (0.0..1.0).contains(&self.momentum)) {
             return bad("decays must be ≥ 0 and momentum in [0, 1)".into());
         }
+        if !(self.warmup_epochs.is_finite() && self.warmup_epochs >= 0.0) {
+            return bad(format!("warm-up of {} epochs must be ≥ 0", self.warmup_epochs));
+        }
+        if self.loss == LossKind::LogL1 && !self.log_output {
+            return bad("the log loss needs the scale-free output; use --loss mape with the softplus output".into());
+        }
         if self.augment.zoom.is_some() {
             return bad("zoom is cut into the manifest's patches; the trainer must not zoom again".into());
         }
         Ok(())
     }
 
-    /// The learning rate at optimiser step `step` (counted from 0 over the run).
-    pub fn learning_rate_at(&self, step: u64) -> f64 {
-        self.learning_rate / (1.0 + self.lr_decay * step as f64)
+    /// The learning rate at optimiser step `step` (counted from 0 over the
+    /// run) of a run with `steps_per_epoch` batches an epoch. The cosine
+    /// schedule ends at 1 % of the peak at the last step of the last epoch
+    /// (so raising `--epochs` on resume stretches what is left of it).
+    pub fn learning_rate_at(&self, step: u64, steps_per_epoch: usize) -> f64 {
+        match self.schedule {
+            Schedule::TimeDecay => self.learning_rate / (1.0 + self.lr_decay * step as f64),
+            Schedule::Cosine => {
+                let step = step as f64;
+                let warmup = (self.warmup_epochs * steps_per_epoch as f64).round();
+                if step < warmup {
+                    return self.learning_rate * (step + 1.0) / warmup;
+                }
+                let total = (self.epochs * steps_per_epoch) as f64;
+                let progress = ((step - warmup) / (total - warmup - 1.0).max(1.0)).clamp(0.0, 1.0);
+                let floor = 0.01 * self.learning_rate;
+                floor + (self.learning_rate - floor) * 0.5 * (1.0 + (std::f64::consts::PI * progress).cos())
+            }
+        }
+    }
+
+    /// How the network's last layer becomes a scale for a run from random
+    /// weights on `train_set`.
+    fn scale_head(&self, train_set: &PatchSet) -> ScaleHead {
+        if self.log_output {
+            ScaleHead::LogRelative { centre_px_per_mm: train_set.median_label() }
+        } else {
+            ScaleHead::Softplus
+        }
     }
 
     fn optimizer(&self) -> ModuleOptimizer {
         let decay = (self.weight_decay > 0.0).then(|| WeightDecayConfig { penalty: self.weight_decay as f32 });
-        if self.optimizer == OptimizerKind::Adam {
-            return AdamConfig::new().with_weight_decay(decay).init();
+        match self.optimizer {
+            OptimizerKind::Adam => return AdamConfig::new().with_weight_decay(decay).init(),
+            OptimizerKind::AdamW => return AdamWConfig::new().with_weight_decay(self.weight_decay as f32).init(),
+            OptimizerKind::Sgd => {}
         }
         // Dampening 0, as in the method's (and PyTorch's) SGD.
         let momentum = MomentumConfig { momentum: self.momentum, dampening: 0.0, nesterov: false };
@@ -142,6 +201,14 @@ fn one() -> usize {
     1
 }
 
+fn time_decay() -> Schedule {
+    Schedule::TimeDecay
+}
+
+fn mape_loss_kind() -> LossKind {
+    LossKind::Mape
+}
+
 /// Which optimiser updates the weights.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -151,6 +218,8 @@ pub enum OptimizerKind {
     Sgd,
     /// Adam (β 0.9, 0.999); `momentum` is unused.
     Adam,
+    /// Adam with decoupled weight decay; `momentum` is unused.
+    AdamW,
 }
 
 impl std::str::FromStr for OptimizerKind {
@@ -159,7 +228,55 @@ impl std::str::FromStr for OptimizerKind {
         match s.to_ascii_lowercase().as_str() {
             "sgd" => Ok(OptimizerKind::Sgd),
             "adam" => Ok(OptimizerKind::Adam),
-            _ => Err(format!("unknown optimiser {s:?}: sgd or adam")),
+            "adamw" => Ok(OptimizerKind::AdamW),
+            _ => Err(format!("unknown optimiser {s:?}: adamw, sgd or adam")),
+        }
+    }
+}
+
+/// How the learning rate moves over a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Schedule {
+    /// A linear warm-up, then half a cosine down to 1 % of the peak.
+    Cosine,
+    /// `lr / (1 + decay · step)`, as in the method.
+    TimeDecay,
+}
+
+impl std::str::FromStr for Schedule {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "cosine" => Ok(Schedule::Cosine),
+            "time-decay" => Ok(Schedule::TimeDecay),
+            _ => Err(format!("unknown schedule {s:?}: cosine or time-decay")),
+        }
+    }
+}
+
+/// What training minimises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LossKind {
+    /// `100 · |ln ŷ − ln y|`: the error in log units, in percent for small
+    /// errors. An over- and an under-estimate by the same factor cost the
+    /// same, so its minimum is the median scale a patch could have, and its
+    /// gradient does not depend on the survey's units.
+    LogL1,
+    /// The method's `100 · |ŷ − y| / y`, which weighs an overestimate more
+    /// than an underestimate by the same factor (so a trained network reads
+    /// low), and whose gradient pushes a softplus output towards 0.
+    Mape,
+}
+
+impl std::str::FromStr for LossKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "log-l1" => Ok(LossKind::LogL1),
+            "mape" => Ok(LossKind::Mape),
+            _ => Err(format!("unknown loss {s:?}: log-l1 or mape")),
         }
     }
 }
@@ -184,9 +301,9 @@ pub enum TrainError {
     #[error("training diverged at epoch {epoch}: the loss is {loss}")]
     Diverged { epoch: usize, loss: f64 },
     #[error(
-        "the network's output collapsed to 0 at epoch {epoch} (every validation patch predicted 0 px/mm, a MAPE of 100 %): \
-         its last layer has stopped learning and cannot recover. The learning rate is probably too high; start a new run \
-         with a lower --lr. {kept}"
+        "the network's output collapsed to 0 at epoch {epoch} (every validation patch read below 0.1 % of the \
+         smallest label): the steps were too large for the network to recover. Start a new run with a lower --lr, or \
+         with the default optimiser (adamw). {kept}"
     )]
     Collapsed { epoch: usize, kept: String },
 }
@@ -221,6 +338,26 @@ pub struct TrainSummary {
 /// Mean absolute percentage error, the method's loss: `100 · |ŷ − y| / y`.
 pub fn mape_loss(predicted: Tensor<2>, target: Tensor<2>) -> Tensor<1> {
     predicted.sub(target.clone()).abs().div(target).mean().mul_scalar(100.0)
+}
+
+/// The loss of `net` on patches `x` with labels `y` (px/mm), and the
+/// batch's MAPE (%), which is reported whatever the loss.
+pub fn batch_loss(net: &ScaleNet, x: Tensor<4>, y: Tensor<2>, kind: LossKind) -> (Tensor<1>, f64) {
+    let raw = net.forward_raw(x);
+    let predicted = net.scale_from_raw(raw.clone());
+    let batch_mape = || f64::from(mape_loss(predicted.clone().detach(), y.clone()).into_scalar::<f32>());
+    match (kind, net.scale_head()) {
+        (LossKind::LogL1, ScaleHead::LogRelative { centre_px_per_mm }) => {
+            let target = y.clone().log().sub_scalar(centre_px_per_mm.ln());
+            let loss = raw.sub(target).abs().mean().mul_scalar(100.0);
+            (loss, batch_mape())
+        }
+        _ => {
+            let loss = mape_loss(predicted.clone(), y.clone());
+            let value = f64::from(loss.clone().into_scalar::<f32>());
+            (loss, value)
+        }
+    }
 }
 
 /// How a call starts.
@@ -278,12 +415,21 @@ pub fn train(
             Some(model) => warm_start(model, &cfg.network, &autodiff)?,
             None => {
                 autodiff.seed(cfg.seed);
-                cfg.network.init(&autodiff).with_output_bias(train_set.mean_label())
+                let head = cfg.scale_head(&train_set);
+                cfg.network.init(&autodiff).with_scale_head(head).with_output_bias(train_set.median_label())
             }
         };
+        if cfg.loss == LossKind::LogL1 && net.scale_head() == ScaleHead::Softplus {
+            return Err(TrainError::Config(
+                "the model to start from has the softplus output of format-1 files, which the log loss cannot \
+                 train; fine-tune it with --loss mape"
+                    .into(),
+            ));
+        }
         checkpoint::start_run(run_dir, &run_file, &cfg)?;
-        (net, cfg.optimizer(), RunState::default())
+        (net.clone(), cfg.optimizer(), RunState { head: Some(net.scale_head()), ..RunState::default() })
     };
+    let steps_per_epoch = train_set.len().div_ceil(cfg.batch_size);
 
     let meta_base = ModelMeta {
         epochs: 0,
@@ -313,7 +459,7 @@ pub fn train(
             epoch,
             train_mape,
             validation_mape,
-            learning_rate: cfg.learning_rate_at(state.steps),
+            learning_rate: cfg.learning_rate_at(state.steps, steps_per_epoch),
             seconds: started.elapsed().as_secs_f64(),
         };
         let best = state.best.is_none_or(|(_, b)| validation_mape < b);
@@ -362,7 +508,7 @@ fn warm_start(path: &Path, network: &ScaleNetConfig, device: &Device) -> Result<
             network.head_width
         )));
     }
-    let mut net = network.init(device);
+    let mut net = network.init(device).with_scale_head(meta.head);
     model_file::load_weights(&mut net, &bytes, &name, meta.half_precision)?;
     Ok(net)
 }
@@ -380,12 +526,13 @@ fn train_epoch(
 ) -> (ScaleNet, f64) {
     let order = set.epoch_order(cfg.seed, epoch);
     let batches: Vec<&[usize]> = order.chunks(cfg.batch_size).collect();
+    let steps_per_epoch = batches.len();
     observer.epoch_started(epoch, batches.len());
     let (mut sum, mut seen) = (0.0, 0usize);
     for (i, members) in batches.into_iter().enumerate() {
         let (x, y) = set.batch(members, &cfg.augment, cfg.seed, epoch, device);
-        let (value, grads) = replicas::step_gradients(&net, x, y, cfg.replicas);
-        net = optim.step(cfg.learning_rate_at(*steps), net, grads);
+        let (value, grads) = replicas::step_gradients(&net, x, y, cfg.loss, cfg.replicas);
+        net = optim.step(cfg.learning_rate_at(*steps, steps_per_epoch), net, grads);
         *steps += 1;
         sum += value * members.len() as f64;
         seen += members.len();
@@ -400,9 +547,10 @@ fn mape(predicted: &[f64], labels: &[f32]) -> f64 {
     sum / labels.len().max(1) as f64
 }
 
-/// Whether every prediction is (nearly) 0: the output's softplus has been
-/// pushed so far negative that its gradient vanishes, which no later step
-/// undoes, so training on would only burn hours.
+/// Whether every prediction is (nearly) 0: a softplus output pushed so far
+/// negative that its gradient vanishes, which no later step undoes, or a
+/// log output driven to −∞ by steps too large; either way training on would
+/// only burn hours.
 fn output_collapsed(predicted: &[f64], labels: &[f32]) -> bool {
     let smallest = labels.iter().copied().fold(f32::INFINITY, f32::min);
     !predicted.is_empty() && predicted.iter().all(|&p| p < 0.001 * f64::from(smallest))

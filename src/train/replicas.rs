@@ -16,18 +16,24 @@
 //! statistics are shared by every fork; each thread's update is kept apart
 //! and the mean of them is taken after the step.
 
-use super::mape_loss;
+use super::{LossKind, batch_loss};
 use crate::model::ScaleNet;
 use burn::module::{Module, ModuleVisitor, Param};
 use burn::optim::GradientsParams;
 use burn::tensor::Tensor;
 
-/// The batch's loss (MAPE, %) and the gradients of its mean, from
+/// The batch's MAPE (%) and the gradients of its mean `loss`, from
 /// `replicas` copies of `net` on consecutive slices of the batch.
-pub fn step_gradients(net: &ScaleNet, x: Tensor<4>, y: Tensor<2>, replicas: usize) -> (f64, GradientsParams) {
+pub fn step_gradients(
+    net: &ScaleNet,
+    x: Tensor<4>,
+    y: Tensor<2>,
+    loss: LossKind,
+    replicas: usize,
+) -> (f64, GradientsParams) {
     let n = x.dims()[0];
     if replicas <= 1 || n < 2 {
-        return one_replica(net, x, y);
+        return one_replica(net, x, y, loss);
     }
     let slices = slice_bounds(n, replicas);
     let device = x.device();
@@ -39,7 +45,7 @@ pub fn step_gradients(net: &ScaleNet, x: Tensor<4>, y: Tensor<2>, replicas: usiz
                 let (xs, ys) = (x.clone().narrow(0, start, end - start), y.clone().narrow(0, start, end - start));
                 let share = (end - start) as f64 / n as f64;
                 scope.spawn(move || {
-                    let (loss, grads) = one_replica(&net, xs, ys);
+                    let (loss, grads) = one_replica(&net, xs, ys, loss);
                     (share, loss, grads)
                 })
             })
@@ -61,10 +67,9 @@ fn merge_running_statistics(net: &ScaleNet) {
     let _ = net.clone().train();
 }
 
-fn one_replica(net: &ScaleNet, x: Tensor<4>, y: Tensor<2>) -> (f64, GradientsParams) {
-    let loss = mape_loss(net.forward(x), y);
-    let value = f64::from(loss.clone().into_scalar::<f32>());
-    (value, GradientsParams::from_grads(loss.backward(), net))
+fn one_replica(net: &ScaleNet, x: Tensor<4>, y: Tensor<2>, loss: LossKind) -> (f64, GradientsParams) {
+    let (loss, batch_mape) = batch_loss(net, x, y, loss);
+    (batch_mape, GradientsParams::from_grads(loss.backward(), net))
 }
 
 /// `replicas` consecutive slices of `0..n`, as even as they can be, none empty.
@@ -112,6 +117,7 @@ mod tests {
             .with_input_px(32)
             .with_head_width(16)
             .init(&device)
+            .with_scale_head(crate::model::ScaleHead::LogRelative { centre_px_per_mm: 4.0 })
             .with_output_bias(4.0);
         let x = Tensor::<4>::random([6, 1, 32, 32], Distribution::Uniform(-1.0, 1.0), &device);
         let y = Tensor::<2>::random([6, 1], Distribution::Uniform(2.0, 8.0), &device);
@@ -127,9 +133,9 @@ mod tests {
     #[test]
     fn replicas_step_by_the_share_weighted_mean_of_their_slices_gradients() {
         let (net, x, y) = tiny();
-        let (loss, threaded) = step_gradients(&net, x.clone(), y.clone(), 2);
-        let (a_loss, a) = one_replica(&net, x.clone().narrow(0, 0, 3), y.clone().narrow(0, 0, 3));
-        let (b_loss, b) = one_replica(&net, x.clone().narrow(0, 3, 3), y.clone().narrow(0, 3, 3));
+        let (loss, threaded) = step_gradients(&net, x.clone(), y.clone(), LossKind::LogL1, 2);
+        let (a_loss, a) = one_replica(&net, x.clone().narrow(0, 0, 3), y.clone().narrow(0, 0, 3), LossKind::LogL1);
+        let (b_loss, b) = one_replica(&net, x.clone().narrow(0, 3, 3), y.clone().narrow(0, 3, 3), LossKind::LogL1);
         assert!((loss - 0.5 * (a_loss + b_loss)).abs() < 1e-9, "{loss} vs {a_loss}, {b_loss}");
         let mut parts = vec![(0.5, a), (0.5, b)];
         let mut average = Average { parts: &mut parts, out: GradientsParams::new() };
@@ -138,7 +144,7 @@ mod tests {
         let (got, want) = (after_step(&net, threaded, x.clone()), after_step(&net, average.out, x.clone()));
         got.into_data().assert_approx_eq::<f32>(&want.into_data(), Tolerance::absolute(1e-5));
         // And the step moved the network: the averaged gradients are not empty.
-        let (_, again) = step_gradients(&net, x.clone(), y, 2);
+        let (_, again) = step_gradients(&net, x.clone(), y, LossKind::LogL1, 2);
         let before = net.forward(x.clone()).into_data();
         assert_ne!(after_step(&net, again, x).into_data(), before);
     }
@@ -149,8 +155,8 @@ mod tests {
         let probe = x.clone().narrow(0, 0, 2).without_autodiff();
         let untouched = net.valid().forward(probe.clone()).into_data();
         let (plain_net, _, _) = tiny();
-        let _ = one_replica(&plain_net, x.clone(), y.clone());
-        let _ = step_gradients(&net, x, y, 2);
+        let _ = one_replica(&plain_net, x.clone(), y.clone(), LossKind::LogL1);
+        let _ = step_gradients(&net, x, y, LossKind::LogL1, 2);
         let (replicated, plain) =
             (net.valid().forward(probe.clone()).into_data(), plain_net.valid().forward(probe).into_data());
         assert_ne!(replicated, untouched, "the running statistics moved");
@@ -161,8 +167,8 @@ mod tests {
     #[test]
     fn one_replica_is_the_plain_step() {
         let (net, x, y) = tiny();
-        let (loss, grads) = step_gradients(&net, x.clone(), y.clone(), 1);
-        let (plain_loss, plain) = one_replica(&net, x.clone(), y);
+        let (loss, grads) = step_gradients(&net, x.clone(), y.clone(), LossKind::LogL1, 1);
+        let (plain_loss, plain) = one_replica(&net, x.clone(), y, LossKind::LogL1);
         assert_eq!(loss, plain_loss);
         after_step(&net, grads, x.clone())
             .into_data()

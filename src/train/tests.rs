@@ -26,6 +26,18 @@ fn config() -> TrainConfig {
     TrainConfig { learning_rate: 5e-4, ..TrainConfig::new("m.json".into(), "p".into(), tiny_network()) }
 }
 
+/// The method's recipe: SGD with time decay on MAPE through a softplus.
+fn method_config() -> TrainConfig {
+    TrainConfig {
+        optimizer: OptimizerKind::Sgd,
+        schedule: Schedule::TimeDecay,
+        loss: LossKind::Mape,
+        log_output: false,
+        weight_decay: 0.0,
+        ..config()
+    }
+}
+
 #[test]
 fn mape_is_the_mean_relative_error_in_percent() {
     let device = Device::flex();
@@ -37,9 +49,54 @@ fn mape_is_the_mean_relative_error_in_percent() {
 
 #[test]
 fn learning_rate_decays_with_steps() {
-    let cfg = TrainConfig { learning_rate: 0.01, lr_decay: 0.01, ..config() };
-    assert_eq!(cfg.learning_rate_at(0), 0.01);
-    assert!((cfg.learning_rate_at(100) - 0.005).abs() < 1e-12);
+    let cfg = TrainConfig { learning_rate: 0.01, lr_decay: 0.01, ..method_config() };
+    assert_eq!(cfg.learning_rate_at(0, 10), 0.01);
+    assert!((cfg.learning_rate_at(100, 10) - 0.005).abs() < 1e-12);
+}
+
+#[test]
+fn the_cosine_schedule_warms_up_then_falls_to_a_hundredth_of_its_peak() {
+    let cfg = TrainConfig { learning_rate: 0.01, warmup_epochs: 1.0, epochs: 5, ..config() };
+    let at = |step| cfg.learning_rate_at(step, 10);
+    assert!((at(0) - 0.001).abs() < 1e-12, "{}", at(0));
+    assert!(at(4) < at(5) && at(5) < at(9));
+    assert!((at(10) - 0.01).abs() < 1e-9, "the peak after the warm-up: {}", at(10));
+    assert!((0..49).all(|s| s < 10 || at(s + 1) < at(s)), "falls after the warm-up");
+    assert!((at(49) - 1e-4).abs() < 1e-9, "the last step: {}", at(49));
+}
+
+#[test]
+fn a_fresh_network_starts_at_the_median_label_and_the_log_loss_is_symmetric() {
+    let device = Device::flex().autodiff();
+    let set = striped_set(9);
+    let cfg = config();
+    let head = cfg.scale_head(&set);
+    assert_eq!(head, ScaleHead::LogRelative { centre_px_per_mm: set.median_label() });
+    let net = cfg.network.init(&device).with_scale_head(head).with_output_bias(set.median_label());
+    let members: Vec<usize> = (0..9).collect();
+    let (x, _) = set.batch(&members, &AugmentConfig::NONE, 0, 0, &device);
+    let read = net.forward(x.clone()).into_data().try_to_vec::<f32>().unwrap();
+    assert!(read.iter().all(|v| (v / 8.0).ln().abs() < 1.0), "near the median label 8: {read:?}");
+    // Half and twice the truth cost the same in log units (not in MAPE: 100 % against 50 %).
+    let (net, plain) = (net.valid(), Device::flex());
+    let (one, _) = set.batch(&[0], &AugmentConfig::NONE, 0, 0, &plain);
+    let read = net.forward(one.clone()).into_scalar::<f32>();
+    let loss = |label: f32| {
+        let y = Tensor::<2>::from_data(TensorData::new(vec![label], [1, 1]), &plain);
+        let (log, mape) = batch_loss(&net, one.clone(), y, LossKind::LogL1);
+        (log.into_scalar::<f32>(), mape)
+    };
+    let (over, over_mape) = loss(read / 2.0);
+    let (under, under_mape) = loss(read * 2.0);
+    assert!((over - under).abs() < 1e-3 * over && (over - 100.0 * 2f32.ln()).abs() < 0.1, "{over} vs {under}");
+    assert!((over_mape - 100.0).abs() < 0.1 && (under_mape - 50.0).abs() < 0.1, "{over_mape} {under_mape}");
+}
+
+#[test]
+fn the_log_loss_needs_the_scale_free_output() {
+    let cfg = TrainConfig { log_output: false, ..config() };
+    assert!(cfg.validate().unwrap_err().to_string().contains("--loss mape"));
+    assert!(method_config().validate().is_ok());
 }
 
 #[test]
@@ -62,8 +119,8 @@ fn sgd_steps_reduce_the_loss_on_a_tiny_network() {
     let device = Device::flex().autodiff();
     device.seed(3);
     let set = striped_set(16);
-    let cfg = config();
-    let mut net = cfg.network.init(&device).with_output_bias(set.mean_label());
+    let cfg = method_config();
+    let mut net = cfg.network.init(&device).with_scale_head(ScaleHead::Softplus).with_output_bias(set.mean_label());
     let mut optim = cfg.optimizer();
     let members: Vec<usize> = (0..16).collect();
     let (x, y) = set.batch(&members, &AugmentConfig::NONE, 0, 0, &device);
@@ -77,7 +134,7 @@ fn sgd_steps_reduce_the_loss_on_a_tiny_network() {
         let loss = mape_loss(net.forward(x.clone()), y.clone());
         best = best.min(loss.clone().into_scalar::<f32>());
         let grads = GradientsParams::from_grads(loss.backward(), &net);
-        net = optim.step(cfg.learning_rate_at(step), net, grads);
+        net = optim.step(cfg.learning_rate_at(step, 1), net, grads);
     }
     best = best.min(mape_loss(net.forward(x), y).into_scalar::<f32>());
     assert!(best < 0.5 * first, "loss {first} → at best {best}");
@@ -114,7 +171,7 @@ fn a_checkpoint_continues_exactly_where_it_stopped() {
     let net = step(cfg.network.init(&device), &mut optim);
     let dir = tempfile::tempdir().unwrap();
     let ckpt = Checkpoint::new(dir.path().join("checkpoint"));
-    let state = RunState { epochs_done: 1, steps: 1, ..RunState::default() };
+    let state = RunState { epochs_done: 1, steps: 1, head: Some(net.scale_head()), ..RunState::default() };
     ckpt.save(&net, &optim, &state).unwrap();
 
     // Straight on, and from the checkpoint: the momentum must have been kept.

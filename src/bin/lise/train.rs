@@ -4,7 +4,7 @@
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use lise::evaluate::EpochMetrics;
-use lise::model::{Backend, ScaleNetConfig};
+use lise::model::{Backend, ScaleHead, ScaleNetConfig};
 use lise::train::{Start, TrainConfig, TrainObserver, train};
 use std::path::PathBuf;
 
@@ -36,19 +36,34 @@ pub struct Args {
     pub head_width: usize,
     #[arg(long, default_value_t = 32)]
     pub batch_size: usize,
-    /// Starting learning rate of SGD.
+    /// Peak learning rate (reached after the warm-up; the starting one with --schedule time-decay).
     #[arg(long, default_value_t = 1e-3)]
     pub lr: f64,
-    /// Time-based learning-rate decay per step: lr / (1 + decay · step).
+    /// How the learning rate moves: cosine (a linear warm-up, then half a cosine down to 1 % of the peak at the
+    /// last epoch) or time-decay (the method's lr / (1 + decay · step)).
+    #[arg(long, default_value = "cosine")]
+    pub schedule: lise::train::Schedule,
+    /// Epochs of linear warm-up (cosine schedule).
+    #[arg(long, default_value_t = 1.0)]
+    pub warmup_epochs: f64,
+    /// Time-based learning-rate decay per step: lr / (1 + decay · step) (time-decay schedule).
     #[arg(long, default_value_t = 1e-3)]
     pub lr_decay: f64,
+    /// Momentum of SGD.
     #[arg(long, default_value_t = 0.9)]
     pub momentum: f64,
-    /// Optimiser: sgd (the method's) or adam.
-    #[arg(long, default_value = "sgd")]
+    /// Optimiser: adamw, sgd (the method's) or adam.
+    #[arg(long, default_value = "adamw")]
     pub optimizer: lise::train::OptimizerKind,
-    /// L2 weight penalty.
-    #[arg(long, default_value_t = 0.0)]
+    /// Loss: log-l1 (|ln predicted − ln label|, in %) or mape (the method's; reads a few % low).
+    #[arg(long, default_value = "log-l1")]
+    pub loss: lise::train::LossKind,
+    /// The method's first output, softplus(z) px/mm, instead of the scale-free median · exp(z) (needs --loss mape;
+    /// for comparisons with models trained before).
+    #[arg(long)]
+    pub softplus_output: bool,
+    /// Weight decay: decoupled for adamw, an L2 penalty for sgd and adam.
+    #[arg(long, default_value_t = 1e-4)]
     pub weight_decay: f64,
     /// Copies of the network that share each batch, one thread each, their gradients averaged (data-parallel): uses
     /// cores one copy leaves idle. Batch norm then sees batch-size / replicas patches at a time.
@@ -78,14 +93,16 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<()> {
     let device = args.backend.device().map_err(anyhow::Error::msg)?;
-    let network = match &args.init {
+    let (network, log_output) = match &args.init {
         Some(model) => {
             let bytes = std::fs::read(model).with_context(|| format!("cannot read {}", model.display()))?;
-            lise::model_file::read_meta(&bytes, &model.display().to_string())?.network
+            let meta = lise::model_file::read_meta(&bytes, &model.display().to_string())?;
+            (meta.network, meta.head != ScaleHead::Softplus)
         }
-        None => ScaleNetConfig::new().with_width(args.width).with_head_width(args.head_width),
+        None => (ScaleNetConfig::new().with_width(args.width).with_head_width(args.head_width), !args.softplus_output),
     };
-    let cfg = config(&args, network)?;
+    let mut cfg = config(&args, network)?;
+    cfg.log_output = log_output;
     let start = if args.resume { Start::Resume { epochs: args.epochs } } else { Start::New };
     let mut bar = Bars::new();
     let summary = train(&cfg, &args.out, start, &device, &mut bar)
@@ -109,6 +126,9 @@ fn config(args: &Args, network: ScaleNetConfig) -> Result<TrainConfig> {
     cfg.epochs = args.epochs.unwrap_or(cfg.epochs);
     cfg.batch_size = args.batch_size;
     cfg.learning_rate = args.lr;
+    cfg.schedule = args.schedule;
+    cfg.warmup_epochs = args.warmup_epochs;
+    cfg.loss = args.loss;
     cfg.lr_decay = args.lr_decay;
     cfg.momentum = args.momentum;
     cfg.weight_decay = args.weight_decay;
