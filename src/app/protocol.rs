@@ -104,6 +104,17 @@ pub struct TextureEstimate {
     pub p25: f64,
     pub p75: f64,
     pub patches: usize,
+    /// Lower and upper px/mm of the estimate's interval, and the share of
+    /// photos like the model's validation ones it holds the truth for (none:
+    /// the patches' quartiles, uncalibrated). Estimates kept from before
+    /// the interval read as the quartiles.
+    #[serde(default)]
+    pub interval: Option<[f64; 2]>,
+    #[serde(default)]
+    pub coverage: Option<f64>,
+    /// Where the photo is unlike what the model was checked on.
+    #[serde(default)]
+    pub warnings: Vec<String>,
     /// Each patch's centre (photo pixels), side and scale, for drawing.
     pub per_patch: Vec<[f64; 4]>,
     /// "webgpu" or "cpu".
@@ -124,6 +135,9 @@ impl From<&crate::inference::ScaleEstimate> for TextureEstimate {
             p25: e.p25,
             p75: e.p75,
             patches: e.patches,
+            interval: Some(s.confidence.interval),
+            coverage: s.confidence.coverage,
+            warnings: s.confidence.warnings.clone(),
             per_patch: e
                 .per_patch
                 .iter()

@@ -51,6 +51,22 @@ pub fn TextureReadout(props: &TextureReadoutProps) -> Html {
                         <span data-testid="texture-range">{format!("{}–{} px/mm", format_sig(e.p25, 3), format_sig(e.p75, 3))}</span>
                         {" (middle half of the patches)"}
                     </p>
+                    if let (Some([lo, hi]), Some(coverage)) = (e.interval, e.coverage) {
+                        <p class="detail" data-testid="texture-interval">
+                            {format!(
+                                "{:.0} % interval: {}–{} px/mm (the truth lay in such an interval for {:.0} % of the model's validation photos)",
+                                100.0 * coverage,
+                                format_sig(lo, 3),
+                                format_sig(hi, 3),
+                                100.0 * coverage
+                            )}
+                        </p>
+                    }
+                    if !e.warnings.is_empty() {
+                        <ul class="warnings" data-testid="texture-warnings">
+                            { for e.warnings.iter().map(|w| html! { <li>{w.clone()}</li> }) }
+                        </ul>
+                    }
                     if let Some(t) = props.tilt {
                         <p class="detail" data-testid="texture-tilt">
                             {format!(

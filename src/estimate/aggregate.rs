@@ -26,6 +26,15 @@ pub fn quantile(sorted: &[f64], p: f64) -> Option<f64> {
     Some(sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo]))
 }
 
+/// The mean of values already sorted ascending once the lowest and the
+/// highest `share` of them are left out (at least one value is kept).
+pub fn trimmed_mean(sorted: &[f64], share: f64) -> Option<f64> {
+    let n = sorted.len();
+    let cut = ((n as f64 * share.clamp(0.0, 0.5)).floor() as usize).min(n.saturating_sub(1) / 2);
+    let kept = sorted.get(cut..n - cut)?;
+    (!kept.is_empty()).then(|| kept.iter().sum::<f64>() / kept.len() as f64)
+}
+
 /// Median, mean and quartiles (see [`quantile`]) of `values`, in any order;
 /// `None` when there are none.
 pub fn spread(values: &[f64]) -> Option<Spread> {
@@ -68,6 +77,16 @@ mod tests {
         assert_eq!(spread(&[7.5]), Some(Spread { median: 7.5, mean: 7.5, p25: 7.5, p75: 7.5 }));
         assert_eq!(spread(&[]), None);
         assert_eq!(quantile(&[], 0.5), None);
+    }
+
+    #[test]
+    fn the_trimmed_mean_leaves_out_both_tails() {
+        let v = [1.0, 2.0, 3.0, 4.0, 100.0];
+        assert_eq!(trimmed_mean(&v, 0.2), Some(3.0));
+        assert_eq!(trimmed_mean(&v, 0.0), Some(22.0));
+        assert_eq!(trimmed_mean(&[5.0], 0.5), Some(5.0));
+        assert_eq!(trimmed_mean(&[1.0, 3.0], 0.5), Some(2.0));
+        assert_eq!(trimmed_mean(&[], 0.2), None);
     }
 
     #[test]

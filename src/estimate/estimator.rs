@@ -8,10 +8,15 @@
 //! and cancelling is simply not asking for the next one. Patches are cut
 //! only when their batch is asked for, so memory holds one batch of inputs
 //! beside the photo, however many patches there are.
+//!
+//! What goes through the network are views ([`Views`]): each patch at one
+//! or more sizes, mirrored or not. Batches, progress and predictions count
+//! views; the estimate reports patches, each the geometric mean of its
+//! views' readings.
 
-use super::aggregate::spread;
+use super::aggregate::{spread, trimmed_mean};
 use super::exclusion::exclusions;
-use super::{Estimate, EstimateError, EstimateOptions, MIN_PATCHES, PatchEstimate, PatchPredictor};
+use super::{Estimate, EstimateError, EstimateOptions, MIN_PATCHES, PatchEstimate, PatchPredictor, Views};
 use crate::marker::Detection;
 use crate::measure::Roi;
 use crate::patches::{Patch, PatchSpec, cut_patch, normalise, sample_patches_partial};
@@ -58,6 +63,9 @@ pub struct Estimator<'a> {
     spec: PatchSpec,
     batch: usize,
     patches: Vec<Patch>,
+    views: Views,
+    /// One reading per view (patch `v / views.count()`), already multiplied
+    /// by the view's size factor.
     scales: Vec<Option<f32>>,
     /// The first patch not yet handed out in a batch.
     next: usize,
@@ -77,16 +85,19 @@ impl<'a> Estimator<'a> {
         options.validate()?;
         let (width, height) = photo.dimensions();
         let keep_clear = exclusions(rois, markers, options.roi_margin_px, options.marker_margin);
-        let sampled = sample_patches_partial(
-            width,
-            height,
-            &options.patch,
-            &keep_clear,
-            options.patches,
-            options.seed,
-            options.max_tries,
-        )?;
         let needed = MIN_PATCHES.min(options.patches);
+        let sample = |size_px: f64| {
+            let spec = PatchSpec { size_px, ..options.patch };
+            sample_patches_partial(width, height, &spec, &keep_clear, options.patches, options.seed, options.max_tries)
+        };
+        // Placed so that the largest view fits too; where that leaves too
+        // little room, placed at the trained size, and the larger views may
+        // then reach into the margins (never beyond what `cut_patch` reads).
+        let largest = options.patch.size_px * options.views.largest();
+        let mut sampled = sample(largest)?;
+        if sampled.patches.len() < needed && options.views.largest() > 1.0 {
+            sampled = sample(options.patch.size_px)?;
+        }
         if sampled.patches.len() < needed {
             return Err(EstimateError::NoRoom {
                 placed: sampled.patches.len(),
@@ -97,12 +108,15 @@ impl<'a> Estimator<'a> {
                 height,
             });
         }
-        let scales = vec![None; sampled.patches.len()];
+        let patches: Vec<Patch> =
+            sampled.patches.into_iter().map(|p| Patch { size_px: options.patch.size_px, ..p }).collect();
+        let scales = vec![None; patches.len() * options.views.count()];
         Ok(Estimator {
             photo,
             spec: options.patch,
             batch: options.batch,
-            patches: sampled.patches,
+            patches,
+            views: options.views,
             scales,
             next: 0,
             batches_done: 0,
@@ -120,12 +134,13 @@ impl<'a> Estimator<'a> {
         self.spec.out_px
     }
 
+    /// Views read so far, of all (see the module doc).
     pub fn progress(&self) -> Progress {
         Progress {
             done: self.scales.iter().filter(|s| s.is_some()).count(),
-            total: self.patches.len(),
+            total: self.scales.len(),
             batches_done: self.batches_done,
-            batches_total: self.patches.len().div_ceil(self.batch),
+            batches_total: self.scales.len().div_ceil(self.batch),
         }
     }
 
@@ -135,19 +150,32 @@ impl<'a> Estimator<'a> {
     pub fn next_batch(&mut self) -> Option<Batch> {
         let id = self.batch_at(self.next)?;
         self.next = id.range().end;
-        let inputs = self.patches[id.range()].iter().map(|p| self.network_input(p)).collect();
+        let inputs = id.range().map(|v| self.network_input(v)).collect();
         Some(Batch { id, inputs })
     }
 
-    /// The batch that starts at patch `first`, if one does.
+    /// The batch that starts at view `first`, if one does.
     fn batch_at(&self, first: usize) -> Option<BatchId> {
-        let total = self.patches.len();
+        let total = self.scales.len();
         (first < total && first.is_multiple_of(self.batch))
             .then(|| BatchId { first, len: self.batch.min(total - first) })
     }
 
-    fn network_input(&self, patch: &Patch) -> Vec<f32> {
-        normalise(&cut_patch(self.photo, patch, self.spec.out_px))
+    /// The patch of view `v`, its size factor and whether it is mirrored.
+    fn view(&self, v: usize) -> (Patch, f64, bool) {
+        let per_patch = self.views.count();
+        let patch = self.patches[v / per_patch];
+        let (factor, mirrored) = self.views.view(v % per_patch);
+        (Patch { size_px: patch.size_px * factor, ..patch }, factor, mirrored)
+    }
+
+    fn network_input(&self, v: usize) -> Vec<f32> {
+        let (patch, _, mirrored) = self.view(v);
+        let mut cut = cut_patch(self.photo, &patch, self.spec.out_px);
+        if mirrored {
+            image::imageops::flip_horizontal_in_place(&mut cut);
+        }
+        normalise(&cut)
     }
 
     /// Takes the scales the model gave a batch handed out by
@@ -167,8 +195,9 @@ impl<'a> Estimator<'a> {
         if let Some((k, &value)) = scales.iter().enumerate().find(|(_, v)| !(v.is_finite() && **v > 0.0)) {
             return Err(EstimateError::BadPrediction { index: id.first + k, value });
         }
-        for (slot, &s) in self.scales[id.range()].iter_mut().zip(scales) {
-            *slot = Some(s);
+        for (v, &s) in id.range().zip(scales) {
+            let (_, factor, _) = self.view(v);
+            self.scales[v] = Some((f64::from(s) * factor) as f32);
         }
         self.batches_done += 1;
         Ok(self.progress())
@@ -183,13 +212,29 @@ impl<'a> Estimator<'a> {
         let per_patch: Vec<PatchEstimate> = self
             .patches
             .iter()
-            .zip(&self.scales)
-            .map(|(&patch, s)| PatchEstimate { patch, px_per_mm: s.unwrap_or(f32::NAN) })
+            .zip(self.scales.chunks(self.views.count()))
+            .map(|(&patch, readings)| PatchEstimate { patch, px_per_mm: geometric_mean(readings) })
             .collect();
         let values: Vec<f64> = per_patch.iter().map(|p| f64::from(p.px_per_mm)).collect();
         // Never empty: `new` refuses a photo where no patch fits.
         let s = spread(&values).ok_or(EstimateError::Incomplete { done: 0, total: 0 })?;
-        Ok(Estimate { px_per_mm: s.median, mean: s.mean, p25: s.p25, p75: s.p75, patches: values.len(), per_patch })
+        let mut sorted = values.clone();
+        sorted.sort_by(f64::total_cmp);
+        let trimmed_mean = trimmed_mean(&sorted, 0.2).unwrap_or(s.median);
+        Ok(Estimate {
+            px_per_mm: s.median,
+            mean: s.mean,
+            p25: s.p25,
+            p75: s.p75,
+            trimmed_mean,
+            patches: values.len(),
+            per_patch,
+        })
+    }
+
+    /// The views each patch is read in.
+    pub fn views(&self) -> Views {
+        self.views
     }
 
     /// Every batch through `predictor`, reporting progress after each; the
@@ -211,6 +256,12 @@ impl<'a> Estimator<'a> {
         }
         self.finish()
     }
+}
+
+/// The geometric mean of a patch's readings (all present once the estimate is complete).
+fn geometric_mean(readings: &[Option<f32>]) -> f32 {
+    let logs: Vec<f64> = readings.iter().map(|r| f64::from(r.unwrap_or(f32::NAN)).ln()).collect();
+    (logs.iter().sum::<f64>() / logs.len().max(1) as f64).exp() as f32
 }
 
 #[cfg(test)]
@@ -384,6 +435,44 @@ mod tests {
         let s = spread(&values).unwrap();
         assert_eq!((e.px_per_mm, e.mean, e.p25, e.p75), (s.median, s.mean, s.p25, s.p75));
         assert!(e.p25 <= e.px_per_mm && e.px_per_mm <= e.p75 && e.p25 < e.p75);
+    }
+
+    /// Says 1 px/mm for every input.
+    struct One;
+
+    impl PatchPredictor for One {
+        fn input_px(&self) -> u32 {
+            8
+        }
+        fn predict(&mut self, batch: &[Vec<f32>]) -> Result<Vec<f32>, PredictError> {
+            Ok(vec![1.0; batch.len()])
+        }
+    }
+
+    #[test]
+    fn each_patch_is_read_at_every_size_and_mirrored_and_its_readings_rescaled_by_size() {
+        let img = photo();
+        let views = Views { zooms: 3, zoom_span: 1.25, mirror: true };
+        assert_eq!(views.count(), 6);
+        assert_eq!(views.view(0), (0.8, false));
+        assert_eq!(views.view(4), (1.0, true));
+        let opts = EstimateOptions { views, ..options() };
+        let mut est = Estimator::new(&img, &[], &[], &opts).unwrap();
+        assert_eq!(est.progress().total, 23 * 6);
+        let first = est.next_batch().unwrap();
+        let p = est.patches()[0];
+        let big = Patch { size_px: p.size_px * 1.25, ..p };
+        assert_eq!(first.inputs[2], normalise(&cut_patch(&img, &big, 8)));
+        let mut flipped = cut_patch(&img, &Patch { size_px: p.size_px * 0.8, ..p }, 8);
+        image::imageops::flip_horizontal_in_place(&mut flipped);
+        assert_eq!(first.inputs[3], normalise(&flipped));
+        // A network that reads 1 px/mm at every size says k px/mm for a view
+        // k times the trained size; the geometric mean over 0.8, 1 and 1.25 is 1.
+        let est = Estimator::new(&img, &[], &[], &opts).unwrap();
+        let e = est.run(&mut One, |_| ControlFlow::Continue(())).unwrap();
+        assert_eq!(e.patches, 23);
+        assert!(e.per_patch.iter().all(|p| (p.px_per_mm - 1.0).abs() < 1e-6), "{:?}", e.per_patch[0]);
+        assert!(e.per_patch.iter().all(|q| q.patch.size_px == 100.0));
     }
 
     #[test]

@@ -9,6 +9,8 @@
 //!   patches, hands them out in batches of normalised inputs, checks the
 //!   predictions it is given back and, when all are in, aggregates them;
 //! - [`aggregate`]: the median, mean and quartiles of the patch scales;
+//! - [`confidence`]: the estimate's interval, calibrated on validation
+//!   photos, and warnings when a photo is unlike them;
 //! - [`field`]: the scale across a photo taken at a tilt, fitted to the
 //!   patch scales, for ROIs far from the photo's middle.
 //!
@@ -23,11 +25,13 @@
 //! natively and in wasm32, so both give the same patches for the same seed.
 
 pub mod aggregate;
+pub mod confidence;
 pub mod estimator;
 pub mod exclusion;
 pub mod field;
 
-pub use aggregate::{Spread, quantile, spread};
+pub use aggregate::{Spread, quantile, spread, trimmed_mean};
+pub use confidence::{Confidence, ModelLimits, Reliability, judge};
 pub use estimator::{Batch, BatchId, Estimator, Progress};
 pub use exclusion::{exclusions, marker_exclusion, roi_exclusion};
 pub use field::ScaleField;
@@ -61,6 +65,65 @@ pub struct EstimateOptions {
     pub batch: usize,
     /// Candidate placements drawn in all before the photo counts as full.
     pub max_tries: usize,
+    /// How each patch is read (several sizes, mirrored): test-time augmentation.
+    pub views: Views,
+}
+
+/// The views of one patch the network reads: the patch at several sizes
+/// around the trained one, each optionally mirrored. This is the method's
+/// zoom (thesis, § 6): a square of `k·L` source pixels read at the network's
+/// input looks like the surface at `1/k` of its scale, so its prediction
+/// times `k` is another reading of the same scale. Averaging the readings
+/// (in log units) cancels part of what one size gets wrong, and the spread
+/// across sizes shows a texture the network does not know.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Views {
+    /// Sizes per patch (1: the trained size only), spaced evenly in log
+    /// scale from `1 / zoom_span` to `zoom_span` times the trained size.
+    pub zooms: u32,
+    pub zoom_span: f64,
+    /// Each size read mirrored as well.
+    pub mirror: bool,
+}
+
+impl Views {
+    /// One view per patch, at the trained size: the method as published.
+    pub const SINGLE: Views = Views { zooms: 1, zoom_span: 1.0, mirror: false };
+
+    /// Views per patch.
+    pub fn count(&self) -> usize {
+        self.zooms as usize * if self.mirror { 2 } else { 1 }
+    }
+
+    /// The size factor of view `j` (of [`Views::count`]) and whether it is mirrored.
+    pub fn view(&self, j: usize) -> (f64, bool) {
+        let zooms = self.zooms.max(1) as usize;
+        let step = j % zooms;
+        let factor = if zooms == 1 { 1.0 } else { self.zoom_span.powf(2.0 * step as f64 / (zooms - 1) as f64 - 1.0) };
+        (factor, j >= zooms)
+    }
+
+    /// The largest size factor.
+    pub fn largest(&self) -> f64 {
+        if self.zooms > 1 { self.zoom_span } else { 1.0 }
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        if !(1..=16).contains(&self.zooms) {
+            return Err(format!("views need 1–16 sizes per patch, not {}", self.zooms));
+        }
+        if !(self.zoom_span.is_finite() && (1.0..=2.0).contains(&self.zoom_span)) {
+            return Err(format!("the zoom span must be 1–2 (× the trained patch size), not {}", self.zoom_span));
+        }
+        Ok(())
+    }
+}
+
+impl Default for Views {
+    fn default() -> Self {
+        Views::SINGLE
+    }
 }
 
 impl Default for EstimateOptions {
@@ -77,6 +140,7 @@ impl Default for EstimateOptions {
             marker_margin: 0.5,
             batch: 16,
             max_tries: 100_000,
+            views: Views::default(),
         }
     }
 }
@@ -107,7 +171,7 @@ impl EstimateOptions {
         if !(self.marker_margin.is_finite() && self.marker_margin >= 0.0) {
             return bad(format!("the marker margin must be 0 or more marker sides, not {}", self.marker_margin));
         }
-        Ok(())
+        self.views.validate().map_err(EstimateError::Options)
     }
 }
 
@@ -128,7 +192,8 @@ pub trait PatchPredictor {
     fn predict(&mut self, batch: &[Vec<f32>]) -> Result<Vec<f32>, PredictError>;
 }
 
-/// One background patch and the scale the network read from it.
+/// One background patch and the scale the network read from it (the
+/// geometric mean of its views' readings).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct PatchEstimate {
     pub patch: Patch,
@@ -144,6 +209,8 @@ pub struct Estimate {
     /// First and third quartiles of the patch scales (see [`quantile`]).
     pub p25: f64,
     pub p75: f64,
+    /// The mean of the middle 60 % of the patch scales.
+    pub trimmed_mean: f64,
     /// Patches the estimate is made from.
     pub patches: usize,
     /// Every patch with its own scale, in sampling order.

@@ -16,7 +16,7 @@
 #[cfg(target_arch = "wasm32")]
 pub mod webgpu;
 
-use crate::estimate::{Estimate, EstimateError, EstimateOptions, Estimator, PredictError, Progress};
+use crate::estimate::{Confidence, Estimate, EstimateError, EstimateOptions, Estimator, PredictError, Progress, judge};
 use crate::marker::Detection;
 use crate::measure::Roi;
 use crate::model::ScaleNet;
@@ -208,6 +208,8 @@ pub async fn run_net(
 pub struct ScaleEstimate {
     #[serde(flatten)]
     pub estimate: Estimate,
+    /// Its interval and warnings, by the model's calibration.
+    pub confidence: Confidence,
     /// The backend that predicted the last batch.
     pub backend: BackendName,
     /// Why that is the CPU, when a GPU was preferred.
@@ -242,6 +244,7 @@ pub async fn estimate(
     }
     let estimate = estimator.finish()?;
     Ok(ScaleEstimate {
+        confidence: judge(&estimate, engine.meta().limits(), options.patches),
         estimate,
         backend: engine.backend(),
         fallback: engine.fallback().map(str::to_owned),

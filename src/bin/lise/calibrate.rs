@@ -1,10 +1,17 @@
 //! `lise calibrate`: sets a model file's output scale from its dataset's
-//! validation patches (see `ModelMeta::output_scale`), for a model trained
-//! before `lise train` did so itself, or checks the one it has.
+//! validation patches (see `ModelMeta::output_scale`), then estimates each
+//! validation photo as `lise estimate` would and keeps how far those
+//! estimates were from the truth (`ModelMeta::reliability`), which every
+//! later estimate's interval is scaled by.
 
+use super::estimate::{EstimateFlags, estimate_photo};
 use anyhow::{Context, Result, bail};
+use lise::dataset::cut::photo_path;
 use lise::dataset::{Manifest, Split};
-use lise::model::Backend;
+use lise::estimate::Reliability;
+use lise::estimate::confidence::{COVERAGE, Outcome};
+use lise::marker::DetectorConfig;
+use lise::model::{Backend, NetPredictor};
 use lise::model_file::{self, calibration_factor};
 use lise::train::{PatchSet, predict};
 use std::path::PathBuf;
@@ -17,6 +24,12 @@ pub struct Args {
     /// The dataset folder written by `lise patches`; its validation split is used (never the test split).
     #[arg(long, default_value = "patches")]
     pub patches: PathBuf,
+    /// Folder the manifest's relative photo paths start from (default: the current folder).
+    #[arg(long, value_name = "DIR")]
+    pub photos_from: Option<PathBuf>,
+    /// How the validation photos are estimated: as `lise estimate` will be.
+    #[command(flatten)]
+    pub estimate: EstimateFlags,
     /// Backend: cpu, or wgpu / vulkan / cuda in builds with that feature.
     #[arg(long, default_value = "cpu")]
     pub backend: Backend,
@@ -40,12 +53,15 @@ pub fn run(args: Args) -> Result<()> {
     if set.is_empty() {
         bail!("{} has no validation patches to calibrate on", args.patches.display());
     }
-    let raw = predict(&loaded.net.with_output_scale(1.0), &set, &device);
+    let net = loaded.net.with_output_scale(1.0);
+    let raw = predict(&net, &set, &device);
     let labels: Vec<f64> = set.labels.iter().map(|&l| f64::from(l)).collect();
     let factor = calibration_factor(&raw, &labels).context("no usable validation prediction")?;
     let mut meta = loaded.meta;
     let was = meta.output_scale;
     meta.output_scale = factor;
+    let net = net.with_output_scale(factor);
+    meta.reliability = fit_reliability(&args, &manifest, &net, &meta, device.clone())?;
     let rewritten = model_file::replace_meta(&bytes, &name, &meta)?;
     lise::fsutil::write_atomically(&args.model, &rewritten).with_context(|| format!("cannot write {name}"))?;
     println!(
@@ -57,6 +73,50 @@ pub fn run(args: Args) -> Result<()> {
         mape(&raw, &labels, factor)
     );
     Ok(())
+}
+
+/// The reliability of `net`'s photo estimates on the manifest's validation
+/// photos, each against its marker's scale; `None` (said on stderr) when
+/// too few photos could be estimated.
+fn fit_reliability(
+    args: &Args,
+    manifest: &Manifest,
+    net: &lise::model::ScaleNet,
+    meta: &model_file::ModelMeta,
+    device: burn::tensor::Device,
+) -> Result<Option<Reliability>> {
+    let options = args.estimate.options(meta);
+    let mut predictor = NetPredictor::new(net, meta.network.input_px as u32, device);
+    let detector = DetectorConfig::default();
+    let photos: Vec<_> = manifest.photos.iter().filter(|p| p.split == Split::Validation).collect();
+    let mut outcomes = Vec::new();
+    for photo in &photos {
+        let path = photo_path(args.photos_from.as_deref(), &photo.path);
+        match estimate_photo(&path, &[], &options, &detector, true, &mut predictor) {
+            Ok((e, _)) => outcomes.push(Outcome::of(&e, photo.px_per_mm)),
+            Err(e) => eprintln!("lise: {e:#} (left out of the interval's calibration)"),
+        }
+    }
+    let Some(reliability) = Reliability::fit(&outcomes, COVERAGE) else {
+        eprintln!(
+            "lise: only {} validation photos could be estimated, too few to calibrate the interval; estimates will \
+             say so",
+            outcomes.len()
+        );
+        return Ok(None);
+    };
+    let errors: Vec<f64> = outcomes.iter().map(|o| 100.0 * (o.estimate / o.truth - 1.0).abs()).collect();
+    println!(
+        "interval: fitted on {} validation photos ({} patches each, mean error {:.2} %): the truth lies within \
+         ×exp({:+.2}…{:+.2} · s/√n) of an estimate {:.0} % of the time",
+        reliability.photos,
+        options.patches,
+        errors.iter().sum::<f64>() / errors.len().max(1) as f64,
+        reliability.lower,
+        reliability.upper,
+        100.0 * reliability.coverage
+    );
+    Ok(Some(reliability))
 }
 
 fn bias(predicted: &[f64], labels: &[f64], factor: f64) -> f64 {

@@ -1,9 +1,11 @@
 //! `lise estimate`: each photo's scale from its background texture, with a
-//! trained model — patches away from any marker and the ROIs given, the
-//! median of their scales, and the spread.
+//! trained model — patches away from any marker and the ROIs given, each
+//! read at several sizes, the median of their scales, the spread, the
+//! interval the model's calibration gives and warnings where the photo is
+//! unlike its validation photos.
 
 use anyhow::{Context, Result, bail};
-use lise::estimate::{Estimate, EstimateOptions, ScaleField, estimate};
+use lise::estimate::{Confidence, Estimate, EstimateOptions, ScaleField, Views, estimate, judge};
 use lise::geometry::Point;
 use lise::marker::{DetectorConfig, detect};
 use lise::measure::Roi;
@@ -27,18 +29,47 @@ pub struct Args {
     /// polygons, each a list of [x, y] image points. Applies to every photo.
     #[arg(long, value_name = "FILE")]
     pub exclude: Option<PathBuf>,
-    /// Patches per photo.
-    #[arg(long, default_value_t = 50)]
-    pub patches: usize,
-    /// Seed of the patch placement.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
+    #[command(flatten)]
+    pub flags: EstimateFlags,
     /// Do not look for markers to keep patches off them.
     #[arg(long)]
     pub no_marker_search: bool,
     /// Backend: cpu, or wgpu / vulkan / cuda in builds with that feature.
     #[arg(long, default_value = "cpu")]
     pub backend: Backend,
+}
+
+/// How each photo is sampled and read.
+#[derive(clap::Args)]
+pub struct EstimateFlags {
+    /// Patches per photo.
+    #[arg(long, default_value_t = 50)]
+    pub patches: usize,
+    /// Seed of the patch placement.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Sizes each patch is read at (test-time zoom; 1: the trained size only).
+    #[arg(long, default_value_t = Views::default().zooms)]
+    pub zooms: u32,
+    /// The largest size as a multiple of the trained patch (and its inverse the smallest).
+    #[arg(long, default_value_t = Views::default().zoom_span)]
+    pub zoom_span: f64,
+    /// Read each size mirrored as well.
+    #[arg(long, default_value_t = Views::default().mirror, action = clap::ArgAction::Set, value_name = "BOOL")]
+    pub mirror: bool,
+}
+
+impl EstimateFlags {
+    /// The estimator's options for a model with `meta`: the patch size is the model's.
+    pub fn options(&self, meta: &model_file::ModelMeta) -> EstimateOptions {
+        EstimateOptions {
+            patches: self.patches,
+            seed: self.seed,
+            patch: PatchSpec { size_px: meta.patch_px, out_px: meta.network.input_px as u32 },
+            views: Views { zooms: self.zooms, zoom_span: self.zoom_span, mirror: self.mirror },
+            ..EstimateOptions::default()
+        }
+    }
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -48,37 +79,42 @@ pub fn run(args: Args) -> Result<()> {
         Some(path) => read_exclusions(path)?,
         None => Vec::new(),
     };
-    let options = EstimateOptions {
-        patches: args.patches,
-        seed: args.seed,
-        patch: PatchSpec { size_px: model.meta.patch_px, out_px: model.meta.network.input_px as u32 },
-        ..EstimateOptions::default()
-    };
+    let options = args.flags.options(&model.meta);
     let input_px = model.meta.network.input_px as u32;
     let mut predictor = NetPredictor::new(&model.net, input_px, device);
     let detector = DetectorConfig::default();
     if !args.json {
         eprintln!("model: {}", model.meta.summary());
         println!(
-            "{:<40} {:>9} {:>9} {:>9} {:>9} {:>7}  {}",
-            "photo", "px/mm", "mean", "p25", "p75", "patches", "across the photo (a tilt the patches show)"
+            "{:<40} {:>9} {:>19} {:>9} {:>9} {:>9} {:>7}  {}",
+            "photo", "px/mm", "interval", "mean", "p25", "p75", "patches", "across the photo (a tilt the patches show)"
         );
     }
     let mut failures = 0;
     for path in &args.photos {
         let result = estimate_photo(path, &rois, &options, &detector, !args.no_marker_search, &mut predictor);
-        match result {
-            Ok((e, _)) if args.json => println!("{}", json_line(path, &e)),
-            Ok((e, size)) => println!(
-                "{:<40} {:>9.4} {:>9.4} {:>9.4} {:>9.4} {:>7}  {}",
-                path.display(),
-                e.px_per_mm,
-                e.mean,
-                e.p25,
-                e.p75,
-                e.patches,
-                across(&e, size)
-            ),
+        let judged = result.map(|(e, size)| {
+            let confidence = judge(&e, model.meta.limits(), options.patches);
+            (e, size, confidence)
+        });
+        match judged {
+            Ok((e, _, c)) if args.json => println!("{}", json_line(path, &e, &c)),
+            Ok((e, size, c)) => {
+                println!(
+                    "{:<40} {:>9.4} {:>19} {:>9.4} {:>9.4} {:>9.4} {:>7}  {}",
+                    path.display(),
+                    e.px_per_mm,
+                    interval_text(&c),
+                    e.mean,
+                    e.p25,
+                    e.p75,
+                    e.patches,
+                    across(&e, size)
+                );
+                for warning in &c.warnings {
+                    eprintln!("lise: {}: warning: {warning}", path.display());
+                }
+            }
             Err(e) => {
                 eprintln!("lise: {e:#}");
                 failures += 1;
@@ -91,7 +127,16 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-fn estimate_photo(
+/// "3.812–4.207 (80 %)", or "(quartiles)" when uncalibrated.
+fn interval_text(c: &Confidence) -> String {
+    let [lo, hi] = c.interval;
+    match c.coverage {
+        Some(p) => format!("{lo:.3}–{hi:.3} ({:.0} %)", 100.0 * p),
+        None => format!("{lo:.3}–{hi:.3} (quartiles)"),
+    }
+}
+
+pub fn estimate_photo(
     path: &Path,
     rois: &[Roi],
     options: &EstimateOptions,
@@ -121,16 +166,22 @@ fn across(e: &Estimate, (w, h): (u32, u32)) -> String {
 
 /// The specified output line, fields in this order.
 #[derive(serde::Serialize)]
-struct JsonLine {
+struct JsonLine<'a> {
     image: String,
     px_per_mm: f64,
     mean: f64,
     p25: f64,
     p75: f64,
     patches: usize,
+    trimmed_mean: f64,
+    /// Lower and upper px/mm; `coverage` the share of photos like the
+    /// validation ones it holds the truth for (null: the quartiles, uncalibrated).
+    interval: [f64; 2],
+    coverage: Option<f64>,
+    warnings: &'a [String],
 }
 
-fn json_line(path: &Path, e: &Estimate) -> String {
+fn json_line(path: &Path, e: &Estimate, c: &Confidence) -> String {
     let line = JsonLine {
         image: path.display().to_string(),
         px_per_mm: e.px_per_mm,
@@ -138,6 +189,10 @@ fn json_line(path: &Path, e: &Estimate) -> String {
         p25: e.p25,
         p75: e.p75,
         patches: e.patches,
+        trimmed_mean: e.trimmed_mean,
+        interval: c.interval,
+        coverage: c.coverage,
+        warnings: &c.warnings,
     };
     serde_json::to_string(&line).expect("numbers and a string serialise")
 }
