@@ -200,7 +200,10 @@ fn train_survives_sigkill_resumes_exactly_then_evaluates_and_estimates() {
     let line =
         ok(lise(&["estimate", "--json", "--model", model.to_str().unwrap(), photo.to_str().unwrap()]), "estimate");
     let v: serde_json::Value = serde_json::from_str(line.trim()).unwrap();
-    assert_eq!(v.as_object().unwrap().len(), 6, "{line}");
+    assert_eq!(v.as_object().unwrap().len(), 10, "{line}");
+    let [lo, hi] = [v["interval"][0].as_f64().unwrap(), v["interval"][1].as_f64().unwrap()];
+    assert!(lo <= v["px_per_mm"].as_f64().unwrap() && v["px_per_mm"].as_f64().unwrap() <= hi, "{line}");
+    assert!(v["warnings"].is_array(), "{line}");
     assert_eq!(v["image"], photo.to_str().unwrap());
     assert!(v["px_per_mm"].as_f64().unwrap() > 0.0 && v["patches"].as_u64().unwrap() >= 5, "{line}");
     assert!(line.starts_with("{\"image\":"), "{line}");
