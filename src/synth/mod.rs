@@ -16,7 +16,8 @@
 //! - [`sample`]: [`SurveyOptions`] with ranges, and the seeded draw of each
 //!   image's spec ([`scene_spec`]);
 //! - [`write_survey`] (native only): a survey folder with truth files;
-//! - [`camera`], [`texture`], [`mod@print`], [`effects`]: the models.
+//! - [`camera`], [`texture`], [`mod@print`], [`effects`]: the models;
+//!   [`texture::photo`] lays real surface photos on the plane instead.
 //!
 //! Determinism: every random choice derives from the seeds (ChaCha8 for the
 //! per-image draws, a stateless integer hash inside the renderer), so the same
@@ -39,12 +40,13 @@ pub use camera::{CameraPose, PlaneView};
 pub use effects::Effects;
 pub use encode::encode;
 pub use print::{MarkerContent, MarkerSpec};
-pub use render::{Rendered, SceneSpec, render};
+pub use render::{Rendered, SceneSpec, render, render_with};
 pub use sample::{ImageFormat, Span, SurveyOptions, TextureChoice, scene_spec};
 #[cfg(not(target_arch = "wasm32"))]
 pub use survey::{WrittenImage, write_survey};
 pub use texture::TextureKind;
-pub use truth::{CameraTruth, GroundTruth, MarkerTruth};
+pub use texture::photo::{PhotoLibrary, PhotoPart, PhotoPlacement, PhotoTextures};
+pub use truth::{CameraTruth, GroundTruth, MarkerTruth, PhotoTruth};
 
 use std::path::PathBuf;
 
@@ -59,6 +61,8 @@ pub enum SynthError {
     Encode(#[from] image::ImageError),
     #[error("could not serialise the ground truth: {0}")]
     Json(#[from] serde_json::Error),
+    #[error("texture photo {}: {reason}", path.display())]
+    Photo { path: PathBuf, reason: String },
     #[error("{}: {source}", path.display())]
     Io { path: PathBuf, source: std::io::Error },
 }

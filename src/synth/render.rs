@@ -13,8 +13,9 @@ use super::camera::{CameraPose, PlaneView};
 use super::effects::{self, Effects};
 use super::print::{MarkerContent, MarkerSpec, Print, decoy_cells};
 use super::rows::for_each_row;
+use super::texture::photo::{PhotoLibrary, PhotoPlacement};
 use super::texture::{self, Rect, Surface, TextureKind};
-use super::truth::{CameraTruth, GroundTruth, MarkerTruth};
+use super::truth::{CameraTruth, GroundTruth, MarkerTruth, PhotoTruth};
 use crate::geometry::Point;
 use crate::marker::Dictionary;
 use image::GrayImage;
@@ -39,6 +40,11 @@ pub struct SceneSpec {
     /// not drawn from `texture_seed`: scenes of one structure share it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mix_seed: Option<u64>,
+    /// Where the scene lies on its photo when `texture` is
+    /// [`TextureKind::Photo`] (the photos themselves are loaded once per
+    /// survey and passed to [`render_with`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub photo: Option<PhotoPlacement>,
     /// Markers and decoys on the surface, drawn in order (later ones on top).
     pub markers: Vec<MarkerSpec>,
     pub effects: Effects,
@@ -60,6 +66,7 @@ impl Default for SceneSpec {
             texture: TextureKind::Concrete,
             texture_seed: 0,
             mix_seed: None,
+            photo: None,
             markers: vec![MarkerSpec::code("ARUCO_ORIGINAL", 0, 94.0, Point::new(320.0, 240.0), 0.0)],
             effects: Effects::default(),
             seed: 0,
@@ -75,17 +82,68 @@ pub struct Rendered {
     pub truth: GroundTruth,
 }
 
-/// Renders `spec`. Errors name what in the spec is wrong.
+/// Renders `spec` on a procedural surface. Errors name what in the spec is
+/// wrong; a photo surface needs [`render_with`] and its photos.
 pub fn render(spec: &SceneSpec) -> Result<Rendered, SynthError> {
+    render_with(spec, None)
+}
+
+/// Renders `spec`, taking a photo surface's photo from `photos`.
+pub fn render_with(spec: &SceneSpec, photos: Option<&PhotoLibrary>) -> Result<Rendered, SynthError> {
     check_size(spec.width, spec.height)?;
     let view = plane_view(spec)?;
     let prints = spec.markers.iter().map(|m| place_print(m, &view)).collect::<Result<Vec<_>, _>>()?;
-    let (area, finest) = visible_surface(&view, spec.width, spec.height);
-    let surface = texture::build(spec.texture, spec.texture_seed, spec.mix_seed, area.grown(2.0), finest);
+    let surface = scene_surface(spec, &view, photos)?;
     let tones = rasterise(spec, &view, surface.as_ref(), &prints);
     let image = effects::develop(tones, spec.width, spec.height, &spec.effects, spec.seed);
-    let truth = ground_truth(spec, &view, &prints);
+    let mut truth = ground_truth(spec, &view, &prints);
+    truth.photo = spec.photo.zip(photos).map(|(placement, library)| photo_truth(placement, library));
     Ok(Rendered { image, truth })
+}
+
+/// The surface `spec` shows: its procedural family prepared over what the
+/// camera sees, or its photo from `photos`.
+fn scene_surface<'a>(
+    spec: &SceneSpec,
+    view: &PlaneView,
+    photos: Option<&'a PhotoLibrary>,
+) -> Result<Box<dyn Surface + 'a>, SynthError> {
+    match (spec.texture, spec.photo) {
+        (TextureKind::Photo, Some(placement)) => {
+            let library = photos.ok_or_else(|| {
+                SynthError::Invalid("the scene shows a texture photo, but no photos were loaded".to_owned())
+            })?;
+            let surface = library.surface(placement).ok_or_else(|| {
+                SynthError::Invalid(format!(
+                    "the scene shows texture photo {}, but only {} are loaded",
+                    placement.photo,
+                    library.photos.len()
+                ))
+            })?;
+            Ok(Box::new(surface))
+        }
+        (TextureKind::Photo, None) => {
+            Err(SynthError::Invalid("a photo texture needs its placement on the photo".to_owned()))
+        }
+        (kind, _) => {
+            let (area, finest) = visible_surface(view, spec.width, spec.height);
+            let surface = texture::build(kind, spec.texture_seed, spec.mix_seed, area.grown(2.0), finest);
+            Ok(surface.expect("every family but photos is procedural"))
+        }
+    }
+}
+
+/// What the truth records of a photo surface: enough to find the pixels again.
+fn photo_truth(placement: PhotoPlacement, library: &PhotoLibrary) -> PhotoTruth {
+    let photo = &library.photos[placement.photo];
+    PhotoTruth {
+        file: photo.file.to_string_lossy().into_owned(),
+        px_per_mm: library.px_per_mm,
+        photo_size: [photo.photo_size.0, photo.photo_size.1],
+        columns: [photo.columns.0, photo.columns.1],
+        offset: placement.offset,
+        quarter_turns: placement.quarter_turns,
+    }
 }
 
 /// The camera's view of the surface for `spec`.
@@ -268,6 +326,7 @@ fn ground_truth(spec: &SceneSpec, view: &PlaneView, prints: &[Print]) -> GroundT
         texture: spec.texture,
         texture_seed: spec.texture_seed,
         mix_seed: spec.mix_seed,
+        photo: None,
         seed: spec.seed,
         markers,
         camera: CameraTruth {
@@ -309,6 +368,7 @@ fn marker_truth(spec: &MarkerSpec, print: &Print, view: &PlaneView, w: f64, h: f
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::synth::texture::photo::{PhotoPart, PhotoTexture};
 
     fn small_scene() -> SceneSpec {
         SceneSpec {
@@ -348,6 +408,63 @@ mod tests {
         assert!(render(&empty).is_err());
         let edge_on = SceneSpec { camera: CameraPose { tilt_deg: 75.0, ..CameraPose::default() }, ..small_scene() };
         assert!(render(&edge_on).is_err());
+    }
+
+    /// A library of one photo: left half tones 20–40, right half 200–220.
+    fn halves_library(part: PhotoPart) -> PhotoLibrary {
+        let halves = GrayImage::from_fn(512, 384, |x, y| {
+            let grain = ((x * 7 + y * 13) % 21) as u8;
+            image::Luma([if x < 256 { 20 + grain } else { 200 + grain }])
+        });
+        let photo = PhotoTexture::from_gray(std::path::Path::new("halves.png"), halves, part, 0.5).unwrap();
+        PhotoLibrary { px_per_mm: 4.0, photos: vec![photo] }
+    }
+
+    /// A tilted, marker-free photo scene, developed without any effect.
+    fn photo_scene() -> SceneSpec {
+        SceneSpec {
+            texture: TextureKind::Photo,
+            photo: Some(PhotoPlacement { photo: 0, offset: [0.4, 0.7], quarter_turns: 3 }),
+            markers: vec![],
+            effects: Effects { jpeg_quality: None, ..Effects::default() },
+            ..small_scene()
+        }
+    }
+
+    #[test]
+    fn a_photo_scene_shows_only_its_part_of_the_photo() {
+        let spec = photo_scene();
+        for (part, levels) in [(PhotoPart::Train, 20..=40), (PhotoPart::Test, 200..=220)] {
+            let library = halves_library(part);
+            let rendered = render_with(&spec, Some(&library)).unwrap();
+            let outside = rendered.image.pixels().filter(|p| !levels.contains(&p[0])).count();
+            assert_eq!(outside, 0, "{part}: pixels outside {levels:?}");
+            let truth = rendered.truth.photo.unwrap();
+            assert_eq!((truth.file.as_str(), truth.px_per_mm), ("halves.png", 4.0));
+            assert_eq!(rendered.truth.texture, TextureKind::Photo);
+        }
+    }
+
+    #[test]
+    fn a_photo_scene_is_reproducible_and_its_placement_matters() {
+        let library = halves_library(PhotoPart::Train);
+        let spec = SceneSpec { effects: Effects { noise_sigma: 2.0, ..Effects::default() }, ..photo_scene() };
+        let a = render_with(&spec, Some(&library)).unwrap();
+        assert_eq!(a.image, render_with(&spec, Some(&library)).unwrap().image);
+        let moved =
+            SceneSpec { photo: Some(PhotoPlacement { offset: [0.1, 0.2], ..spec.photo.unwrap() }), ..spec.clone() };
+        assert_ne!(a.image, render_with(&moved, Some(&library)).unwrap().image);
+        // The scale is the camera's, whatever the photo.
+        assert_eq!(a.truth.px_per_mm, render(&SceneSpec { markers: vec![], ..small_scene() }).unwrap().truth.px_per_mm);
+    }
+
+    #[test]
+    fn a_photo_scene_without_its_photo_is_refused() {
+        let spec = photo_scene();
+        assert!(matches!(render(&spec), Err(SynthError::Invalid(m)) if m.contains("no photos")));
+        let far = SceneSpec { photo: Some(PhotoPlacement { photo: 3, ..spec.photo.unwrap() }), ..spec.clone() };
+        let library = halves_library(PhotoPart::All);
+        assert!(matches!(render_with(&far, Some(&library)), Err(SynthError::Invalid(m)) if m.contains("photo 3")));
     }
 
     #[test]

@@ -16,6 +16,7 @@ use super::noise::derive;
 use super::print::{MarkerContent, MarkerSpec};
 use super::render::{SceneSpec, decoy_content, place_print, plane_view};
 use super::texture::TextureKind;
+use super::texture::photo::{PhotoPlacement, PhotoTextures};
 use crate::geometry::Point;
 use crate::marker::Dictionary;
 use rand::{RngExt, SeedableRng};
@@ -105,6 +106,7 @@ impl FromStr for TextureChoice {
             TextureKind::Concrete => TextureChoice::Concrete,
             TextureKind::Asphalt => TextureChoice::Asphalt,
             TextureKind::Masonry => TextureChoice::Masonry,
+            TextureKind::Photo => return Err("photo textures are given as files (--texture-image)".to_owned()),
         })
     }
 }
@@ -161,6 +163,11 @@ pub struct SurveyOptions {
     /// same structures at new locations.
     #[serde(default)]
     pub structure_seed: Option<u64>,
+    /// Real photographs of surfaces to use instead of the procedural
+    /// `texture`: each scene shows one of them (structure `k` photo `k` in
+    /// turn, or one drawn per scene without structures).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub photos: Option<PhotoTextures>,
     /// Real markers per image.
     pub markers: usize,
     /// Decoys per image (a whole number drawn from the range).
@@ -203,6 +210,7 @@ impl Default for SurveyOptions {
             texture: TextureChoice::Mixed,
             structures: 0,
             structure_seed: None,
+            photos: None,
             markers: 1,
             decoys: Span::fixed(0.0),
             cut_probability: 0.0,
@@ -247,6 +255,9 @@ impl SurveyOptions {
         if self.tilt_deg.min < 0.0 || self.focal_factor <= 0.0 {
             return invalid("tilt must be ≥ 0° and the focal factor positive".to_owned());
         }
+        if let Some(photos) = &self.photos {
+            validate_photos(photos)?;
+        }
         let dictionary = Dictionary::by_name(&self.dictionary)
             .ok_or_else(|| SynthError::UnknownDictionary(self.dictionary.clone()))?;
         let sheet_cells = (dictionary.marker_size + 4) as f64 / (dictionary.marker_size + 2) as f64;
@@ -267,22 +278,101 @@ impl SurveyOptions {
     }
 }
 
+impl SurveyOptions {
+    /// The texture photos' nominal resolution, px/mm: the one given, or
+    /// [`default_photo_px_per_mm`]. `None` without photos.
+    pub fn photo_px_per_mm(&self) -> Option<f64> {
+        let photos = self.photos.as_ref()?;
+        Some(photos.px_per_mm.unwrap_or_else(|| default_photo_px_per_mm(self)))
+    }
+
+    /// These options with the photos' resolution filled in, as the survey's
+    /// record should state it.
+    pub fn resolved(&self) -> SurveyOptions {
+        let mut options = self.clone();
+        let px_per_mm = self.photo_px_per_mm();
+        if let Some(photos) = options.photos.as_mut() {
+            photos.px_per_mm = px_per_mm;
+        }
+        options
+    }
+}
+
+/// The settings of the texture photos that can be checked without reading them.
+fn validate_photos(photos: &PhotoTextures) -> Result<(), SynthError> {
+    let invalid = |m: String| Err(SynthError::Invalid(m));
+    if photos.files.is_empty() {
+        return invalid("texture photos are switched on but no file is given".to_owned());
+    }
+    if !(photos.split > 0.0 && photos.split < 1.0) {
+        return invalid(format!("the texture split must lie strictly between 0 and 1, got {}", photos.split));
+    }
+    if photos.px_per_mm.is_some_and(|r| !(r.is_finite() && r > 0.0)) {
+        return invalid(format!("the texture photos' px/mm must be positive, got {:?}", photos.px_per_mm));
+    }
+    Ok(())
+}
+
+/// Tilts at which [`default_photo_px_per_mm`] looks for the largest scale.
+const TILT_STEPS: usize = 8;
+
+/// The resolution a texture photo is assumed to have when none is given: the
+/// largest local scale, px/mm, that any image of the survey can have (the
+/// largest nominal scale, made larger at the near corners of a tilted view),
+/// rounded up to 0.1 px/mm. One rendered pixel then always covers at least one
+/// photo pixel, so the renderer only ever averages the photo and never has to
+/// invent detail by magnifying it; any larger value would shrink the photo's
+/// surface further for no gain in fidelity.
+///
+/// The local scale of a homography is extreme at the image corners, and it
+/// depends on the tilt, and on the direction of the tilt axis relative to the
+/// image (axis and roll together), so a sweep over those is exhaustive up to
+/// the 1° step, which the rounding up covers.
+pub fn default_photo_px_per_mm(options: &SurveyOptions) -> f64 {
+    let (w, h) = (options.width as f64, options.height as f64);
+    let corners = [Point::new(0.0, 0.0), Point::new(w, 0.0), Point::new(w, h), Point::new(0.0, h)];
+    let mut largest = options.px_per_mm.max;
+    for step in 0..=TILT_STEPS {
+        let tilt_deg =
+            options.tilt_deg.min + (options.tilt_deg.max - options.tilt_deg.min) * step as f64 / TILT_STEPS as f64;
+        for axis in 0..360 {
+            let pose = CameraPose {
+                tilt_deg,
+                tilt_axis_deg: axis as f64,
+                rotation_deg: 0.0,
+                focal_px: Some(options.focal_factor * w),
+            };
+            let Some(view) = PlaneView::new(options.width, options.height, options.px_per_mm.max, &pose) else {
+                continue;
+            };
+            largest = corners.iter().map(|&c| view.px_per_mm_at(c)).fold(largest, f64::max);
+        }
+    }
+    (largest * 10.0).ceil() / 10.0
+}
+
 /// How often a random placement is retried before giving up.
 const PLACEMENT_TRIES: usize = 500;
 
-/// The surface of one scene: its family, the seed of its layout, and the
-/// seed of its mix where the scene's structure sets one.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// The surface of one scene: its family, the seed of its layout, the seed of
+/// its mix where the scene's structure sets one, and for a photo surface
+/// where the scene lies on its photo.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SceneSurface {
     pub kind: TextureKind,
     pub seed: u64,
     pub mix_seed: Option<u64>,
+    /// Where the scene lies on its photo, for photo surfaces.
+    pub photo: Option<PhotoPlacement>,
 }
 
 /// The surface of scene `scene`.
 pub fn scene_surface(options: &SurveyOptions, scene: usize) -> SceneSurface {
     let mut rng = ChaCha8Rng::seed_from_u64(derive(options.seed, 0x5CE0_0000 + scene as u64));
     let structure = (options.structures > 0).then(|| scene % options.structures);
+    if let Some(photos) = options.photos.as_ref().filter(|p| !p.files.is_empty()) {
+        return photo_scene_surface(photos.files.len(), structure, &mut rng);
+    }
     let kind = match (options.texture, structure) {
         (TextureChoice::Concrete, _) => TextureKind::Concrete,
         (TextureChoice::Asphalt, _) => TextureKind::Asphalt,
@@ -292,7 +382,21 @@ pub fn scene_surface(options: &SurveyOptions, scene: usize) -> SceneSurface {
     };
     let structure_seed = options.structure_seed.unwrap_or(options.seed);
     let mix_seed = structure.map(|k| derive(structure_seed, 0x57C0_0000 + k as u64));
-    SceneSurface { kind, seed: rng.random(), mix_seed }
+    SceneSurface { kind, seed: rng.random(), mix_seed, photo: None }
+}
+
+/// A scene on one of `count` photos: structure `k` is photo `k` (in turn when
+/// there are more structures than photos), and without structures each scene
+/// draws its photo. Either way the scene draws its own spot on the photo and
+/// turn, as a new location on the same structure would be.
+fn photo_scene_surface(count: usize, structure: Option<usize>, rng: &mut ChaCha8Rng) -> SceneSurface {
+    let photo = match structure {
+        Some(k) => k % count,
+        None => rng.random_range(0..count),
+    };
+    let placement =
+        PhotoPlacement { photo, offset: [rng.random(), rng.random()], quarter_turns: rng.random_range(0..4) };
+    SceneSurface { kind: TextureKind::Photo, seed: rng.random(), mix_seed: None, photo: Some(placement) }
 }
 
 /// The seed of image `image` of scene `scene`.
@@ -318,6 +422,7 @@ pub fn scene_spec(options: &SurveyOptions, scene: usize, image: usize) -> Result
         texture: surface.kind,
         texture_seed: surface.seed,
         mix_seed: surface.mix_seed,
+        photo: surface.photo,
         markers: Vec::new(),
         effects: draw_effects(options, &mut rng),
         seed,
@@ -458,6 +563,7 @@ fn reach_px(marker: &MarkerSpec, view: &PlaneView) -> Result<(Point, f64), Synth
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::synth::texture::photo::PhotoPart;
 
     #[test]
     fn spans_parse() {
@@ -521,6 +627,72 @@ mod tests {
         let again = scene_surface(&revisit, 4);
         assert_eq!((again.kind, again.mix_seed), (surfaces[4].kind, surfaces[4].mix_seed), "the same structure");
         assert_ne!(again.seed, surfaces[4].seed, "at a new location");
+    }
+
+    fn with_photos(count: usize) -> SurveyOptions {
+        let files = (0..count).map(|i| format!("photo_{i}.png").into()).collect();
+        let photos = PhotoTextures { files, px_per_mm: None, part: PhotoPart::Train, split: 0.7 };
+        SurveyOptions { photos: Some(photos), scenes: 6, ..small() }
+    }
+
+    #[test]
+    fn photo_scenes_take_structures_photo_by_photo_and_spots_of_their_own() {
+        let o = SurveyOptions { structures: 3, ..with_photos(2) };
+        let surfaces: Vec<_> = (0..6).map(|s| scene_surface(&o, s)).collect();
+        let photo = |s: usize| surfaces[s].photo.unwrap().photo;
+        assert_eq!((0..6).map(photo).collect::<Vec<_>>(), [0, 1, 0, 0, 1, 0], "structure k is photo k mod 2");
+        assert!(surfaces.iter().all(|s| s.kind == TextureKind::Photo && s.mix_seed.is_none()));
+        assert_ne!(surfaces[0].photo.unwrap().offset, surfaces[3].photo.unwrap().offset, "a new spot");
+        let (a, b) = (scene_spec(&o, 4, 0).unwrap(), scene_spec(&o, 4, 1).unwrap());
+        assert_eq!((a.texture, a.photo), (TextureKind::Photo, surfaces[4].photo));
+        assert_eq!(a.photo, b.photo, "the images of a scene share its spot");
+
+        let drawn = with_photos(3);
+        let photos: std::collections::HashSet<_> =
+            (0..12).map(|s| scene_surface(&drawn, s).photo.unwrap().photo).collect();
+        assert!(photos.len() > 1 && photos.iter().all(|&p| p < 3), "{photos:?}");
+    }
+
+    #[test]
+    fn without_photos_scenes_stay_procedural() {
+        let surface = scene_surface(&small(), 2);
+        assert_eq!(surface.photo, None);
+        assert_ne!(surface.kind, TextureKind::Photo);
+    }
+
+    #[test]
+    fn the_default_photo_resolution_is_the_largest_scale_any_image_has() {
+        let frontal = SurveyOptions { tilt_deg: Span::fixed(0.0), ..with_photos(1) };
+        assert_eq!(default_photo_px_per_mm(&frontal), 1.2);
+        let tilted = with_photos(1);
+        let resolution = tilted.photo_px_per_mm().unwrap();
+        assert!(resolution > 1.2 * 1.1, "tilt raises the near corners' scale: {resolution}");
+        for i in 0..20 {
+            let spec = scene_spec(&tilted, i % 6, i).unwrap();
+            let view = plane_view(&spec).unwrap();
+            let (w, h) = (spec.width as f64, spec.height as f64);
+            let corners = [(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)];
+            let largest = corners.iter().map(|&(x, y)| view.px_per_mm_at(Point::new(x, y))).fold(0.0, f64::max);
+            assert!(largest <= resolution, "image {i} reaches {largest} px/mm, above {resolution}");
+        }
+        let given = SurveyOptions {
+            photos: Some(PhotoTextures { px_per_mm: Some(7.5), ..tilted.photos.clone().unwrap() }),
+            ..tilted.clone()
+        };
+        assert_eq!(given.photo_px_per_mm(), Some(7.5));
+        assert_eq!(tilted.resolved().photos.unwrap().px_per_mm, Some(resolution));
+        assert_eq!(small().photo_px_per_mm(), None);
+    }
+
+    #[test]
+    fn photo_settings_are_checked() {
+        let split = |v: f64| SurveyOptions {
+            photos: Some(PhotoTextures { split: v, ..with_photos(1).photos.unwrap() }),
+            ..small()
+        };
+        assert!(split(0.7).validate().is_ok());
+        assert!(matches!(split(1.0).validate(), Err(SynthError::Invalid(m)) if m.contains("split")));
+        assert!(matches!(with_photos(0).validate(), Err(SynthError::Invalid(m)) if m.contains("no file")));
     }
 
     #[test]

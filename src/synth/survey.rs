@@ -9,8 +9,9 @@
 
 use super::SynthError;
 use super::encode::encode;
-use super::render::render;
+use super::render::render_with;
 use super::sample::{ImageFormat, SurveyOptions, scene_spec};
+use super::texture::photo::PhotoLibrary;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -44,19 +45,22 @@ pub fn image_stem(image: usize) -> String {
 
 /// Renders and writes every image of the survey under `out`, calling
 /// `on_image` after each (for progress). Existing files of the same names are
-/// replaced; nothing else in `out` is touched.
+/// replaced; nothing else in `out` is touched. Texture photos are read (and
+/// checked) once, before the first image.
 pub fn write_survey(
     options: &SurveyOptions,
     out: &Path,
     mut on_image: impl FnMut(&WrittenImage),
 ) -> Result<Vec<WrittenImage>, SynthError> {
     options.validate()?;
+    let options = &options.resolved();
+    let photos = load_photos(options)?;
     let mut written = Vec::new();
     for scene in 0..options.scenes {
         let folder = out.join(scene_name(scene));
         std::fs::create_dir_all(&folder).map_err(|source| SynthError::Io { path: folder.clone(), source })?;
         for index in 0..options.images_per_scene {
-            let image = write_image(options, &folder, scene, index)?;
+            let image = write_image(options, photos.as_ref(), &folder, scene, index)?;
             on_image(&image);
             written.push(image);
         }
@@ -74,10 +78,22 @@ pub fn write_survey(
     Ok(written)
 }
 
+/// The survey's texture photos, if it has any.
+fn load_photos(options: &SurveyOptions) -> Result<Option<PhotoLibrary>, SynthError> {
+    let (Some(photos), Some(px_per_mm)) = (&options.photos, options.photo_px_per_mm()) else { return Ok(None) };
+    PhotoLibrary::load(photos, px_per_mm).map(Some)
+}
+
 /// Renders image `index` of `scene` and writes it with its truth into `folder`.
-fn write_image(options: &SurveyOptions, folder: &Path, scene: usize, index: usize) -> Result<WrittenImage, SynthError> {
+fn write_image(
+    options: &SurveyOptions,
+    photos: Option<&PhotoLibrary>,
+    folder: &Path,
+    scene: usize,
+    index: usize,
+) -> Result<WrittenImage, SynthError> {
     let spec = scene_spec(options, scene, index)?;
-    let mut rendered = render(&spec)?;
+    let mut rendered = render_with(&spec, photos)?;
     let name = format!("{}.{}", image_stem(index), options.format.extension());
     rendered.truth.image = name.clone();
     let quality = spec.effects.jpeg_quality.unwrap_or(90);

@@ -40,6 +40,9 @@ pub struct GroundTruth {
     /// Seed of the surface's mix, where the scene's structure sets it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mix_seed: Option<u64>,
+    /// The photo a photo surface comes from and where the scene lies on it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub photo: Option<PhotoTruth>,
     /// Seed of this image (sensor noise and, in a survey, every per-image choice).
     pub seed: u64,
     pub markers: Vec<MarkerTruth>,
@@ -66,6 +69,25 @@ pub struct MarkerTruth {
     pub px_per_mm: f64,
     /// Exact local scale at the marker's centre (square root of the area stretch).
     pub px_per_mm_local: f64,
+}
+
+/// The photo under a photo surface. Its pixel `(u, v)` of the region (the
+/// photo's `columns`, turned by `quarter_turns` × 90°) lies at `px_per_mm`
+/// photo px per surface mm, the world origin on the region pixel
+/// `offset` × twice the region's size, mirrored at the region's edges.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PhotoTruth {
+    /// The file as given to the generator.
+    pub file: String,
+    /// The photo's nominal resolution, px/mm (not the image's scale: that is
+    /// `px_per_mm` of the image, from the camera).
+    pub px_per_mm: f64,
+    /// The whole photo's width and height, px.
+    pub photo_size: [u32; 2],
+    /// The photo columns `[x0, x1)` the scene may show (its train or test region).
+    pub columns: [u32; 2],
+    pub offset: [f64; 2],
+    pub quarter_turns: u8,
 }
 
 /// The camera and pipeline settings of the image.

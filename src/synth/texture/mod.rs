@@ -11,7 +11,9 @@
 //! Families:
 //! - [`aggregate`]: concrete (a Fuller-graded aggregate in cement paste with
 //!   sand and air voids) and asphalt (dense-graded angular stone in dark binder);
-//! - [`masonry`]: brick or block walls in stretcher bond with mortar joints.
+//! - [`masonry`]: brick or block walls in stretcher bond with mortar joints;
+//! - [`photo`]: real photographs of surfaces at a nominal resolution, tiled
+//!   by mirrored repeats (not procedural: built from loaded files).
 //!
 //! A surface's look (grading, palette, unit sizes) is drawn from its seed, so
 //! every photo of one scene shows the same piece of wall.
@@ -19,6 +21,7 @@
 pub mod aggregate;
 pub mod grid;
 pub mod masonry;
+pub mod photo;
 
 pub use grid::Rect;
 
@@ -33,9 +36,13 @@ pub enum TextureKind {
     Concrete,
     Asphalt,
     Masonry,
+    /// A real photograph of a surface (see [`photo`]).
+    Photo,
 }
 
 impl TextureKind {
+    /// The procedural families: every family `--texture` can name. Photos are
+    /// not among them, since they come from files, not from a seed.
     pub const ALL: [TextureKind; 3] = [TextureKind::Concrete, TextureKind::Asphalt, TextureKind::Masonry];
 
     pub fn name(self) -> &'static str {
@@ -43,6 +50,7 @@ impl TextureKind {
             TextureKind::Concrete => "concrete",
             TextureKind::Asphalt => "asphalt",
             TextureKind::Masonry => "masonry",
+            TextureKind::Photo => "photo",
         }
     }
 }
@@ -74,16 +82,17 @@ pub trait Surface: Sync {
 /// Builds the surface of `kind` laid out from `seed`, its mix drawn from
 /// `mix_seed` (or from `seed` when there is none), with its features prepared
 /// over `area` (world mm) at detail down to `finest_mm_per_px`, the smallest
-/// pixel footprint that will sample it.
+/// pixel footprint that will sample it. `None` for [`TextureKind::Photo`],
+/// which is no function of a seed: see [`photo::PhotoLibrary::surface`].
 pub fn build(
     kind: TextureKind,
     seed: u64,
     mix_seed: Option<u64>,
     area: Rect,
     finest_mm_per_px: f64,
-) -> Box<dyn Surface> {
+) -> Option<Box<dyn Surface>> {
     let mix = mix_seed.unwrap_or(seed);
-    match kind {
+    Some(match kind {
         TextureKind::Concrete => {
             Box::new(aggregate::AggregateSurface::new(aggregate::Recipe::concrete(mix), seed, area, finest_mm_per_px))
         }
@@ -91,7 +100,8 @@ pub fn build(
             Box::new(aggregate::AggregateSurface::new(aggregate::Recipe::asphalt(mix), seed, area, finest_mm_per_px))
         }
         TextureKind::Masonry => Box::new(masonry::MasonrySurface::new(masonry::Recipe::random(mix), seed)),
-    }
+        TextureKind::Photo => return None,
+    })
 }
 
 #[cfg(test)]
@@ -104,6 +114,7 @@ mod tests {
             assert_eq!(k.name().parse::<TextureKind>().unwrap(), k);
         }
         assert!("granite".parse::<TextureKind>().is_err());
+        assert!("photo".parse::<TextureKind>().is_err(), "photos come from files, not from --texture");
         assert_eq!(serde_json::to_string(&TextureKind::Asphalt).unwrap(), "\"asphalt\"");
     }
 }
