@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use lise::synth::{ImageFormat, Span, SurveyOptions, TextureChoice, write_survey};
+use lise::synth::{ImageFormat, PhotoPart, PhotoTextures, Span, SurveyOptions, TextureChoice, write_survey};
 use std::path::PathBuf;
 
 /// Shown after the flags in `lise synth --help`.
@@ -17,10 +17,18 @@ to image-px homography. survey.json at the root records the settings. With tilt 
 varies over the image: px_per_mm is what a perfect reading of the first real marker gives
 (mean side in px / side in mm), or the scale at the image centre when there is no marker.
 
+With --texture-image the surface is a real photo, taken to show it at --texture-px-per-mm
+(default: the largest scale any image can have, so photos are only ever reduced); the
+truth's \"photo\" says which photo, region and spot. --texture-part train and test use
+disjoint parts of every photo (split at --texture-split of its width), e.g. marker photos
+to train on and marker-free photos of other parts of the same surfaces to test on.
+
 Examples:
   lise synth out/train --scenes 50 --images-per-scene 10 --seed 1
   lise synth out/tiny --markers 2 --marker-side-px 16:29 --px-per-mm 1:4 --size 1200x800
-  lise synth out/bare --markers 0 --decoys 2:4 --marker-side-px 40:160 --texture masonry";
+  lise synth out/bare --markers 0 --decoys 2:4 --marker-side-px 40:160 --texture masonry
+  lise synth out/real-train --texture-image a.jpg --texture-image b.jpg --structures 2 --texture-part train
+  lise synth out/real-test --texture-image a.jpg --texture-image b.jpg --structures 2 --texture-part test --markers 0";
 
 #[derive(clap::Args)]
 #[command(after_help = AFTER_HELP)]
@@ -54,6 +62,22 @@ pub struct Args {
     /// same structures at new locations, e.g. photos to test a model on.
     #[arg(long, value_name = "SEED")]
     pub structure_seed: Option<u64>,
+    /// A real photo of a surface (JPEG or PNG, at least 256 px a side) as the texture instead of --texture; repeat
+    /// for several. Each scene shows one (with --structures, structure k shows photo k in turn), at a spot and
+    /// quarter turn of its own, tiled by mirrored repeats where the camera sees more than the photo holds.
+    #[arg(long = "texture-image", value_name = "FILE", conflicts_with = "texture")]
+    pub texture_images: Vec<PathBuf>,
+    /// The texture photos' resolution, px/mm (default: the largest local scale any image of the survey can have,
+    /// so that photos are only ever reduced).
+    #[arg(long, value_name = "R", requires = "texture_images")]
+    pub texture_px_per_mm: Option<f64>,
+    /// Which part of each texture photo to show: train (the first --texture-split of its width), test (the rest,
+    /// never seen by a train survey) or all.
+    #[arg(long, default_value = "all", value_name = "PART")]
+    pub texture_part: PhotoPart,
+    /// Fraction of each texture photo's width that is its training part.
+    #[arg(long, default_value_t = 0.7, value_name = "F")]
+    pub texture_split: f64,
     /// Real markers per image (0 for none; several get distinct ids).
     #[arg(long, default_value_t = 1, value_name = "N")]
     pub markers: usize,
@@ -124,6 +148,16 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
 }
 
 impl Args {
+    /// The texture photos, when any are given.
+    fn photo_textures(&self) -> Option<PhotoTextures> {
+        (!self.texture_images.is_empty()).then(|| PhotoTextures {
+            files: self.texture_images.clone(),
+            px_per_mm: self.texture_px_per_mm,
+            part: self.texture_part,
+            split: self.texture_split,
+        })
+    }
+
     fn options(&self) -> SurveyOptions {
         SurveyOptions {
             seed: self.seed,
@@ -135,6 +169,7 @@ impl Args {
             texture: self.texture,
             structures: self.structures,
             structure_seed: self.structure_seed,
+            photos: self.photo_textures(),
             markers: self.markers,
             decoys: self.decoys,
             cut_probability: self.cut_probability,
@@ -179,6 +214,9 @@ pub fn run(args: Args) -> Result<()> {
         options.scenes,
         args.out.display()
     );
+    if let (Some(photos), Some(px_per_mm)) = (&options.photos, options.photo_px_per_mm()) {
+        println!("texture photos taken at {px_per_mm} px/mm, {} part", photos.part);
+    }
     Ok(())
 }
 
@@ -191,5 +229,27 @@ mod tests {
         assert_eq!(parse_size("5184x3456").unwrap(), (5184, 3456));
         assert!(parse_size("5184").is_err());
         assert!(parse_size("0x10").is_err());
+    }
+
+    #[derive(clap::Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: Args,
+    }
+
+    fn parse(flags: &[&str]) -> Result<Args, clap::Error> {
+        use clap::Parser;
+        Cli::try_parse_from(["synth", "out"].iter().chain(flags)).map(|c| c.args)
+    }
+
+    #[test]
+    fn texture_photo_flags_make_the_photo_options() {
+        let args = parse(&["--texture-image", "a.jpg", "--texture-image", "b.png", "--texture-part", "test"]).unwrap();
+        let photos = args.options().photos.unwrap();
+        assert_eq!(photos.files, [PathBuf::from("a.jpg"), PathBuf::from("b.png")]);
+        assert_eq!((photos.part, photos.split, photos.px_per_mm), (PhotoPart::Test, 0.7, None));
+        assert!(parse(&[]).unwrap().options().photos.is_none());
+        assert!(parse(&["--texture-image", "a.jpg", "--texture", "masonry"]).is_err(), "one texture or the other");
+        assert!(parse(&["--texture-px-per-mm", "12"]).is_err(), "a resolution needs photos");
     }
 }
