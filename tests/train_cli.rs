@@ -222,61 +222,8 @@ fn bad_model_files_are_refused_by_name() {
     assert!(err.contains("fake.lise") && err.contains("not a model file"), "{err}");
 }
 
-/// A survey of concrete at `scales` px/mm (a 10× range) with a marker of
-/// `marker_mm`, cut into 48 px patches; the patches folder.
-fn survey_at(dir: &Path, scales: &str, marker_mm: &str) -> PathBuf {
-    let survey = dir.join("survey");
-    let s = survey.to_str().unwrap();
-    let synth = [
-        "synth",
-        s,
-        "--scenes",
-        "6",
-        "--images-per-scene",
-        "4",
-        "--size",
-        "800x600",
-        "--px-per-mm",
-        scales,
-        "--marker-mm",
-        marker_mm,
-        "--texture",
-        "concrete",
-        "--tilt-deg",
-        "0:5",
-        "--seed",
-        "21",
-    ];
-    ok(lise(&synth), "synth");
-    let labels = dir.join("labels.csv");
-    ok(
-        lise(&["label", s, "--marker-mm", marker_mm, "-d", "ARUCO_ORIGINAL", "--out", labels.to_str().unwrap()]),
-        "label",
-    );
-    let patches = dir.join("patches");
-    let cut = [
-        "patches",
-        "--labels",
-        labels.to_str().unwrap(),
-        "--out",
-        patches.to_str().unwrap(),
-        "--out-px",
-        "48",
-        "--train-per-bin",
-        "24",
-        "--validation-per-bin",
-        "8",
-        "--test-per-photo",
-        "4",
-        "--seed",
-        "3",
-    ];
-    ok(lise(&cut), "patches");
-    patches
-}
-
-/// The validation MAPE (%) of the best constant guess in MAPE's sense of
-/// the manifest's validation labels: a weighted median, searched on a grid.
+/// Validation MAPE (%) of the best constant guess in MAPE's sense for the
+/// manifest's validation labels, searched on a grid between the extremes.
 fn constant_guess_mape(patches: &Path) -> f64 {
     let manifest: serde_json::Value =
         serde_json::from_slice(&std::fs::read(patches.join("manifest.json")).unwrap()).unwrap();
@@ -292,22 +239,75 @@ fn constant_guess_mape(patches: &Path) -> f64 {
     (0..=200).map(|i| mape(lo * (hi / lo).powf(i as f64 / 200.0))).fold(f64::MAX, f64::min)
 }
 
-/// The default recipe, untuned, learns on a survey at a tenth of a px/mm
-/// and on one at ten times that: the scale-free output neither collapses
-/// nor needs another learning rate for other units.
+/// The default recipe, untuned, learns on a survey at 2–20 px/mm, and on
+/// the very same photos labelled at 0.3–3 px/mm (the marker declared 100 mm
+/// instead of 15, every label × 0.15) it takes the very same steps: the
+/// scale-free output and the log loss make training blind to the units,
+/// where the method's recipe needed another learning rate for each range
+/// and collapsed at the small one.
 #[test]
-fn the_default_recipe_learns_at_both_ends_of_the_scale() {
-    for (scales, marker_mm) in [("0.3:3", "100"), ("2:20", "15")] {
-        let dir = tempfile::tempdir().unwrap();
-        let patches = survey_at(dir.path(), scales, marker_mm);
-        let run = dir.path().join("run");
-        let (p, r) = (patches.to_str().unwrap(), run.to_str().unwrap());
-        ok(
-            lise(&["train", "--patches", p, "--out", r, "--epochs", "6", "--width", "0.35", "--head-width", "64"]),
-            &format!("train at {scales} px/mm"),
-        );
-        let best = metrics(&run).iter().map(|m| m[1]).fold(f64::MAX, f64::min);
-        let constant = constant_guess_mape(&patches);
-        assert!(best < 0.8 * constant, "{scales} px/mm: best validation MAPE {best:.1} %, a constant {constant:.1} %");
+fn the_default_recipe_learns_and_does_not_care_about_units() {
+    let dir = tempfile::tempdir().unwrap();
+    let survey = dir.path().join("survey");
+    let s = survey.to_str().unwrap();
+    let synth = [
+        "synth",
+        s,
+        "--scenes",
+        "6",
+        "--images-per-scene",
+        "4",
+        "--size",
+        "800x600",
+        "--px-per-mm",
+        "2:20",
+        "--marker-mm",
+        "15",
+        "--texture",
+        "concrete",
+        "--tilt-deg",
+        "0:5",
+        "--seed",
+        "21",
+    ];
+    ok(lise(&synth), "synth");
+    let mut runs = Vec::new();
+    for marker_mm in ["15", "100"] {
+        let labels = dir.path().join(format!("labels-{marker_mm}.csv"));
+        let l = labels.to_str().unwrap();
+        ok(lise(&["label", s, "--marker-mm", marker_mm, "-d", "ARUCO_ORIGINAL", "--out", l]), "label");
+        let patches = dir.path().join(format!("patches-{marker_mm}"));
+        let p = patches.to_str().unwrap();
+        let cut = [
+            "patches",
+            "--labels",
+            l,
+            "--out",
+            p,
+            "--out-px",
+            "48",
+            "--train-per-bin",
+            "80",
+            "--validation-per-bin",
+            "16",
+            "--test-per-photo",
+            "4",
+            "--seed",
+            "3",
+        ];
+        ok(lise(&cut), "patches");
+        let run = dir.path().join(format!("run-{marker_mm}"));
+        let train = ["train", "--patches", p, "--out", run.to_str().unwrap(), "--epochs", "10", "--width", "0.35"];
+        ok(lise(&[&train[..], &["--head-width", "64"]].concat()), &format!("train with a {marker_mm} mm marker"));
+        runs.push((metrics(&run), constant_guess_mape(&patches)));
     }
+    let (near, far) = (&runs[0], &runs[1]);
+    assert_eq!(near.0.len(), 10);
+    for (epoch, (a, b)) in near.0.iter().zip(&far.0).enumerate() {
+        for (u, v) in a.iter().zip(b) {
+            assert!((u - v).abs() <= 1e-4 * u.abs(), "epoch {}: {a:?} at 2–20 px/mm, {b:?} at 0.3–3", epoch + 1);
+        }
+    }
+    let best = near.0.iter().map(|m| m[1]).fold(f64::MAX, f64::min);
+    assert!(best < 0.8 * near.1, "best validation MAPE {best:.1} %, a constant's {:.1} %", near.1);
 }

@@ -53,7 +53,7 @@ mod cli {
         Synth(synth::Args),
         /// Train the scale estimator on a patch dataset (resumable).
         Train(train::Args),
-        /// Set a model's output calibration from its dataset's validation patches.
+        /// Calibrate a model on its dataset's validation split: its output scale and its estimates' interval.
         Calibrate(calibrate::Args),
         /// Accuracy of a model on the held-out scenes: the thesis's table and plots.
         Evaluate(evaluate::Args),
@@ -71,6 +71,18 @@ mod cli {
             Command::Calibrate(args) => calibrate::run(args),
             Command::Evaluate(args) => evaluate::run(args),
             Command::Estimate(args) => estimate::run(args),
+        }
+    }
+
+    #[cfg(test)]
+    mod tests {
+        use clap::CommandFactory;
+
+        /// Every subcommand's flags are well formed (no two share a name), which
+        /// clap only checks when a command is parsed.
+        #[test]
+        fn the_command_line_is_well_formed() {
+            super::Cli::command().debug_assert();
         }
     }
 }

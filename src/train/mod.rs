@@ -105,7 +105,7 @@ impl TrainConfig {
             network,
             epochs: 30,
             batch_size: 32,
-            learning_rate: 1e-3,
+            learning_rate: 3e-3,
             schedule: Schedule::Cosine,
             warmup_epochs: 1.0,
             lr_decay: 1e-3,

@@ -27,6 +27,9 @@ pub struct Args {
     /// Folder the manifest's relative photo paths start from (default: the current folder).
     #[arg(long, value_name = "DIR")]
     pub photos_from: Option<PathBuf>,
+    /// Patches per validation photo, as `lise estimate --patches` will take.
+    #[arg(long, default_value_t = 50, value_name = "N")]
+    pub photo_patches: usize,
     /// How the validation photos are estimated: as `lise estimate` will be.
     #[command(flatten)]
     pub estimate: EstimateFlags,
@@ -85,7 +88,7 @@ fn fit_reliability(
     meta: &model_file::ModelMeta,
     device: burn::tensor::Device,
 ) -> Result<Option<Reliability>> {
-    let options = args.estimate.options(meta);
+    let options = args.estimate.options(args.photo_patches, meta);
     let mut predictor = NetPredictor::new(net, meta.network.input_px as u32, device);
     let detector = DetectorConfig::default();
     let photos: Vec<_> = manifest.photos.iter().filter(|p| p.split == Split::Validation).collect();

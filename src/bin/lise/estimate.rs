@@ -29,6 +29,9 @@ pub struct Args {
     /// polygons, each a list of [x, y] image points. Applies to every photo.
     #[arg(long, value_name = "FILE")]
     pub exclude: Option<PathBuf>,
+    /// Patches per photo.
+    #[arg(long, default_value_t = 50)]
+    pub patches: usize,
     #[command(flatten)]
     pub flags: EstimateFlags,
     /// Do not look for markers to keep patches off them.
@@ -39,12 +42,9 @@ pub struct Args {
     pub backend: Backend,
 }
 
-/// How each photo is sampled and read.
+/// How each photo's patches are placed and read (the patch count is the caller's flag).
 #[derive(clap::Args)]
 pub struct EstimateFlags {
-    /// Patches per photo.
-    #[arg(long, default_value_t = 50)]
-    pub patches: usize,
     /// Seed of the patch placement.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -60,10 +60,11 @@ pub struct EstimateFlags {
 }
 
 impl EstimateFlags {
-    /// The estimator's options for a model with `meta`: the patch size is the model's.
-    pub fn options(&self, meta: &model_file::ModelMeta) -> EstimateOptions {
+    /// The estimator's options for `patches` patches per photo with a
+    /// model with `meta`: the patch size is the model's.
+    pub fn options(&self, patches: usize, meta: &model_file::ModelMeta) -> EstimateOptions {
         EstimateOptions {
-            patches: self.patches,
+            patches,
             seed: self.seed,
             patch: PatchSpec { size_px: meta.patch_px, out_px: meta.network.input_px as u32 },
             views: Views { zooms: self.zooms, zoom_span: self.zoom_span, mirror: self.mirror },
@@ -79,7 +80,7 @@ pub fn run(args: Args) -> Result<()> {
         Some(path) => read_exclusions(path)?,
         None => Vec::new(),
     };
-    let options = args.flags.options(&model.meta);
+    let options = args.flags.options(args.patches, &model.meta);
     let input_px = model.meta.network.input_px as u32;
     let mut predictor = NetPredictor::new(&model.net, input_px, device);
     let detector = DetectorConfig::default();

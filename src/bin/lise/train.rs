@@ -36,8 +36,9 @@ pub struct Args {
     pub head_width: usize,
     #[arg(long, default_value_t = 32)]
     pub batch_size: usize,
-    /// Peak learning rate (reached after the warm-up; the starting one with --schedule time-decay).
-    #[arg(long, default_value_t = 1e-3)]
+    /// Peak learning rate (reached after the warm-up; the starting one with --schedule time-decay). The default
+    /// suits adamw; the method's sgd used 1e-3…1e-4.
+    #[arg(long, default_value_t = 3e-3)]
     pub lr: f64,
     /// How the learning rate moves: cosine (a linear warm-up, then half a cosine down to 1 % of the peak at the
     /// last epoch) or time-decay (the method's lr / (1 + decay · step)).

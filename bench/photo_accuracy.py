@@ -1,0 +1,92 @@
+#!/usr/bin/env python3
+"""Per-photo accuracy of `lise estimate --json` lines against the truth that
+`lise synth` writes beside each image (<image>.json: px_per_mm_at_centre, the
+surface's scale at the photo's centre).
+
+    python3 bench/photo_accuracy.py estimates.jsonl [--by-texture] [--field px_per_mm|trimmed_mean|mean]
+
+Prints the mean ± sd, median and within-10 %/20 % shares of the absolute
+percentage error, the bias, and how often the stated interval held the truth;
+with --json one object instead. Standard library only.
+"""
+import argparse
+import json
+import math
+import statistics
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+
+def truth_of(image):
+    meta = json.loads(Path(image).with_suffix(".json").read_text())
+    texture = meta.get("photo", {}).get("file") or meta.get("texture", "?")
+    return meta.get("px_per_mm_at_centre", meta["px_per_mm"]), Path(str(texture)).stem
+
+
+def summary(rows):
+    errors = [abs(r["error"]) for r in rows]
+    held = [r["held"] for r in rows if r["held"] is not None]
+    return {
+        "photos": len(rows),
+        "mean": statistics.fmean(errors),
+        "sd": statistics.pstdev(errors),
+        "median": statistics.median(errors),
+        "within_10": sum(e <= 10 for e in errors) / len(errors),
+        "within_20": sum(e <= 20 for e in errors) / len(errors),
+        "bias": statistics.fmean(r["error"] for r in rows),
+        "coverage": statistics.fmean(held) if held else None,
+        "warned": sum(bool(r["warnings"]) for r in rows) / len(rows),
+    }
+
+
+def line(name, s):
+    cov = "  –  " if s["coverage"] is None else f"{100 * s['coverage']:4.0f} %"
+    return (
+        f"{name:<28} {s['photos']:>6} {s['mean']:7.2f} ± {s['sd']:5.2f} {s['median']:7.2f} "
+        f"{100 * s['within_10']:6.0f} % {100 * s['within_20']:6.0f} % {s['bias']:+7.2f} {cov}  {100 * s['warned']:4.0f} %"
+    )
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("estimates")
+    ap.add_argument("--field", default="px_per_mm")
+    ap.add_argument("--by-texture", action="store_true")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    rows = []
+    for text in Path(args.estimates).read_text().splitlines():
+        if not text.strip():
+            continue
+        e = json.loads(text)
+        truth, texture = truth_of(e["image"])
+        value = e[args.field]
+        lo, hi = e.get("interval", [None, None])
+        held = None if lo is None or e.get("coverage") is None else lo <= truth <= hi
+        rows.append({"texture": texture, "error": 100 * (value / truth - 1), "held": held,
+                     "warnings": e.get("warnings", [])})
+    if not rows:
+        sys.exit(f"{args.estimates}: no estimates")
+    total = summary(rows)
+    if args.json:
+        out = {"all": total}
+        if args.by_texture:
+            groups = defaultdict(list)
+            for r in rows:
+                groups[r["texture"]].append(r)
+            out["by_texture"] = {k: summary(v) for k, v in sorted(groups.items())}
+        print(json.dumps(out))
+        return
+    print(f"{'photos':<28} {'n':>6} {'mean ± sd %':>15} {'median':>7} {'≤10 %':>8} {'≤20 %':>8} {'bias':>7} {'held':>6}  {'warned':>6}")
+    if args.by_texture:
+        groups = defaultdict(list)
+        for r in rows:
+            groups[r["texture"]].append(r)
+        for name, group in sorted(groups.items()):
+            print(line(name, summary(group)))
+    print(line("all", total))
+
+
+if __name__ == "__main__":
+    main()
