@@ -24,7 +24,8 @@ use burn::optim::momentum::MomentumConfig;
 use burn::tensor::activation::{relu, relu6};
 use burn::tensor::ops::PadMode;
 use burn::tensor::{Device, Distribution, Slice, Tensor, Tolerance};
-use lise::model::{STAGES, ScaleNetConfig, make_divisible};
+use lise::model::{STAGES, ScaleHead, ScaleNetConfig, make_divisible};
+use lise::train::LossKind;
 use lise::train::replicas::step_gradients;
 use std::time::Instant;
 
@@ -92,7 +93,8 @@ fn run_case(case: &str, runs: usize) -> (f64, f64) {
     if train {
         let device = Device::flex().autodiff();
         device.seed(1);
-        let mut net = Some(cfg.init(&device).with_output_bias(5.0));
+        // The method's head and loss, as the PyTorch peer computes them.
+        let mut net = Some(cfg.init(&device).with_scale_head(ScaleHead::Softplus).with_output_bias(5.0));
         let momentum = MomentumConfig { momentum: 0.9, dampening: 0.0, nesterov: false };
         let mut optim = SgdConfig::new().with_momentum(Some(momentum)).init();
         let x = Tensor::<4>::random([batch, 1, px, px], Distribution::Uniform(-1.0, 1.0), &device);
@@ -101,7 +103,7 @@ fn run_case(case: &str, runs: usize) -> (f64, f64) {
         median_ms(warmup, runs, || {
             let current = net.take().expect("network");
             // The loss is read back inside, as `lise train` does.
-            let (_, grads) = step_gradients(&current, x.clone(), y.clone(), replicas);
+            let (_, grads) = step_gradients(&current, x.clone(), y.clone(), LossKind::Mape, replicas);
             // flex computes eagerly: the step is done when `step` returns.
             net = Some(optim.step(1e-4, current, grads));
         })

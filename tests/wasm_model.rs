@@ -23,7 +23,7 @@ fn tiny_meta() -> ModelMeta {
 fn a_model_file_round_trips_and_runs_in_the_browser() {
     let device = Device::flex();
     let meta = tiny_meta();
-    let net = meta.network.init(&device).with_output_bias(4.0);
+    let net = meta.network.init(&device).with_scale_head(meta.head).with_output_bias(4.0);
     let bytes = model_file::to_bytes(&net, &meta).unwrap();
     let loaded = model_file::from_bytes(&bytes, "tiny.lise", &device).unwrap();
     assert_eq!(loaded.meta, meta);
