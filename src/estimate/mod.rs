@@ -73,9 +73,11 @@ pub struct EstimateOptions {
 /// around the trained one, each optionally mirrored. This is the method's
 /// zoom (thesis, § 6): a square of `k·L` source pixels read at the network's
 /// input looks like the surface at `1/k` of its scale, so its prediction
-/// times `k` is another reading of the same scale. Averaging the readings
-/// (in log units) cancels part of what one size gets wrong, and the spread
-/// across sizes shows a texture the network does not know.
+/// times `k` is another reading of the same scale, averaged with the others
+/// in log units. On the real-texture benchmark neither sizes nor mirroring
+/// moved the mean error by more than 0.3 points (docs/accuracy.md: the
+/// error there is each texture's bias, not the patches' noise), so one view
+/// at the trained size, the cheapest, is the default.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct Views {
