@@ -10,6 +10,7 @@ export PATH="$PWD/node_modules/.bin:$HOME/.cargo/bin:$PATH"
 step() { printf '\n== %s ==\n' "$*"; }
 
 step "formatting (cargo fmt --check)"
+cargo fmt --version >/dev/null 2>&1 || rustup component add rustfmt
 cargo fmt --all -- --check
 
 step "set-up"
