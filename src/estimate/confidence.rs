@@ -58,13 +58,19 @@ impl Outcome {
     }
 
     fn standard_error(&self) -> f64 {
-        self.spread.max(MIN_SPREAD) / (self.patches.max(1) as f64).sqrt()
+        standard_error(self.spread, self.patches)
     }
 }
 
 /// A floor on the log spread, so that a photo whose patches all agree
 /// (a tiny or very uniform one) still gets an interval.
 const MIN_SPREAD: f64 = 0.01;
+
+/// The standard error `s / √n` of a median of `patches` readings whose log
+/// spread is `spread`.
+fn standard_error(spread: f64, patches: usize) -> f64 {
+    spread.max(MIN_SPREAD) / (patches.max(1) as f64).sqrt()
+}
 
 /// The robust standard deviation of the logs of a photo's patch readings.
 pub fn log_spread(e: &Estimate) -> f64 {
@@ -160,7 +166,7 @@ pub fn judge(e: &Estimate, limits: ModelLimits, wanted: usize) -> Confidence {
                     r.spread_p95
                 ));
             }
-            let se = Outcome { estimate: e.px_per_mm, truth: e.px_per_mm, spread, patches: e.patches }.standard_error();
+            let se = standard_error(spread, e.patches);
             ([e.px_per_mm * (r.lower * se).exp(), e.px_per_mm * (r.upper * se).exp()], Some(r.coverage))
         }
         None => {

@@ -65,10 +65,6 @@ impl PatchSet {
         crate::estimate::quantile(&labels, 0.5).unwrap_or(1.0)
     }
 
-    pub fn mean_label(&self) -> f64 {
-        self.labels.iter().map(|&l| f64::from(l)).sum::<f64>() / self.labels.len().max(1) as f64
-    }
-
     /// The order patches are visited in during `epoch`.
     pub fn epoch_order(&self, seed: u64, epoch: usize) -> Vec<usize> {
         let mut order: Vec<usize> = (0..self.len()).collect();

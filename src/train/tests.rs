@@ -120,7 +120,7 @@ fn sgd_steps_reduce_the_loss_on_a_tiny_network() {
     device.seed(3);
     let set = striped_set(16);
     let cfg = method_config();
-    let mut net = cfg.network.init(&device).with_scale_head(ScaleHead::Softplus).with_output_bias(set.mean_label());
+    let mut net = cfg.network.init(&device).with_scale_head(ScaleHead::Softplus).with_output_bias(set.median_label());
     let mut optim = cfg.optimizer();
     let members: Vec<usize> = (0..16).collect();
     let (x, y) = set.batch(&members, &AugmentConfig::NONE, 0, 0, &device);
