@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The scale network in the browser, in one run on this machine and the same
 # headless Chromium: Burn on the CPU in wasm and Burn on WebGPU
-# (tests/wasm_bench.rs, run by wasm-bindgen-test), against ONNX Runtime Web's
+# (benches/wasm_bench.rs, run by wasm-bindgen-test), against ONNX Runtime Web's
 # wasm backend with SIMD on one and two threads (bench/ort_web_bench.mjs, on
 # ONNX files bench/export_onnx.py makes from the same architecture in
 # PyTorch: nothing is downloaded), plus native `lise estimate` on a photo.
@@ -30,7 +30,7 @@ load() { cut -d' ' -f1-3 /proc/loadavg; }
 
 echo "[bench] building (wasm test build and lise, both release)" >&2
 cargo build --release --quiet --bin lise
-CHROMEDRIVER=/usr/bin/chromedriver cargo test --release --quiet --target wasm32-unknown-unknown --test wasm_bench --no-run
+CHROMEDRIVER=/usr/bin/chromedriver cargo test --release --quiet --target wasm32-unknown-unknown --bench wasm_bench --no-run
 LOAD_BEFORE=$(load)
 
 SHAPES=("0.35 128" "1 299")
@@ -44,7 +44,7 @@ done
 
 echo "[bench] Burn in wasm (CPU, then WebGPU)" >&2
 CHROMEDRIVER=/usr/bin/chromedriver WASM_BINDGEN_TEST_TIMEOUT=1200 \
-  cargo test --release --target wasm32-unknown-unknown --test wasm_bench -- --nocapture 2>&1 | tee "$OUT/burn.log" >&2
+  cargo test --release --target wasm32-unknown-unknown --bench wasm_bench -- --nocapture 2>&1 | tee "$OUT/burn.log" >&2
 
 echo "[bench] native lise estimate" >&2
 # The whole command on the committed fixture photo (960x720): start-up, model
@@ -58,6 +58,6 @@ done
 LOAD_AFTER=$(load)
 
 export OUT REPORT LOAD_BEFORE LOAD_AFTER
-export COMMIT=$(git rev-parse --short HEAD)$([ -z "$(git status --porcelain -- src tests/wasm_bench.rs bench)" ] || echo " (with uncommitted changes)")
+export COMMIT=$(git rev-parse --short HEAD)$([ -z "$(git status --porcelain -- src benches/wasm_bench.rs bench)" ] || echo " (with uncommitted changes)")
 export CHROMIUM=$(/usr/bin/chromium --version 2>/dev/null | head -1)
 python3 bench/browser_report.py

@@ -28,8 +28,9 @@ echo "[e2e] building the web app (release)"
 trunk build --release --dist "$OUT/dist" >"$OUT/trunk.log" 2>&1 || { tail -n 40 "$OUT/trunk.log" >&2; fail "trunk build failed (log: $OUT/trunk.log)"; }
 
 echo "[e2e] building lise and making synthetic photos"
-cargo build --release --bin lise >"$OUT/cargo.log" 2>&1 || { tail -n 40 "$OUT/cargo.log" >&2; fail "cargo build failed"; }
-LISE="$TARGET/release/lise"
+# The dev build, which `cargo test` has made already: it only renders photos.
+cargo build --bin lise >"$OUT/cargo.log" 2>&1 || { tail -n 40 "$OUT/cargo.log" >&2; fail "cargo build failed"; }
+LISE="$TARGET/debug/lise"
 FIX="$OUT/fixtures"
 rm -rf "$FIX"
 # Photos of the demo model's structures (scripts/make-demo-model.sh) at new locations.

@@ -43,15 +43,24 @@ if [ "$node_major" -lt 18 ]; then
   exit 1
 fi
 
+# The two build tools are compiled without link-time optimisation and at
+# opt-level 1 (their own release profiles ask for fat LTO in one codegen unit):
+# that halves their build on a fresh machine, and neither is where a build or
+# a test spends its time.
+quick_install() {
+  CARGO_PROFILE_RELEASE_LTO=false CARGO_PROFILE_RELEASE_CODEGEN_UNITS=16 CARGO_PROFILE_RELEASE_OPT_LEVEL=1 \
+    CARGO_PROFILE_RELEASE_DEBUG=0 cargo install "$@"
+}
+
 if ! have_version wasm-bindgen "$WASM_BINDGEN_VERSION"; then
-  log "building wasm-bindgen-cli $WASM_BINDGEN_VERSION (about 10 minutes)"
+  log "building wasm-bindgen-cli $WASM_BINDGEN_VERSION"
   # --locked fails here: the CLI's lock file pins a crate the registry lacks.
-  cargo install --force wasm-bindgen-cli --version "$WASM_BINDGEN_VERSION"
+  quick_install --force wasm-bindgen-cli --version "$WASM_BINDGEN_VERSION"
 fi
 
 if ! have_version trunk "$TRUNK_VERSION"; then
-  log "building trunk $TRUNK_VERSION (about 17 minutes)"
-  cargo install --locked --force trunk --version "$TRUNK_VERSION"
+  log "building trunk $TRUNK_VERSION"
+  quick_install --locked --force trunk --version "$TRUNK_VERSION"
 fi
 
 # Node tools for the end-to-end tests and wasm-opt (Debian's binaryen is too old

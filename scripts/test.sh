@@ -13,6 +13,14 @@ step "formatting (cargo fmt --check)"
 cargo fmt --version >/dev/null 2>&1 || rustup component add rustfmt
 cargo fmt --all -- --check
 
+step "lints (cargo clippy: native, the page's wasm build and the worker's)"
+cargo clippy --version >/dev/null 2>&1 || rustup component add clippy
+rustup target list --installed | grep -q '^wasm32-unknown-unknown$' || rustup target add wasm32-unknown-unknown
+cargo clippy --all-targets -- -D warnings
+cargo clippy --target wasm32-unknown-unknown --no-default-features --features ui --lib --bin lise-web --test wasm_app \
+  -- -D warnings
+cargo clippy --target wasm32-unknown-unknown --lib --bin lise-worker --test browser --bench wasm_bench -- -D warnings
+
 step "set-up"
 scripts/setup.sh
 
@@ -22,9 +30,11 @@ cargo test
 step "wasm tests in headless Chromium (wasm-bindgen-test)"
 export CHROMEDRIVER=/usr/bin/chromedriver WASM_BINDGEN_TEST_TIMEOUT=300
 # The page is built without the network (feature `ui`), the rest with it,
-# as Trunk builds the app's two modules (index.html).
-cargo test --target wasm32-unknown-unknown --no-default-features --features ui --test wasm_app
-cargo test --target wasm32-unknown-unknown --test wasm_detect --test wasm_model --test wasm_kernels --test wasm_estimate --test wasm_fallback
+# as Trunk builds the app's two modules (index.html); in the release profile
+# as the app ships, so that these tests and the end-to-end build share every
+# compiled dependency (a fresh machine compiles Burn for wasm once, not twice).
+cargo test --release --target wasm32-unknown-unknown --no-default-features --features ui --test wasm_app
+cargo test --release --target wasm32-unknown-unknown --test browser
 
 step "end-to-end tests of the built app"
 LISE_SKIP_SETUP=1 scripts/e2e.sh

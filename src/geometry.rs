@@ -21,10 +21,15 @@ impl Point {
         (self.x - other.x).hypot(self.y - other.y)
     }
 
+    #[allow(
+        clippy::should_implement_trait,
+        reason = "Point's arithmetic is five by-value methods (add, sub, scale, dot, cross) that read left to right in chains; operators for two of them would mix two styles"
+    )]
     pub fn add(self, o: Point) -> Point {
         Point::new(self.x + o.x, self.y + o.y)
     }
 
+    #[allow(clippy::should_implement_trait, reason = "see `add`")]
     pub fn sub(self, o: Point) -> Point {
         Point::new(self.x - o.x, self.y - o.y)
     }
@@ -174,11 +179,6 @@ impl Homography {
         ];
         Some(Homography(inv))
     }
-
-    /// The same map as 32-bit floats, the form `imageproc::geometric_transformations::Projection` takes.
-    pub fn to_f32(&self) -> [f32; 9] {
-        self.0.map(|v| v as f32)
-    }
 }
 
 /// Solves an 8×8 system given as an augmented 8×9 matrix, by Gaussian
@@ -192,9 +192,9 @@ fn solve_linear_8(mut a: [[f64; 9]; 8]) -> Option<[f64; 8]> {
         a.swap(col, pivot);
         for row in 0..8 {
             if row != col {
-                let f = a[row][col] / a[col][col];
-                for k in col..9 {
-                    a[row][k] -= f * a[col][k];
+                let (f, pivot_row) = (a[row][col] / a[col][col], a[col]);
+                for (value, pivot) in a[row].iter_mut().zip(pivot_row).skip(col) {
+                    *value -= f * pivot;
                 }
             }
         }

@@ -2,25 +2,29 @@
 //! structures from a single photo.
 //!
 //! The library is shared by both faces of the crate, the web app (wasm32) and
-//! the native command-line binary. Layers, each using only those above it in
-//! this list:
-//! - primitives: [`geometry`], [`photo`], [`model`] (MobileNetV2 with the
-//!   scale-regression head, device-agnostic);
+//! the native command-line binary. Its modules in layers, each using only
+//! those before it in this list (`tests/native/layers.rs` checks it):
+//! - primitives: [`geometry`], [`photo`], [`stats`] (quantiles, spread),
+//!   `fsutil` (atomic writes, native), `parallel` (rayon where there are
+//!   threads);
 //! - domain: [`marker`] (ArUco dictionaries, detection, scale from a marker);
 //!   [`patches`] (sampling texture patches away from the marker and ROIs,
 //!   the rotated area-averaged cut, augmentation, normalisation);
 //!   [`measure`] (ROI geometry to physical lengths, areas and crack widths
-//!   with the range the scale allows, IAEA width grades, the results table);
+//!   with the range the scale allows, IAEA width grades, the results table,
+//!   the scale across a tilted photo);
+//! - the estimator and its network: [`estimate`] (a photo's scale from its
+//!   background patches through any [`estimate::PatchPredictor`]:
+//!   exclusions, batches, median, interval); [`model`] (MobileNetV2 with the
+//!   scale-regression head, device-agnostic: one such predictor);
 //!   [`model_file`] (weights plus metadata in one checked file);
-//! - pipelines: [`synth`] (procedural survey scenes with exact ground truth);
-//!   [`estimate`] (a photo's scale from its background patches: exclusions,
-//!   batched prediction through any backend, median and spread);
 //!   [`inference`] (a loaded model on the CPU or WebGPU, and the async
 //!   estimate the app and the browser tests call);
+//! - [`synth`] (procedural survey scenes with exact ground truth);
 //! - native only: [`survey`] (labelling a folder of photos by their markers);
 //!   [`dataset`] (labels → a balanced, scene-split patch manifest, and
-//!   cutting its patches); [`train`] (the resumable training loop);
-//!   [`evaluate`] (the accuracy report: the thesis's table and plots);
+//!   cutting its patches); [`evaluate`] (the accuracy report: the thesis's
+//!   table and plots); [`train`] (the resumable training loop);
 //! - the photo view's arithmetic: [`view`] (zoom and pan, hit testing of
 //!   ROIs and their vertices, the patch histogram's bins);
 //! - browser only: `app` (the page's Yew components with feature `ui`, and
@@ -43,6 +47,7 @@ pub mod model_file;
 mod parallel;
 pub mod patches;
 pub mod photo;
+pub mod stats;
 pub mod synth;
 pub mod view;
 

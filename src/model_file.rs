@@ -94,7 +94,7 @@ pub fn calibration_factor(predicted: &[f64], labels: &[f64]) -> Option<f64> {
         .map(|(p, l)| l / p)
         .collect();
     ratios.sort_by(f64::total_cmp);
-    crate::estimate::quantile(&ratios, 0.5)
+    crate::stats::quantile(&ratios, 0.5)
 }
 
 /// Accuracy on the held-out scenes, in absolute percentage error.
@@ -147,6 +147,13 @@ impl ModelMeta {
         }
         self.head.check()?;
         self.reliability.as_ref().map_or(Ok(()), crate::estimate::Reliability::check)
+    }
+
+    /// The patches this model reads: their side in the photo and the
+    /// network's input side they are resampled to (the model decides them,
+    /// not the caller).
+    pub fn patch_spec(&self) -> crate::patches::PatchSpec {
+        crate::patches::PatchSpec { size_px: self.patch_px, out_px: self.network.input_px as u32 }
     }
 
     /// What the estimator needs to judge an estimate of this model.

@@ -30,6 +30,7 @@ pub(crate) fn flat_map<T: Sync, U: Send>(items: &[T], f: impl Fn(&T) -> Vec<U> +
 }
 
 /// How many threads the helpers here spread work over.
+#[cfg(feature = "net")] // the network's kernels use it; the page has none
 pub(crate) fn threads() -> usize {
     #[cfg(not(target_arch = "wasm32"))]
     {
@@ -43,6 +44,7 @@ pub(crate) fn threads() -> usize {
 
 /// `(0..count).map(f)`, in parallel where threads exist; the results keep
 /// their order.
+#[cfg(feature = "net")] // the network's kernels use it; the page has none
 pub(crate) fn map_range<U: Send>(count: usize, f: impl Fn(usize) -> U + Sync + Send) -> Vec<U> {
     #[cfg(not(target_arch = "wasm32"))]
     {
@@ -57,6 +59,7 @@ pub(crate) fn map_range<U: Send>(count: usize, f: impl Fn(usize) -> U + Sync + S
 
 /// `data.chunks_mut(chunk).enumerate().for_each(f)`, in parallel where
 /// threads exist.
+#[cfg(feature = "net")] // the network's kernels use it; the page has none
 pub(crate) fn for_each_chunk<T: Send>(data: &mut [T], chunk: usize, f: impl Fn(usize, &mut [T]) + Sync + Send) {
     #[cfg(not(target_arch = "wasm32"))]
     {

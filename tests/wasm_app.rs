@@ -7,8 +7,9 @@
 
 use lise::app::analysis::{PREVIEW_MAX_SIDE, make_preview, preview_size};
 use lise::app::protocol::{Analysis, FoundMarker, Stage};
-use lise::app::state::{Action, AppState, PhotoResult, format_sig, parse_mm};
+use lise::app::state::{Action, AppState, PhotoResult, parse_mm};
 use lise::geometry::Point;
+use lise::measure::format_sig;
 use lise::synth::{ImageFormat, SceneSpec, encode, render};
 use std::rc::Rc;
 use wasm_bindgen::JsCast;
@@ -182,7 +183,8 @@ fn on_a_tilted_photo_the_marker_measures_each_roi_on_the_surface_where_it_lies()
 
 #[wasm_bindgen_test]
 fn the_reference_line_gives_a_scale_once_its_length_is_typed() {
-    use lise::app::state::{ScaleChoice, Tool};
+    use lise::app::inspections::record::ScaleChoice;
+    use lise::app::state::Tool;
     let p = Point::new;
     let s =
         after(vec![Action::Tool(Some(Tool::Reference)), Action::Point(p(0.0, 0.0)), Action::Point(p(300.0, 400.0))]);
@@ -325,7 +327,8 @@ fn photo_blob(bytes: &[u8]) -> web_sys::Blob {
 /// A photo chosen and analysed (job 1), a line and a reference line drawn,
 /// the reference picked as the scale.
 fn measured_inspection() -> Rc<AppState> {
-    use lise::app::state::{ScaleChoice, Tool};
+    use lise::app::inspections::record::ScaleChoice;
+    use lise::app::state::Tool;
     let p = Point::new;
     after(vec![
         Action::Started { id: 1, name: "wall.jpg".into(), at_ms: 1_700_000_000_000.0 },
@@ -359,7 +362,7 @@ fn a_new_photo_becomes_an_inspection_named_after_it() {
 
 #[wasm_bindgen_test]
 fn an_inspection_round_trips_through_its_json_with_the_documented_fields() {
-    use lise::app::inspection::{FORMAT, Inspection, VERSION};
+    use lise::app::inspections::record::{FORMAT, Inspection, VERSION};
     let s = measured_inspection();
     let record = s.inspection_record(1_700_000_001_000.0).unwrap();
     assert_eq!(record.results.len(), 1);
@@ -470,7 +473,7 @@ fn closing_the_open_inspection_leaves_an_empty_app_and_renaming_is_kept() {
 
 #[wasm_bindgen_test]
 async fn the_memory_store_keeps_lists_newest_first_and_deletes() {
-    use lise::app::inspection_store::{InspectionStore, MemoryStore};
+    use lise::app::inspections::store::{InspectionStore, MemoryStore};
     let store = MemoryStore::default();
     let mut first = measured_inspection().inspection_record(5.0).unwrap();
     first.id = "a".into();
@@ -539,7 +542,8 @@ async fn the_annotated_png_is_the_photo_with_its_rois_drawn() {
     // The line is drawn in the ROI colour (amber: much more red than blue).
     let canvas: web_sys::HtmlCanvasElement =
         window.document().unwrap().create_element("canvas").unwrap().unchecked_into();
-    (canvas.set_width(400), canvas.set_height(300));
+    canvas.set_width(400);
+    canvas.set_height(300);
     let ctx: web_sys::CanvasRenderingContext2d = canvas.get_context("2d").unwrap().unwrap().unchecked_into();
     ctx.draw_image_with_image_bitmap(&bitmap, 0.0, 0.0).unwrap();
     let px = ctx.get_image_data(200.0, 150.0, 1.0, 1.0).unwrap().data();
@@ -561,8 +565,8 @@ fn the_png_footer_names_the_scale_its_source_and_any_downscaling() {
 
 #[wasm_bindgen_test]
 async fn indexeddb_keeps_the_record_and_its_photo_blob_and_forgets_them_on_delete() {
-    use lise::app::inspection_idb::IdbStore;
-    use lise::app::inspection_store::InspectionStore;
+    use lise::app::inspections::idb::IdbStore;
+    use lise::app::inspections::store::InspectionStore;
     let store = IdbStore::open().await.expect("IndexedDB in headless Chromium");
     let mut record = measured_inspection().inspection_record(5.0).unwrap();
     record.id = format!("idb-test-{}", js_sys::Date::now());

@@ -43,11 +43,6 @@ pub fn detect_markers(gray: &GrayImage) -> Vec<Detection> {
     detect(gray, &DetectorConfig::default())
 }
 
-/// The markers as the page keeps them.
-pub fn find_markers(gray: &GrayImage) -> Vec<FoundMarker> {
-    detect_markers(gray).iter().map(FoundMarker::from).collect()
-}
-
 /// Puts the timings and results together.
 pub fn analysis(gray: &GrayImage, markers: Vec<FoundMarker>, decode_ms: f64, detect_ms: f64, ran_in: &str) -> Analysis {
     Analysis { width: gray.width(), height: gray.height(), markers, decode_ms, detect_ms, ran_in: ran_in.to_string() }

@@ -8,10 +8,10 @@
 //! and the footer says by how much.
 
 use super::analysis::describe;
-use super::inspection::photo_of;
-use super::state::{AppState, format_sig};
+use super::state::{AppState, photo_of};
 use crate::geometry::Point;
 use crate::measure::Roi;
+use crate::measure::format_sig;
 use js_sys::Promise;
 use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;

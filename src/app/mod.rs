@@ -26,15 +26,7 @@ pub mod annotate;
 #[cfg(feature = "ui")]
 pub mod error_banner;
 #[cfg(feature = "ui")]
-pub mod inspection;
-#[cfg(feature = "ui")]
-pub mod inspection_idb;
-#[cfg(feature = "ui")]
-pub mod inspection_keeper;
-#[cfg(feature = "ui")]
-pub mod inspection_list;
-#[cfg(feature = "ui")]
-pub mod inspection_store;
+pub mod inspections;
 #[cfg(feature = "ui")]
 pub mod marker_size;
 #[cfg(feature = "ui")]

@@ -1,5 +1,6 @@
 //! The model the page estimates with: the bundled demo model, or the one
-//! the engineer imported, remembered across visits in localStorage.
+//! the engineer imported, remembered across visits in localStorage
+//! ([`super::storage`]).
 //!
 //! The page never reads a model file itself: the worker checks an imported
 //! file in full (metadata and weights, as it would be loaded) and keeps it
@@ -12,7 +13,6 @@ pub use super::protocol::ModelInfo as ModelChoice;
 pub const BUNDLED_MODEL: &str = "models/demo.lise";
 /// The bundled model's file name, as the page names it.
 pub const BUNDLED_NAME: &str = "demo.lise";
-const CHOICE_KEY: &str = "lise.model";
 
 /// An absolute URL for `path` under the app's base.
 pub fn app_url(path: &str) -> String {
@@ -23,29 +23,15 @@ pub fn app_url(path: &str) -> String {
 
 /// The URL and name of the imported model chosen on an earlier visit.
 pub fn remembered() -> Option<(String, String)> {
-    let choice = storage()?.get_item(CHOICE_KEY).ok()??;
-    let (url, name) = choice.split_once('\n')?;
-    Some((url.into(), name.into()))
+    super::storage::remembered_model()
 }
 
 /// Remembers `model` as the one in use (nothing for the bundled one).
 pub fn remember(model: &ModelChoice) {
-    if let Some(s) = storage() {
-        let _ = if model.imported {
-            s.set_item(CHOICE_KEY, &format!("{}\n{}", model.url, model.name))
-        } else {
-            s.remove_item(CHOICE_KEY)
-        };
-    }
+    super::storage::remember_model(model.imported.then_some((model.url.as_str(), model.name.as_str())));
 }
 
 /// Goes back to the bundled model on later visits.
 pub fn forget() {
-    if let Some(s) = storage() {
-        let _ = s.remove_item(CHOICE_KEY);
-    }
-}
-
-fn storage() -> Option<web_sys::Storage> {
-    web_sys::window()?.local_storage().ok().flatten()
+    super::storage::remember_model(None);
 }

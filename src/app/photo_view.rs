@@ -379,10 +379,8 @@ fn use_detail(canvas_ref: &NodeRef, props: &PhotoViewProps) -> Option<Rc<Detail>
             let (_, shown) = view.visible(size);
             let magnified = canvas_w / (shown.x * preview_w / size.0) > DETAIL_AFTER;
             let current = (*detail).clone();
-            if !magnified || photo.preview.is_none() {
-                if current.is_some() {
-                    detail.set(None);
-                }
+            if (!magnified || photo.preview.is_none()) && current.is_some() {
+                detail.set(None);
             }
             let wanted = magnified && current.as_ref().is_none_or(|d| !d.covers(*view, size));
             let timer = (wanted && canvas_w > 0.0).then(|| source.clone()).flatten().map(|file| {

@@ -55,7 +55,9 @@ pub struct Analysis {
     pub markers: Vec<FoundMarker>,
     pub decode_ms: f64,
     pub detect_ms: f64,
-    /// Where the work ran: "worker" or "page".
+    /// Where the work ran: always "worker" (the page never decodes or
+    /// searches a photo itself); kept in the record and shown to the tests
+    /// as `data-ran-in`, which prove that the work left the page.
     pub ran_in: String,
 }
 

@@ -4,7 +4,9 @@
 //! exported as CSV; the whole inspection exported as JSON and as an
 //! annotated PNG.
 
-use super::state::{Action, AppState, ScaleChoice, format_sig};
+use super::inspections::record::ScaleChoice;
+use super::state::{Action, AppState};
+use crate::measure::format_sig;
 use crate::measure::{ResultRow, results_csv};
 use wasm_bindgen::JsCast;
 use yew::prelude::*;

@@ -4,8 +4,8 @@
 use super::analyser::{Analyser, Reply};
 use super::analysis::now_ms;
 use super::error_banner::ErrorBanner;
-use super::inspection_keeper::use_kept_inspections;
-use super::inspection_list::InspectionList;
+use super::inspections::keeper::use_kept_inspections;
+use super::inspections::list::InspectionList;
 use super::marker_size::MarkerSize;
 use super::model_panel::ModelPanel;
 use super::model_store::{self, BUNDLED_MODEL, BUNDLED_NAME};
@@ -102,7 +102,6 @@ pub fn App() -> Html {
     let on_estimate = {
         let dispatcher = state.dispatcher();
         let analyser = analyser.clone();
-        let next_id = next_id;
         let photo_id = state.photo_id;
         // The URL is resolved on the click, not on every render: resolving
         // it against the page's base costs more than the rest of a render.

@@ -1,8 +1,9 @@
 //! The photo's scale read off the marker(s) found in it.
 
-use super::state::{PhotoResult, format_mm, format_sig};
+use super::state::{PhotoResult, format_mm};
 use crate::geometry::Point;
 use crate::marker::{MarkerScale, SurfaceScale};
+use crate::measure::format_sig;
 use std::rc::Rc;
 use yew::prelude::*;
 
@@ -23,12 +24,11 @@ pub fn ScaleReadout(props: &ScaleReadoutProps) -> Html {
     let info = html! {
         <p class="timing" data-testid="analysis-info" data-ran-in={photo.analysis.ran_in.clone()}>
             {format!(
-                "{} × {} px · decoded in {} s, markers found in {} s ({})",
+                "{} × {} px · decoded in {} s, markers found in {} s (in the background)",
                 photo.analysis.width,
                 photo.analysis.height,
                 format_sig(photo.analysis.decode_ms / 1000.0, 2),
                 format_sig(photo.analysis.detect_ms / 1000.0, 2),
-                if photo.analysis.ran_in == "worker" { "in the background" } else { "on the page" },
             )}
         </p>
     };

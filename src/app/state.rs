@@ -1,14 +1,17 @@
 //! The app's state and the one reducer that changes it.
 
+use super::inspections::record::{
+    Current, FORMAT, Inspection, PhotoInfo, Reopening, ScaleChoice, UsedScale, VERSION, default_name, new_id,
+};
 use super::protocol::{Analysis, Stage, TextureEstimate};
 use super::storage::{self, valid_marker_mm};
-use crate::estimate::ScaleField;
 use crate::geometry::Point;
 use crate::marker::MarkerScale;
-use crate::measure::{Perspective, Roi, Scale, ScaleSource};
+use crate::measure::ScaleField;
+use crate::measure::{Perspective, ResultRow, Roi, Scale, ScaleSource, measure};
 use crate::view::{Target, Viewport, hit};
 use std::rc::Rc;
-use web_sys::ImageBitmap;
+use web_sys::{Blob, ImageBitmap};
 use yew::Reducible;
 
 /// A photo that was decoded and searched, with what was found.
@@ -102,15 +105,6 @@ impl Tool {
             _ => "Click two points.",
         }
     }
-}
-
-/// Which scale the measurements use.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ScaleChoice {
-    Marker,
-    Texture,
-    Reference,
 }
 
 /// The shapes as undo and redo keep them.
@@ -274,12 +268,12 @@ pub struct AppState {
     /// The model texture estimates use; `None` until its description loads.
     pub model: Option<super::model_store::ModelChoice>,
     pub error: Option<String>,
-    /// The inspection shown, kept on the device ([`super::inspection`]).
-    pub inspection: Option<super::inspection::Current>,
+    /// The inspection shown, kept on the device ([`super::inspections`]).
+    pub inspection: Option<Current>,
     /// The file of photo job `.0`, which becomes a new inspection's photo.
     pub pending_photo: Option<(u32, web_sys::Blob)>,
     /// An inspection whose photo is being analysed again, to be restored.
-    pub reopening: Option<super::inspection::Reopening>,
+    pub reopening: Option<Reopening>,
 }
 
 impl AppState {
@@ -402,7 +396,7 @@ pub enum Action {
     /// A kept inspection is opened: its photo goes to analysis job `job`.
     Reopen {
         job: u32,
-        record: Rc<super::inspection::Inspection>,
+        record: Rc<Inspection>,
         photo: web_sys::Blob,
         at_ms: f64,
     },
@@ -449,7 +443,7 @@ impl Reducible for AppState {
                 s.view = Viewport::FIT;
                 s.scale_choice = None;
                 s.error = None;
-                super::inspection::on_photo_shown(&mut s, id, job.started_ms);
+                on_photo_shown(&mut s, id, job.started_ms);
             }
             Action::Failed { id, message } => {
                 let Some(job) = s.job.take_if(|j| j.id == id) else {
@@ -540,7 +534,7 @@ impl Reducible for AppState {
             | Action::Reopen { .. }
             | Action::RenameInspection(_)
             | Action::CloseInspection
-            | Action::ShowError(_)) => super::inspection::reduce(&mut s, a),
+            | Action::ShowError(_)) => reduce_inspection(&mut s, a),
             Action::ModelUnavailable(message) => {
                 let message = message.trim().trim_end_matches('.');
                 s.error = Some(format!(
@@ -592,9 +586,9 @@ impl AppState {
         let scale = Scale::with_range(e.px_per_mm, e.p25.min(e.px_per_mm), e.p75.max(e.px_per_mm), source).ok()?;
         let analysis = &self.photo.as_ref()?.analysis;
         let points: Vec<(Point, f64)> = e.per_patch.iter().map(|p| (Point::new(p[0], p[1]), p[3])).collect();
-        Some(match ScaleField::fit(&points, analysis.width, analysis.height) {
-            Some(field) if field.is_tilted() => scale.with_perspective(Perspective::Texture { field }),
-            _ => scale,
+        Some(match ScaleField::tilt_shown(&points, analysis.width, analysis.height) {
+            Some(field) => scale.with_perspective(Perspective::Texture { field }),
+            None => scale,
         })
     }
 
@@ -645,12 +639,136 @@ impl PhotoResult {
     }
 }
 
-/// `v` with `digits` significant digits (at least none after the point).
-pub fn format_sig(v: f64, digits: i32) -> String {
-    if !v.is_finite() || v == 0.0 {
-        return format!("{v}");
+impl AppState {
+    /// Each ROI's result row under the scale in use, or why it has none.
+    pub fn measurements(&self) -> Vec<Result<ResultRow, String>> {
+        let scale = self.scale();
+        self.drawing
+            .rois
+            .iter()
+            .enumerate()
+            .map(|(i, roi)| match &scale {
+                Some((_, sc)) => measure(roi, sc).map(|m| ResultRow::new(i + 1, "", &m)).map_err(|e| e.to_string()),
+                None => Err("no scale yet".into()),
+            })
+            .collect()
     }
-    let magnitude = v.abs().log10().floor() as i32;
-    let decimals = (digits - 1 - magnitude).max(0) as usize;
-    format!("{v:.decimals$}")
+
+    /// The open inspection as a record, stamped `updated_ms`; `None` while
+    /// no photo is shown.
+    pub fn inspection_record(&self, updated_ms: f64) -> Option<Inspection> {
+        let current = self.inspection.as_ref()?;
+        let photo = self.photo.as_ref()?;
+        let a = &photo.analysis;
+        Some(Inspection {
+            format: FORMAT.into(),
+            version: VERSION,
+            id: current.id.clone(),
+            name: current.name.clone(),
+            created_ms: current.created_ms,
+            updated_ms,
+            photo: PhotoInfo {
+                name: photo.name.clone(),
+                width: a.width,
+                height: a.height,
+                bytes: current.photo.size() as u64,
+                mime: current.photo.type_(),
+            },
+            marker_mm: self.marker_mm,
+            analysis: a.clone(),
+            rois: self.drawing.rois.clone(),
+            reference: self.drawing.reference.map(|(a, b)| [a, b]),
+            reference_mm_text: self.reference_mm_text.clone(),
+            scale_choice: self.scale_choice,
+            texture: match &self.texture {
+                Texture::Done { estimate, .. } => Some((**estimate).clone()),
+                _ => None,
+            },
+            scale: self.scale().map(|(choice, scale)| UsedScale { choice, scale }),
+            results: self.measurements().into_iter().filter_map(Result::ok).collect(),
+        })
+    }
+}
+
+/// The reducer's part for inspections: a photo file handed in, an
+/// inspection reopened, renamed or closed, a storage problem.
+fn reduce_inspection(s: &mut AppState, action: Action) {
+    match action {
+        Action::PhotoFile { id, file } => s.pending_photo = Some((id, file)),
+        Action::Reopen { job, record, photo, at_ms } => {
+            s.job = Some(Job { id: job, name: record.photo.name.clone(), stage: Stage::Reading, started_ms: at_ms });
+            s.reopening = Some(Reopening { job, record, photo });
+        }
+        Action::RenameInspection(name) => {
+            if let Some(c) = s.inspection.as_mut() {
+                c.name = name;
+            }
+        }
+        Action::CloseInspection => close(s),
+        Action::ShowError(message) => s.error = Some(message),
+        _ => {}
+    }
+}
+
+/// After photo `job` was analysed and shown: it is the inspection being
+/// reopened, restored as it was kept, or a new one.
+fn on_photo_shown(s: &mut AppState, job: u32, started_ms: f64) {
+    let pending = s.pending_photo.take_if(|(id, _)| *id == job).map(|(_, f)| f);
+    if let Some(r) = s.reopening.take_if(|r| r.job == job) {
+        restore(s, &r.record);
+        s.inspection = Some(Current {
+            id: r.record.id.clone(),
+            name: r.record.name.clone(),
+            created_ms: r.record.created_ms,
+            photo: r.photo,
+            photo_kept: true,
+        });
+        return;
+    }
+    let name = s.photo.as_ref().map(|p| p.name.clone()).unwrap_or_default();
+    s.inspection = pending.map(|photo| Current {
+        id: new_id(started_ms, job),
+        name: default_name(&name, started_ms),
+        created_ms: started_ms,
+        photo,
+        photo_kept: false,
+    });
+}
+
+/// Puts back what was drawn, typed and estimated; the markers come from the
+/// new analysis of the same photo, so they are not taken from the record.
+fn restore(s: &mut AppState, r: &Inspection) {
+    s.drawing = Drawing::default();
+    s.drawing.rois = r.rois.clone();
+    s.drawing.reference = r.reference.map(|[a, b]| (a, b));
+    s.reference_mm_text = r.reference_mm_text.clone();
+    s.scale_choice = r.scale_choice;
+    if valid_marker_mm(r.marker_mm) {
+        s.marker_mm = r.marker_mm;
+        s.marker_mm_text = format_mm(r.marker_mm);
+    }
+    s.texture = match &r.texture {
+        Some(e) => Texture::Done { id: 0, estimate: Rc::new(e.clone()) },
+        None => Texture::NotRun,
+    };
+}
+
+/// Back to an empty app, as on a first visit.
+fn close(s: &mut AppState) {
+    if let Some(old) = s.photo.as_ref().and_then(|p| p.preview.as_ref()) {
+        old.close();
+    }
+    s.photo = None;
+    s.inspection = None;
+    s.reopening = None;
+    s.texture = Texture::NotRun;
+    s.drawing = Drawing::default();
+    s.reference_mm_text.clear();
+    s.scale_choice = None;
+}
+
+/// The photo shown and the file it came from, while an inspection is open
+/// (what the annotated PNG is drawn from).
+pub fn photo_of(s: &AppState) -> Option<(&Rc<PhotoResult>, &Blob)> {
+    Some((s.photo.as_ref()?, &s.inspection.as_ref()?.photo))
 }

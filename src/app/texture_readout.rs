@@ -4,7 +4,8 @@
 //! histogram of the patches' estimates with their median and middle half.
 
 use super::protocol::TextureEstimate;
-use super::state::{Texture, TextureTilt, format_sig};
+use super::state::{Texture, TextureTilt};
+use crate::measure::format_sig;
 use crate::view::histogram::{Histogram, histogram};
 use yew::prelude::*;
 

@@ -22,6 +22,9 @@ mod label;
 #[path = "lise/patches.rs"]
 mod patches;
 #[cfg(not(target_arch = "wasm32"))]
+#[path = "lise/report.rs"]
+mod report;
+#[cfg(not(target_arch = "wasm32"))]
 #[path = "lise/synth.rs"]
 mod synth;
 #[cfg(not(target_arch = "wasm32"))]
@@ -42,6 +45,7 @@ mod cli {
     }
 
     #[derive(Subcommand)]
+    #[allow(clippy::large_enum_variant, reason = "parsed once per run: boxing the larger arguments would save nothing")]
     pub enum Command {
         /// Find ArUco/AprilTag markers in images.
         Detect(detect::Args),
@@ -90,7 +94,7 @@ mod cli {
 #[cfg(not(target_arch = "wasm32"))]
 fn main() {
     if let Err(err) = cli::main() {
-        eprintln!("lise: error: {err:#}");
+        eprintln!("lise: error: {}", report::once(err.as_ref()));
         std::process::exit(1);
     }
 }

@@ -47,15 +47,6 @@ pub fn load_photo(path: &Path, width: u32, height: u32) -> Result<GrayImage, Dat
     Ok(img)
 }
 
-/// The patches of one photo, cut to `out_px`, in the order given.
-pub fn cut_photo_patches<'a>(
-    img: &GrayImage,
-    entries: impl IntoIterator<Item = &'a PatchEntry>,
-    out_px: u32,
-) -> Vec<GrayImage> {
-    entries.into_iter().map(|e| cut_patch(img, &e.patch(), out_px)).collect()
-}
-
 /// What [`write_patch_images`] did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct CutSummary {

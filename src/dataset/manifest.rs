@@ -113,14 +113,12 @@ impl Manifest {
         self.patches.iter().enumerate().filter(move |(_, p)| p.split == split)
     }
 
-    /// Writes the manifest as pretty JSON, first beside `path` and then
-    /// renamed into place, so an interrupted write never leaves half a file.
+    /// Writes the manifest as pretty JSON, atomically (an interrupted write
+    /// leaves the old manifest or none, never half of one).
     pub fn write(&self, path: &Path) -> Result<(), DatasetError> {
         let json = serde_json::to_vec_pretty(self)
             .map_err(|e| DatasetError::Manifest { path: path.into(), reason: format!("cannot serialise: {e}") })?;
-        let tmp = path.with_extension("json.partial");
-        std::fs::write(&tmp, json).map_err(|source| DatasetError::Write { path: tmp.clone(), source })?;
-        std::fs::rename(&tmp, path).map_err(|source| DatasetError::Write { path: path.into(), source })
+        crate::fsutil::write_atomically(path, &json).map_err(|source| DatasetError::Write { path: path.into(), source })
     }
 
     /// Reads a manifest, refusing other files and other layouts by name.

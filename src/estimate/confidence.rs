@@ -14,7 +14,8 @@
 //! Where the model has none, the interval is the patches' quartiles and the
 //! estimate says it is uncalibrated.
 
-use super::{Estimate, quantile};
+use super::Estimate;
+use crate::stats::quantile;
 use serde::{Deserialize, Serialize};
 
 /// The share of photos the interval is made to hold the truth for.
@@ -192,7 +193,7 @@ mod tests {
         let patch = Patch { centre: Point::new(0.0, 0.0), angle_rad: 0.0, size_px: 10.0 };
         let per_patch: Vec<PatchEstimate> = readings.iter().map(|&r| PatchEstimate { patch, px_per_mm: r }).collect();
         let values: Vec<f64> = readings.iter().map(|&r| f64::from(r)).collect();
-        let s = crate::estimate::spread(&values).unwrap();
+        let s = crate::stats::spread(&values).unwrap();
         Estimate {
             px_per_mm: s.median,
             mean: s.mean,

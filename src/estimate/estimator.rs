@@ -14,12 +14,12 @@
 //! views; the estimate reports patches, each the geometric mean of its
 //! views' readings.
 
-use super::aggregate::{spread, trimmed_mean};
 use super::exclusion::exclusions;
 use super::{Estimate, EstimateError, EstimateOptions, MIN_PATCHES, PatchEstimate, PatchPredictor, Views};
 use crate::marker::Detection;
 use crate::measure::Roi;
 use crate::patches::{Patch, PatchSpec, cut_patch, normalise, sample_patches_partial};
+use crate::stats::{spread, trimmed_mean};
 use image::GrayImage;
 use std::ops::{ControlFlow, Range};
 

@@ -8,11 +8,12 @@
 //! - [`estimator`]: the step-wise [`Estimator`] that samples the background
 //!   patches, hands them out in batches of normalised inputs, checks the
 //!   predictions it is given back and, when all are in, aggregates them;
-//! - [`aggregate`]: the median, mean and quartiles of the patch scales;
 //! - [`confidence`]: the estimate's interval, calibrated on validation
-//!   photos, and warnings when a photo is unlike them;
-//! - [`field`]: the scale across a photo taken at a tilt, fitted to the
-//!   patch scales, for ROIs far from the photo's middle.
+//!   photos, and warnings when a photo is unlike them.
+//!
+//! The patch scales' median and spread are [`crate::stats`]'s; the scale
+//! across a photo taken at a tilt, fitted to them, is
+//! [`crate::measure::ScaleField`], which measurements use.
 //!
 //! Any backend plugs in through [`PatchPredictor`] (one synchronous call per
 //! batch), driven by [`estimate`] or [`Estimator::run`]. A backend that can
@@ -24,17 +25,13 @@
 //! Nothing here touches the file system or spawns threads: the same code runs
 //! natively and in wasm32, so both give the same patches for the same seed.
 
-pub mod aggregate;
 pub mod confidence;
 pub mod estimator;
 pub mod exclusion;
-pub mod field;
 
-pub use aggregate::{Spread, quantile, spread, trimmed_mean};
 pub use confidence::{Confidence, ModelLimits, Reliability, judge};
 pub use estimator::{Batch, BatchId, Estimator, Progress};
 pub use exclusion::{exclusions, marker_exclusion, roi_exclusion};
-pub use field::ScaleField;
 
 use crate::marker::Detection;
 use crate::measure::Roi;
@@ -208,7 +205,7 @@ pub struct Estimate {
     /// The median of the patch scales: the estimate.
     pub px_per_mm: f64,
     pub mean: f64,
-    /// First and third quartiles of the patch scales (see [`quantile`]).
+    /// First and third quartiles of the patch scales (see [`crate::stats::quantile`]).
     pub p25: f64,
     pub p75: f64,
     /// The mean of the middle 60 % of the patch scales.

@@ -6,8 +6,8 @@
 //! measures a defect where the marker would have been.
 
 use super::stats::{ErrorStats, percent_error};
-use crate::estimate::ScaleField;
 use crate::geometry::Point;
+use crate::measure::ScaleField;
 use serde::Serialize;
 
 /// One test photo: its marker and its patches' predictions.
@@ -44,7 +44,7 @@ impl AtMarkerReport {
             let f = ScaleField::fit(&photo.patches, photo.width, photo.height)?;
             let mut scales: Vec<f64> = photo.patches.iter().map(|&(_, s)| s).collect();
             scales.sort_by(f64::total_cmp);
-            median.push(percent_error(crate::estimate::quantile(&scales, 0.5)?, photo.marker_px_per_mm));
+            median.push(percent_error(crate::stats::quantile(&scales, 0.5)?, photo.marker_px_per_mm));
             field.push(percent_error(f.px_per_mm_at(photo.marker_centre), photo.marker_px_per_mm));
             tilted += usize::from(f.is_tilted());
         }
@@ -77,7 +77,7 @@ impl AtMarkerReport {
              |:--|--:|--:|--:|--:|--:|--:|\n{}{}",
             self.tilted,
             self.median.count,
-            crate::estimate::field::TILT_SIGMAS,
+            crate::measure::field::TILT_SIGMAS,
             row("the photo's median", &self.median),
             row("the scale field at the marker", &self.field),
         )

@@ -121,14 +121,8 @@ fn report_json(report: &AccuracyReport) -> String {
     json
 }
 
-/// Writes `bytes` beside `path` and renames it into place, so a reader (or
-/// an interrupted run) never sees half a file.
 fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), EvaluateError> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
-    std::fs::write(&tmp, bytes).map_err(|source| EvaluateError::Write { path: tmp.clone(), source })?;
-    std::fs::rename(&tmp, path).map_err(|source| EvaluateError::Write { path: path.into(), source })
+    crate::fsutil::write_atomically(path, bytes).map_err(|source| EvaluateError::Write { path: path.into(), source })
 }
 
 #[cfg(test)]

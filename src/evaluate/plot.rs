@@ -8,8 +8,9 @@
 //! library already uses, which keeps plotters' own encoder (and its older
 //! `image`) out of the build.
 
-use super::stats::{BANDS_PCT, quantile, sorted};
+use super::stats::{BANDS_PCT, sorted};
 use super::{EpochMetrics, EvaluateError, write_atomically};
+use crate::stats::quantile;
 use image::codecs::png::{CompressionType, FilterType, PngEncoder};
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
@@ -259,11 +260,8 @@ struct BoxSummary {
 
 impl BoxSummary {
     fn of(values: &[f64]) -> Option<BoxSummary> {
-        if values.is_empty() {
-            return None;
-        }
         let s = sorted(values);
-        let (q1, median, q3) = (quantile(&s, 0.25), quantile(&s, 0.5), quantile(&s, 0.75));
+        let (q1, median, q3) = (quantile(&s, 0.25)?, quantile(&s, 0.5)?, quantile(&s, 0.75)?);
         let reach = 1.5 * (q3 - q1);
         let inside = |v: f64| v >= q1 - reach && v <= q3 + reach;
         Some(BoxSummary {

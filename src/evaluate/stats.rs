@@ -3,6 +3,7 @@
 //! aggregated by median and by mean, and the same for a no-skill model.
 
 use super::{EvaluateError, PatchPrediction};
+use crate::stats::quantile;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -153,18 +154,6 @@ impl AccuracyTable {
     pub fn rows(&self) -> [(&'static str, &ErrorStats); 3] {
         [(ROW_NAMES[0], &self.per_patch), (ROW_NAMES[1], &self.per_image_median), (ROW_NAMES[2], &self.per_image_mean)]
     }
-
-    /// The table in GitHub markdown.
-    pub fn to_markdown(&self) -> String {
-        super::table::markdown(self)
-    }
-}
-
-impl std::fmt::Display for AccuracyTable {
-    /// The table as aligned plain text, for the terminal.
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&super::table::plain(self))
-    }
 }
 
 /// Everything `accuracy.md` and `accuracy.json` say.
@@ -187,11 +176,6 @@ impl AccuracyReport {
             no_skill: AccuracyTable::no_skill(predictions, no_skill_constant)?,
             images,
         })
-    }
-
-    /// Both tables with a line on what they mean, in markdown.
-    pub fn to_markdown(&self) -> String {
-        super::table::report_markdown(self)
     }
 
     /// The absolute % errors behind each row of the model's table, named
@@ -228,24 +212,15 @@ fn population_sd(values: &[f64], mean: f64) -> f64 {
     (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / values.len() as f64).sqrt()
 }
 
-/// The median, the mean of the middle two for an even count.
+/// The median, the mean of the middle two for an even count; NaN when empty.
 pub(super) fn median(values: &[f64]) -> f64 {
-    quantile(&sorted(values), 0.5)
+    quantile(&sorted(values), 0.5).unwrap_or(f64::NAN)
 }
 
 pub(super) fn sorted(values: &[f64]) -> Vec<f64> {
     let mut sorted = values.to_vec();
     sorted.sort_by(f64::total_cmp);
     sorted
-}
-
-/// The `q` quantile (0–1) of sorted, non-empty values, interpolating
-/// linearly between ranks (numpy's default), so the median is the usual one.
-pub(super) fn quantile(sorted: &[f64], q: f64) -> f64 {
-    let rank = q.clamp(0.0, 1.0) * (sorted.len() - 1) as f64;
-    let below = rank.floor() as usize;
-    let above = rank.ceil() as usize;
-    sorted[below] + (sorted[above] - sorted[below]) * (rank - below as f64)
 }
 
 #[cfg(test)]
@@ -307,7 +282,7 @@ mod tests {
         assert_eq!(median(&[4.0, 1.0, 3.0, 2.0]), 2.5);
         assert_eq!(median(&[7.0]), 7.0);
         let s = sorted(&[1.0, 2.0, 3.0, 4.0, 5.0]);
-        assert_eq!((quantile(&s, 0.25), quantile(&s, 0.75)), (2.0, 4.0));
+        assert_eq!((quantile(&s, 0.25), quantile(&s, 0.75)), (Some(2.0), Some(4.0)));
     }
 
     #[test]

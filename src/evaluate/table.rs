@@ -1,5 +1,6 @@
 //! The accuracy tables as text: markdown for the report, aligned plain text
-//! for the terminal. Both show the same cells.
+//! for the terminal. Both show the same cells. The statistics themselves
+//! ([`super::stats`]) know nothing of how they are written.
 
 use super::stats::{AccuracyReport, AccuracyTable, ErrorStats};
 
@@ -26,7 +27,7 @@ fn body(table: &AccuracyTable) -> Vec<[String; 7]> {
     table.rows().iter().map(|(name, stats)| cells(name, stats)).collect()
 }
 
-pub(super) fn markdown(table: &AccuracyTable) -> String {
+fn markdown(table: &AccuracyTable) -> String {
     let mut out = format!("| {} |\n|:--|--:|--:|--:|--:|--:|--:|\n", HEADER.join(" | "));
     for row in body(table) {
         out.push_str(&format!("| {} |\n", row.join(" | ")));
@@ -36,7 +37,7 @@ pub(super) fn markdown(table: &AccuracyTable) -> String {
 
 /// Columns padded to their widest cell: names to the left, numbers to the
 /// right, so figures line up.
-pub(super) fn plain(table: &AccuracyTable) -> String {
+fn plain(table: &AccuracyTable) -> String {
     let mut rows = vec![HEADER.map(String::from)];
     rows.extend(body(table));
     let widths: Vec<usize> =
@@ -55,7 +56,7 @@ pub(super) fn plain(table: &AccuracyTable) -> String {
     out
 }
 
-pub(super) fn report_markdown(report: &AccuracyReport) -> String {
+fn report_markdown(report: &AccuracyReport) -> String {
     let model = &report.model;
     let baseline = &report.no_skill;
     format!(
@@ -83,6 +84,27 @@ fn verdict(model: &AccuracyTable, baseline: &AccuracyTable) -> String {
     let outcome =
         if m < b { "the model beats the no-skill baseline" } else { "the model does not beat the no-skill baseline" };
     format!("Per image (median of patches), the mean error is {} against the baseline's {}: {outcome}.", pct(m), pct(b))
+}
+
+impl AccuracyTable {
+    /// The table in GitHub markdown.
+    pub fn to_markdown(&self) -> String {
+        markdown(self)
+    }
+}
+
+impl std::fmt::Display for AccuracyTable {
+    /// The table as aligned plain text, for the terminal.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&plain(self))
+    }
+}
+
+impl AccuracyReport {
+    /// Both tables with a line on what they mean, in markdown.
+    pub fn to_markdown(&self) -> String {
+        report_markdown(self)
+    }
 }
 
 #[cfg(test)]

@@ -22,7 +22,6 @@ use crate::measure::Roi;
 use crate::model::ScaleNet;
 use crate::model::predictor::batch_tensor;
 use crate::model_file::{LoadedModel, ModelMeta};
-use crate::patches::PatchSpec;
 use burn::tensor::Device;
 use image::GrayImage;
 use serde::Serialize;
@@ -162,7 +161,7 @@ impl Engine {
     /// The estimator's options with the patch size and input side that this
     /// model was trained for (the model decides them, not the caller).
     pub fn options(&self, options: &EstimateOptions) -> EstimateOptions {
-        EstimateOptions { patch: PatchSpec { size_px: self.meta.patch_px, out_px: self.input_px() }, ..*options }
+        EstimateOptions { patch: self.meta.patch_spec(), ..*options }
     }
 
     /// One px/mm per input, on the current backend. A GPU that fails or
@@ -348,7 +347,7 @@ mod tests {
     fn the_model_decides_the_patch_size() {
         let engine = tiny_engine();
         let o = engine.options(&EstimateOptions::default());
-        assert_eq!(o.patch, PatchSpec { size_px: 120.0, out_px: 32 });
+        assert_eq!(o.patch, crate::patches::PatchSpec { size_px: 120.0, out_px: 32 });
     }
 
     #[test]

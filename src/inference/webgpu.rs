@@ -74,6 +74,6 @@ pub async fn warm_up(gpu: &ScaleNet, cpu: &ScaleNet, input_px: u32, device: &Dev
 fn warm_up_inputs(input_px: u32) -> Vec<Vec<f32>> {
     let n = input_px as usize;
     let ramp = (0..n * n).map(|i| (i % n) as f32 / n as f32 * 2.0 - 1.0).collect();
-    let checks = (0..n * n).map(|i| if ((i % n) / 4 + (i / n) / 4) % 2 == 0 { 0.8 } else { -0.6 }).collect();
+    let checks = (0..n * n).map(|i| if ((i % n) / 4 + (i / n) / 4).is_multiple_of(2) { 0.8 } else { -0.6 }).collect();
     vec![ramp, checks]
 }

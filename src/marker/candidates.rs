@@ -224,10 +224,10 @@ fn scan(
         if !roughly_quadrilateral(&components, c, extent) {
             return None;
         }
-        if extent >= 0.8 * lo {
-            if let Some(q) = outline_quadrilateral(&components, c, side_range, f64::from(w), f64::from(h)) {
-                return Some(Ok(q));
-            }
+        if extent >= 0.8 * lo
+            && let Some(q) = outline_quadrilateral(&components, c, side_range, f64::from(w), f64::from(h))
+        {
+            return Some(Ok(q));
         }
         // Up to twice the smallest side, a region may still be a square
         // slightly below the range (its extent grows with its turn, by up to

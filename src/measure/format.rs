@@ -130,6 +130,16 @@ fn from_steps(count: f64, exp: i32) -> f64 {
     if exp >= 0 { count * 10f64.powi(exp) } else { count / 10f64.powi(-exp) }
 }
 
+/// `v` with `digits` significant digits (at least none after the point).
+pub fn format_sig(v: f64, digits: i32) -> String {
+    if !v.is_finite() || v == 0.0 {
+        return format!("{v}");
+    }
+    let magnitude = v.abs().log10().floor() as i32;
+    let decimals = (digits - 1 - magnitude).max(0) as usize;
+    format!("{v:.decimals$}")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

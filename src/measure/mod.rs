@@ -5,8 +5,10 @@
 //! kinds ([`Roi`]), the photo's scale with its range and source ([`Scale`]),
 //! the measurement of each ROI through that scale ([`measure`]), the IAEA
 //! crack-width grades ([`CrackGrade`]), how sizes are written for people
-//! ([`format_length`], [`format_area`]) and the results table with its CSV
-//! export ([`ResultRow`], [`results_csv`]).
+//! ([`format_length`], [`format_area`]), the results table with its CSV
+//! export ([`ResultRow`], [`results_csv`]), and the scale across a photo
+//! taken at a tilt ([`ScaleField`], fitted to a texture estimate's patches),
+//! which a ROI is measured at where it lies.
 //!
 //! Every size carries the range its scale allows. A scale of `p` px/mm known
 //! to lie in `[low, high]` turns `L` px into `L / p` mm, somewhere in
@@ -18,6 +20,7 @@
 //! are refused with an error naming the ROI kind and the reason, never
 //! measured as zero.
 
+pub mod field;
 mod format;
 mod grade;
 mod roi;
@@ -26,7 +29,8 @@ mod table;
 
 use serde::{Deserialize, Serialize};
 
-pub use format::{format_area, format_length};
+pub use field::ScaleField;
+pub use format::{format_area, format_length, format_sig};
 pub use grade::{CrackGrade, format_grade};
 pub use roi::{Roi, RoiKind};
 pub use scale::{Perspective, Scale, ScaleError, ScaleSource};

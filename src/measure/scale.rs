@@ -5,7 +5,7 @@ use std::fmt;
 
 use serde::{Deserialize, Serialize};
 
-use crate::estimate::ScaleField;
+use super::ScaleField;
 use crate::geometry::Point;
 use crate::marker::SurfaceScale;
 

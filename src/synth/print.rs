@@ -133,11 +133,6 @@ impl Print {
         [self.world_at(lo, lo), self.world_at(hi, lo), self.world_at(hi, hi), self.world_at(lo, hi)]
     }
 
-    /// Radius of the circle around the centre that holds the whole sheet, mm.
-    pub fn paper_radius(&self) -> f64 {
-        ((self.n + 2) as f64 / 2.0 + self.margin_cells) * self.cell_mm * std::f64::consts::SQRT_2
-    }
-
     /// The printed tone at world point `p`, or `None` off the sheet.
     #[inline]
     pub fn tone_at(&self, p: Point) -> Option<f32> {

@@ -112,7 +112,7 @@ fn json_bytes(value: &impl Serialize) -> Result<Vec<u8>, SynthError> {
 }
 
 fn write_file(path: &Path, bytes: &[u8]) -> Result<(), SynthError> {
-    std::fs::write(path, bytes).map_err(|source| SynthError::Io { path: path.to_owned(), source })
+    crate::fsutil::write_atomically(path, bytes).map_err(|source| SynthError::Io { path: path.to_owned(), source })
 }
 
 #[cfg(test)]

@@ -62,7 +62,7 @@ impl PatchSet {
     pub fn median_label(&self) -> f64 {
         let mut labels: Vec<f64> = self.labels.iter().map(|&l| f64::from(l)).collect();
         labels.sort_by(f64::total_cmp);
-        crate::estimate::quantile(&labels, 0.5).unwrap_or(1.0)
+        crate::stats::quantile(&labels, 0.5).unwrap_or(1.0)
     }
 
     /// The order patches are visited in during `epoch`.

@@ -185,7 +185,7 @@ impl TrainConfig {
     }
 
     fn optimizer(&self) -> ModuleOptimizer {
-        let decay = (self.weight_decay > 0.0).then(|| WeightDecayConfig { penalty: self.weight_decay as f32 });
+        let decay = (self.weight_decay > 0.0).then_some(WeightDecayConfig { penalty: self.weight_decay as f32 });
         match self.optimizer {
             OptimizerKind::Adam => return AdamConfig::new().with_weight_decay(decay).init(),
             OptimizerKind::AdamW => return AdamWConfig::new().with_weight_decay(self.weight_decay as f32).init(),

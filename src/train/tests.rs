@@ -13,9 +13,9 @@ fn striped_set(n: usize) -> PatchSet {
     let mut images = Vec::new();
     let mut labels = Vec::new();
     for i in 0..n {
-        let (period, label) = if i % 2 == 0 { (2, 8.0) } else { (8, 2.0) };
+        let (period, label) = if i.is_multiple_of(2) { (2, 8.0) } else { (8, 2.0) };
         images.push(GrayImage::from_fn(32, 32, |x, y| {
-            Luma([if ((x + y + i as u32) / period) % 2 == 0 { 60 } else { 190 }])
+            Luma([if ((x + y + i as u32) / period).is_multiple_of(2) { 60 } else { 190 }])
         }));
         labels.push(label);
     }

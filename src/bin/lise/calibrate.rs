@@ -97,7 +97,7 @@ fn fit_reliability(
         let path = photo_path(args.photos_from.as_deref(), &photo.path);
         match estimate_photo(&path, &[], &options, &detector, true, &mut predictor) {
             Ok((e, _)) => outcomes.push(Outcome::of(&e, photo.px_per_mm)),
-            Err(e) => eprintln!("lise: {e:#} (left out of the interval's calibration)"),
+            Err(e) => eprintln!("lise: {} (left out of the interval's calibration)", crate::report::once(e.as_ref())),
         }
     }
     let Some(reliability) = Reliability::fit(&outcomes, COVERAGE) else {

@@ -67,7 +67,7 @@ pub fn run(args: Args) -> Result<()> {
         {
             Ok(g) => g,
             Err(e) => {
-                eprintln!("lise: {e:#}");
+                eprintln!("lise: {}", crate::report::once(e.as_ref()));
                 failures += 1;
                 continue;
             }

@@ -5,13 +5,13 @@
 //! unlike its validation photos.
 
 use anyhow::{Context, Result, bail};
-use lise::estimate::{Confidence, Estimate, EstimateOptions, ScaleField, Views, estimate, judge};
+use lise::estimate::{Confidence, Estimate, EstimateOptions, Views, estimate, judge};
 use lise::geometry::Point;
 use lise::marker::{DetectorConfig, detect};
 use lise::measure::Roi;
+use lise::measure::ScaleField;
 use lise::model::{Backend, NetPredictor};
 use lise::model_file;
-use lise::patches::PatchSpec;
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
@@ -66,7 +66,7 @@ impl EstimateFlags {
         EstimateOptions {
             patches,
             seed: self.seed,
-            patch: PatchSpec { size_px: meta.patch_px, out_px: meta.network.input_px as u32 },
+            patch: meta.patch_spec(),
             views: Views { zooms: self.zooms, zoom_span: self.zoom_span, mirror: self.mirror },
             ..EstimateOptions::default()
         }
@@ -87,8 +87,8 @@ pub fn run(args: Args) -> Result<()> {
     if !args.json {
         eprintln!("model: {}", model.meta.summary());
         println!(
-            "{:<40} {:>9} {:>19} {:>9} {:>9} {:>9} {:>7}  {}",
-            "photo", "px/mm", "interval", "mean", "p25", "p75", "patches", "across the photo (a tilt the patches show)"
+            "{:<40} {:>9} {:>19} {:>9} {:>9} {:>9} {:>7}  across the photo (a tilt the patches show)",
+            "photo", "px/mm", "interval", "mean", "p25", "p75", "patches"
         );
     }
     let mut failures = 0;
@@ -117,7 +117,7 @@ pub fn run(args: Args) -> Result<()> {
                 }
             }
             Err(e) => {
-                eprintln!("lise: {e:#}");
+                eprintln!("lise: {}", crate::report::once(e.as_ref()));
                 failures += 1;
             }
         }
@@ -156,12 +156,12 @@ pub fn estimate_photo(
 /// they show a tilt: "2.71–3.90 px/mm"; "flat" otherwise.
 fn across(e: &Estimate, (w, h): (u32, u32)) -> String {
     let points: Vec<(Point, f64)> = e.per_patch.iter().map(|p| (p.patch.centre, f64::from(p.px_per_mm))).collect();
-    match ScaleField::fit(&points, w, h) {
-        Some(field) if field.is_tilted() => {
+    match ScaleField::tilt_shown(&points, w, h) {
+        Some(field) => {
             let (lo, hi) = field.range_over(w, h);
             format!("{lo:.2}–{hi:.2} px/mm ({:.1} σ)", field.tilt_sigmas)
         }
-        _ => "flat".into(),
+        None => "flat".into(),
     }
 }
 

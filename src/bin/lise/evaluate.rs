@@ -68,11 +68,12 @@ pub fn run(args: Args) -> Result<()> {
         let mut text = std::fs::read_to_string(&files.accuracy_md).unwrap_or_default();
         text.push('\n');
         text.push_str(&md);
-        std::fs::write(&files.accuracy_md, text)
+        lise::fsutil::write_atomically(&files.accuracy_md, text.as_bytes())
             .with_context(|| format!("cannot write {}", files.accuracy_md.display()))?;
         let json = serde_json::to_string_pretty(&at_marker)? + "\n";
         let path = args.out.join("at_marker.json");
-        std::fs::write(&path, json).with_context(|| format!("cannot write {}", path.display()))?;
+        lise::fsutil::write_atomically(&path, json.as_bytes())
+            .with_context(|| format!("cannot write {}", path.display()))?;
     }
     eprintln!("report: {}", files.accuracy_md.display());
     if args.record {

@@ -4,7 +4,7 @@ use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use lise::survey::{CSV_HEADER, Label, LabelStatus, LabelSummary, label_photo, list_survey};
 use rayon::prelude::*;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -81,17 +81,14 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-/// Writes the CSV next to its final name first, so an interrupted run never
-/// leaves a half-written `labels.csv`.
-fn write_csv(out: &PathBuf, labels: &[Label]) -> Result<()> {
-    let tmp = out.with_extension("csv.partial");
-    let mut w = csv::Writer::from_path(&tmp).with_context(|| format!("cannot write {}", tmp.display()))?;
+/// Writes the CSV atomically, so an interrupted run never leaves a
+/// half-written `labels.csv`.
+fn write_csv(out: &Path, labels: &[Label]) -> Result<()> {
+    let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(CSV_HEADER)?;
     for l in labels {
         w.write_record(l.csv_record())?;
     }
-    w.flush()?;
-    drop(w);
-    std::fs::rename(&tmp, out).with_context(|| format!("cannot move {} to {}", tmp.display(), out.display()))?;
-    Ok(())
+    let bytes = w.into_inner().context("cannot serialise the labels")?;
+    lise::fsutil::write_atomically(out, &bytes).with_context(|| format!("cannot write {}", out.display()))
 }

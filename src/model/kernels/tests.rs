@@ -58,9 +58,7 @@ fn norm_train_matches_burns_batch_norm_and_clamp() {
 
             let grads = y.mul(r.clone()).sum().backward();
             let expected_grads = expected.mul(r).sum().backward();
-            for (what, t) in [("x", &x)] {
-                assert_close(what, t.grad(&grads).unwrap(), t.grad(&expected_grads).unwrap());
-            }
+            assert_close("x", x.grad(&grads).unwrap(), x.grad(&expected_grads).unwrap());
             for (what, t) in [("gamma", &gamma), ("beta", &beta)] {
                 assert_close(what, t.grad(&grads).unwrap(), t.grad(&expected_grads).unwrap());
             }

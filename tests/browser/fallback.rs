@@ -4,9 +4,7 @@
 //! offers: an adapter request that finds nothing, and no `navigator.gpu` at
 //! all. (A file of its own: the page's WebGPU stays hidden afterwards.)
 //!
-//! `CHROMEDRIVER=/usr/bin/chromedriver cargo test --target wasm32-unknown-unknown --test wasm_fallback`
-
-#![cfg(target_arch = "wasm32")]
+//! `CHROMEDRIVER=/usr/bin/chromedriver cargo test --target wasm32-unknown-unknown --test browser fallback`
 
 use burn::module::Module;
 use burn::tensor::Device;
@@ -17,8 +15,6 @@ use lise::model_file::{LoadedModel, ModelMeta};
 use std::ops::ControlFlow;
 use wasm_bindgen::{JsCast, JsValue};
 use wasm_bindgen_test::*;
-
-wasm_bindgen_test_configure!(run_in_browser);
 
 fn tiny_model() -> LoadedModel {
     let network = ScaleNetConfig::new().with_width(0.25).with_input_px(32).with_head_width(8);

@@ -9,7 +9,6 @@ use lise::estimate::{EstimateOptions, estimate};
 use lise::marker::{DetectorConfig, detect};
 use lise::model::NetPredictor;
 use lise::model_file;
-use lise::patches::PatchSpec;
 use std::path::Path;
 use std::process::Command;
 
@@ -41,10 +40,7 @@ fn the_demo_model_beats_a_constant_on_unseen_photos() {
 
     let device = burn::tensor::Device::flex();
     let model = model_file::read(Path::new(DEMO), &device).unwrap();
-    let options = EstimateOptions {
-        patch: PatchSpec { size_px: model.meta.patch_px, out_px: model.meta.network.input_px as u32 },
-        ..EstimateOptions::default()
-    };
+    let options = EstimateOptions { patch: model.meta.patch_spec(), ..EstimateOptions::default() };
     let mut predictor = NetPredictor::new(&model.net, model.meta.network.input_px as u32, device);
     // The constant a model without skill would give: the middle of its range.
     let [lo, hi] = model.meta.scale_range;

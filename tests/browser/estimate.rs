@@ -3,11 +3,9 @@
 //! and on the page's WebGPU (SwiftShader here, with `--enable-unsafe-webgpu`
 //! in webdriver.json), the px/mm that native `lise estimate` gives
 //! (`tests/fixtures/estimate/expected.json`, kept honest by
-//! `tests/estimate_fixture.rs`).
+//! `tests/native/estimate_fixture.rs`).
 //!
-//! `CHROMEDRIVER=/usr/bin/chromedriver cargo test --target wasm32-unknown-unknown --test wasm_estimate`
-
-#![cfg(target_arch = "wasm32")]
+//! `CHROMEDRIVER=/usr/bin/chromedriver cargo test --target wasm32-unknown-unknown --test browser estimate`
 
 use burn::tensor::Device;
 use lise::estimate::{EstimateError, EstimateOptions};
@@ -17,11 +15,9 @@ use lise::model_file::{self, ModelFileError};
 use std::ops::ControlFlow;
 use wasm_bindgen_test::*;
 
-wasm_bindgen_test_configure!(run_in_browser);
-
-const MODEL: &[u8] = include_bytes!("../static/models/demo.lise");
-const PHOTO: &[u8] = include_bytes!("fixtures/estimate/photo.png");
-const EXPECTED: &str = include_str!("fixtures/estimate/expected.json");
+const MODEL: &[u8] = include_bytes!("../../static/models/demo.lise");
+const PHOTO: &[u8] = include_bytes!("../fixtures/estimate/photo.png");
+const EXPECTED: &str = include_str!("../fixtures/estimate/expected.json");
 
 /// Agreement asked of the browser with native, relative.
 const TOLERANCE: f64 = 1e-3;

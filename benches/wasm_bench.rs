@@ -7,7 +7,7 @@
 //! of its runs after a warm-up; one `BENCH {json}` line per figure on the
 //! console.
 //!
-//! `CHROMEDRIVER=/usr/bin/chromedriver cargo test --target wasm32-unknown-unknown --test wasm_bench -- --nocapture`
+//! `CHROMEDRIVER=/usr/bin/chromedriver cargo test --target wasm32-unknown-unknown --bench wasm_bench -- --nocapture`
 
 #![cfg(target_arch = "wasm32")]
 

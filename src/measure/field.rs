@@ -50,7 +50,7 @@ impl ScaleField {
         let points: Vec<(Point, f64)> = points.iter().copied().filter(|(_, s)| s.is_finite() && *s > 0.0).collect();
         let mut scales: Vec<f64> = points.iter().map(|&(_, s)| s).collect();
         scales.sort_by(f64::total_cmp);
-        let median = super::quantile(&scales, 0.5)?;
+        let median = crate::stats::quantile(&scales, 0.5)?;
         let flat = ScaleField::flat(median, width, height);
         if points.len() < MIN_FIT_PATCHES {
             return Some(flat);
@@ -62,6 +62,13 @@ impl ScaleField {
         let visible = bases.iter().all(|&b| b > 0.0);
         let matters = bases.iter().any(|&b| (b.powf(1.5) - 1.0).abs() > MIN_TILT_EFFECT);
         Some(if visible && matters && tilted.tilt_sigmas >= TILT_SIGMAS { tilted } else { flat })
+    }
+
+    /// The tilt the patches show, if they show one: [`ScaleField::fit`]
+    /// when it is tilted. What the command line prints across a photo and
+    /// what the app measures ROIs with, so that both read the same tilt.
+    pub fn tilt_shown(points: &[(Point, f64)], width: u32, height: u32) -> Option<ScaleField> {
+        ScaleField::fit(points, width, height).filter(ScaleField::is_tilted)
     }
 
     pub fn px_per_mm_at(&self, p: Point) -> f64 {
@@ -114,7 +121,7 @@ fn fit_tilt(points: &[(Point, f64)], start: ScaleField) -> Option<ScaleField> {
             .collect();
         let mut abs: Vec<f64> = rows.iter().map(|(_, r)| r.abs()).collect();
         abs.sort_by(f64::total_cmp);
-        sigma = (1.4826 * super::quantile(&abs, 0.5)?).max(1e-9);
+        sigma = (1.4826 * crate::stats::quantile(&abs, 0.5)?).max(1e-9);
         normal = [[0.0; 3]; 3];
         let mut rhs = [0.0; 3];
         for (j, r) in &rows {
@@ -138,7 +145,7 @@ fn fit_tilt(points: &[(Point, f64)], start: ScaleField) -> Option<ScaleField> {
     let inverse = invert3(normal)?;
     let (caa, cab, cbb) = (inverse[1][1], inverse[1][2], inverse[2][2]);
     let det = caa * cbb - cab * cab;
-    if !(det > 0.0) {
+    if det.is_nan() || det <= 0.0 {
         return None;
     }
     let (a, b) = (field.a, field.b);
@@ -155,7 +162,7 @@ fn det3(m: &[[f64; 3]; 3]) -> f64 {
 /// Solves `m · x = rhs` by Cramer's rule; `None` when `m` is singular.
 fn solve3(m: [[f64; 3]; 3], rhs: [f64; 3]) -> Option<[f64; 3]> {
     let d = det3(&m);
-    if !(d.abs() > 1e-300) {
+    if d.is_nan() || d.abs() <= 1e-300 {
         return None;
     }
     Some(std::array::from_fn(|c| {
@@ -219,7 +226,7 @@ mod tests {
         assert!(field.is_tilted() && field.tilt_sigmas > TILT_SIGMAS, "{field:?}");
         let mut scales: Vec<f64> = points.iter().map(|p| p.1).collect();
         scales.sort_by(f64::total_cmp);
-        let median = crate::estimate::quantile(&scales, 0.5).unwrap();
+        let median = crate::stats::quantile(&scales, 0.5).unwrap();
         // At the left and right edges the truth is 0.69× and 1.36× the middle's.
         for p in [Point::new(100.0, 750.0), Point::new(1900.0, 750.0)] {
             let err = (field.px_per_mm_at(p) / truth(p) - 1.0).abs();
@@ -240,7 +247,7 @@ mod tests {
             let field = ScaleField::fit(&points, W, H).unwrap();
             let mut scales: Vec<f64> = points.iter().map(|p| p.1).collect();
             scales.sort_by(f64::total_cmp);
-            let median = crate::estimate::quantile(&scales, 0.5).unwrap();
+            let median = crate::stats::quantile(&scales, 0.5).unwrap();
             // A 3σ test passes a flat photo but rarely; allow one in twenty.
             if !field.is_tilted() {
                 assert!((field.px_per_mm_at(Point::new(0.0, 0.0)) - median).abs() < 1e-12);

@@ -2,17 +2,13 @@
 //! bytes the native binary writes load here, are checked the same way, and
 //! run on Burn's CPU backend.
 //!
-//! `CHROMEDRIVER=/usr/bin/chromedriver cargo test --target wasm32-unknown-unknown --test wasm_model`
-
-#![cfg(target_arch = "wasm32")]
+//! `CHROMEDRIVER=/usr/bin/chromedriver cargo test --target wasm32-unknown-unknown --test browser model`
 
 use burn::module::Module;
 use burn::tensor::{Device, Tensor};
 use lise::model::ScaleNetConfig;
 use lise::model_file::{self, ModelFileError, ModelMeta};
 use wasm_bindgen_test::*;
-
-wasm_bindgen_test_configure!(run_in_browser);
 
 fn tiny_meta() -> ModelMeta {
     let network = ScaleNetConfig::new().with_width(0.35).with_input_px(64).with_head_width(16);

@@ -7,11 +7,13 @@
 //! under way. A failed save is shown and loses nothing in memory: the next
 //! change tries again.
 
-use super::analyser::Analyser;
-use super::analysis::now_ms;
-use super::inspection::{Inspection, Summary};
-use super::inspection_store::{InspectionStore, Store, last_open, remember_open};
-use super::state::{Action, AppState};
+use super::Store;
+use super::record::{Inspection, Summary};
+use super::store::InspectionStore;
+use crate::app::analyser::Analyser;
+use crate::app::analysis::now_ms;
+use crate::app::state::{Action, AppState};
+use crate::app::storage::{last_open, remember_open};
 use std::cell::{Cell, RefCell};
 use std::rc::Rc;
 use web_sys::Blob;
@@ -59,7 +61,7 @@ pub fn use_kept_inspections(
             dispatcher.dispatch(Action::Reopen { job, record: Rc::new(record), photo, at_ms: now_ms() });
             match file {
                 Ok(file) => analyser.submit(job, file),
-                Err(e) => dispatcher.dispatch(Action::Failed { id: job, message: super::analysis::describe(&e) }),
+                Err(e) => dispatcher.dispatch(Action::Failed { id: job, message: crate::app::analysis::describe(&e) }),
             }
         })
     };

@@ -3,22 +3,9 @@
 //! marker's perspective must match the surface's true scale where each
 //! patch lies, and be much closer to it than the photo's one scale.
 
+use crate::common::{lise, ok};
 use lise::geometry::{Homography, Point};
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn lise(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lise")).args(args).output().expect("lise runs")
-}
-
-fn ok(out: Output, what: &str) {
-    assert!(
-        out.status.success(),
-        "{what} failed:\n{}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
 
 fn json(path: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap_or_else(|e| panic!("{}: {e}", path.display()))

@@ -11,8 +11,8 @@
 //!
 //! Only the page builds this (feature `ui`): the worker keeps nothing.
 
-use super::inspection::{Inspection, Summary};
-use super::inspection_store::{InspectionStore, newest_first};
+use super::record::{Inspection, Summary};
+use super::store::{InspectionStore, newest_first};
 use idb::{Database, DatabaseEvent, Factory, ObjectStore, ObjectStoreParams, Transaction, TransactionMode};
 use std::future::IntoFuture;
 use wasm_bindgen::{JsCast, JsValue};

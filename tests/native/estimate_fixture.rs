@@ -1,11 +1,11 @@
 //! The reference the browser tests compare with: what native `lise
 //! estimate --json` says of a committed synthetic photo with the bundled
-//! demo model. `tests/wasm_estimate.rs` asks the same of the CPU and the
+//! demo model. `tests/browser/estimate.rs` asks the same of the CPU and the
 //! WebGPU paths in headless Chromium; this test keeps the committed answer
 //! honest, so the two sides cannot drift apart unnoticed.
 //!
 //! After changing the model, the sampler or the network, rewrite both files:
-//! `LISE_WRITE_FIXTURE=1 cargo test --test estimate_fixture`.
+//! `LISE_WRITE_FIXTURE=1 cargo test --test native estimate_fixture`.
 
 use std::path::Path;
 use std::process::Command;
@@ -59,7 +59,7 @@ fn native_estimate() -> serde_json::Value {
 }
 
 #[test]
-fn the_committed_reference_is_what_lise_estimate_says() {
+fn native_lise_estimate_gives_the_committed_reference() {
     let expected_path = Path::new(env!("CARGO_MANIFEST_DIR")).join(EXPECTED);
     if std::env::var_os("LISE_WRITE_FIXTURE").is_some() {
         write_photo();
@@ -74,8 +74,9 @@ fn the_committed_reference_is_what_lise_estimate_says() {
         let (g, w) = (got[field].as_f64().unwrap(), expected[field].as_f64().unwrap());
         assert!((g / w - 1.0).abs() < 1e-6, "{field}: {g} now, {w} committed (rewrite: LISE_WRITE_FIXTURE=1)");
     }
-    // A reference worth comparing with: a full estimate near the truth.
+    // A whole estimate (the default 50 patches), so that the browser tests
+    // compare every patch's path, not a shortcut. It claims no accuracy: the
+    // photo's truth is 4 px/mm, and how near the demo model comes is the
+    // accuracy benchmarks' business (docs/accuracy.md), not this test's.
     assert_eq!(expected["patches"], 50);
-    let px_per_mm = expected["px_per_mm"].as_f64().unwrap();
-    assert!((2.0..8.0).contains(&px_per_mm), "{px_per_mm}");
 }

@@ -2,13 +2,9 @@
 //! photo that `lise label` labels, a marker-free survey of the photo's other
 //! part, and a file that is no photo refused with its name.
 
+use crate::common::lise;
 use image::{GrayImage, Luma};
 use std::path::Path;
-use std::process::Command;
-
-fn lise(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_lise")).args(args).output().expect("lise runs")
-}
 
 /// A 512 × 320 "surface": blotches of a few sizes from an integer hash, so it
 /// has texture at several scales and no two spots alike.

@@ -1,6 +1,7 @@
-//! From many patch scales to one: the median (robust to the few patches that
-//! catch a stain, a joint or a shadow), the mean, and the quartiles as the
-//! spread the SPEC reports as the estimate's uncertainty.
+//! The centre and spread of a set of values: quantiles (the median among
+//! them, robust to the few patches that catch a stain, a joint or a shadow),
+//! the mean, the trimmed mean, the quartiles. Plain arithmetic that the
+//! estimator, the scale across a photo, training and the reports share.
 
 use serde::Serialize;
 

@@ -5,17 +5,13 @@
 //! of four, planes one or two pixels wide, blocks wide enough for several
 //! strips.
 //!
-//! `CHROMEDRIVER=/usr/bin/chromedriver cargo test --target wasm32-unknown-unknown --test wasm_kernels`
-
-#![cfg(target_arch = "wasm32")]
+//! `CHROMEDRIVER=/usr/bin/chromedriver cargo test --target wasm32-unknown-unknown --test browser kernels`
 
 use burn::tensor::{Device, Tensor, TensorData};
 use lise::model::kernels::{
     bottleneck_channels_last, by_input, depthwise, depthwise_channels_last, pointwise, pointwise_channels_last,
 };
 use wasm_bindgen_test::*;
-
-wasm_bindgen_test_configure!(run_in_browser);
 
 /// Values in [low, high) from a fixed xorshift sequence.
 fn random<const D: usize>(shape: [usize; D], seed: u32, low: f32, high: f32) -> Tensor<D> {

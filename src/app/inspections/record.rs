@@ -3,7 +3,7 @@
 //! exported as JSON.
 //!
 //! The record ([`Inspection`]) holds everything but the photo's bytes, which
-//! the store keeps beside it as a `Blob` (see [`super::inspection_store`]).
+//! the store keeps beside it as a `Blob` (see [`super::store`]).
 //! The same JSON is what the store keeps and what "Export JSON" downloads, so
 //! an export can be read back as it was saved.
 //!
@@ -32,10 +32,9 @@
 //! `scale` and `results` are derived from the rest; they are written so that
 //! a reader needs no LISE code to use the numbers.
 
-use super::protocol::{Analysis, TextureEstimate};
-use super::state::{AppState, Drawing, PhotoResult, ScaleChoice, Texture, format_mm};
+use crate::app::protocol::{Analysis, TextureEstimate};
 use crate::geometry::Point;
-use crate::measure::{ResultRow, Roi, Scale, measure};
+use crate::measure::{ResultRow, Roi, Scale};
 use serde::{Deserialize, Serialize};
 use std::rc::Rc;
 use web_sys::Blob;
@@ -57,6 +56,15 @@ pub struct PhotoInfo {
     /// Its MIME type, as the browser named it ("" if unknown).
     #[serde(rename = "type")]
     pub mime: String,
+}
+
+/// Which scale the measurements use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ScaleChoice {
+    Marker,
+    Texture,
+    Reference,
 }
 
 /// The scale the results came from, with which choice gave it.
@@ -121,7 +129,7 @@ impl Inspection {
             scale: self
                 .scale
                 .as_ref()
-                .map(|s| format!("{} px/mm, {}", super::state::format_sig(s.scale.px_per_mm, 4), s.scale.source)),
+                .map(|s| format!("{} px/mm, {}", crate::measure::format_sig(s.scale.px_per_mm, 4), s.scale.source)),
         }
     }
 }
@@ -180,146 +188,6 @@ pub fn local_date_time(ms: f64) -> String {
 }
 
 /// An id unique on this device: the time it was made and the analysis job.
-fn new_id(at_ms: f64, job: u32) -> String {
+pub fn new_id(at_ms: f64, job: u32) -> String {
     format!("{:x}-{job:x}", at_ms.max(0.0) as u64)
-}
-
-impl AppState {
-    /// Each ROI's result row under the scale in use, or why it has none.
-    pub fn measurements(&self) -> Vec<Result<ResultRow, String>> {
-        let scale = self.scale();
-        self.drawing
-            .rois
-            .iter()
-            .enumerate()
-            .map(|(i, roi)| match &scale {
-                Some((_, sc)) => measure(roi, sc).map(|m| ResultRow::new(i + 1, "", &m)).map_err(|e| e.to_string()),
-                None => Err("no scale yet".into()),
-            })
-            .collect()
-    }
-
-    /// The open inspection as a record, stamped `updated_ms`; `None` while
-    /// no photo is shown.
-    pub fn inspection_record(&self, updated_ms: f64) -> Option<Inspection> {
-        let current = self.inspection.as_ref()?;
-        let photo = self.photo.as_ref()?;
-        let a = &photo.analysis;
-        Some(Inspection {
-            format: FORMAT.into(),
-            version: VERSION,
-            id: current.id.clone(),
-            name: current.name.clone(),
-            created_ms: current.created_ms,
-            updated_ms,
-            photo: PhotoInfo {
-                name: photo.name.clone(),
-                width: a.width,
-                height: a.height,
-                bytes: current.photo.size() as u64,
-                mime: current.photo.type_(),
-            },
-            marker_mm: self.marker_mm,
-            analysis: a.clone(),
-            rois: self.drawing.rois.clone(),
-            reference: self.drawing.reference.map(|(a, b)| [a, b]),
-            reference_mm_text: self.reference_mm_text.clone(),
-            scale_choice: self.scale_choice,
-            texture: match &self.texture {
-                Texture::Done { estimate, .. } => Some((**estimate).clone()),
-                _ => None,
-            },
-            scale: self.scale().map(|(choice, scale)| UsedScale { choice, scale }),
-            results: self.measurements().into_iter().filter_map(Result::ok).collect(),
-        })
-    }
-}
-
-/// The reducer's part for inspections: a photo file handed in, an
-/// inspection reopened, renamed or closed, a storage problem.
-pub(super) fn reduce(s: &mut AppState, action: super::state::Action) {
-    use super::state::Action;
-    match action {
-        Action::PhotoFile { id, file } => s.pending_photo = Some((id, file)),
-        Action::Reopen { job, record, photo, at_ms } => {
-            s.job = Some(super::state::Job {
-                id: job,
-                name: record.photo.name.clone(),
-                stage: super::protocol::Stage::Reading,
-                started_ms: at_ms,
-            });
-            s.reopening = Some(Reopening { job, record, photo });
-        }
-        Action::RenameInspection(name) => {
-            if let Some(c) = s.inspection.as_mut() {
-                c.name = name;
-            }
-        }
-        Action::CloseInspection => close(s),
-        Action::ShowError(message) => s.error = Some(message),
-        _ => {}
-    }
-}
-
-/// After photo `job` was analysed and shown: it is the inspection being
-/// reopened, restored as it was kept, or a new one.
-pub(super) fn on_photo_shown(s: &mut AppState, job: u32, started_ms: f64) {
-    let pending = s.pending_photo.take_if(|(id, _)| *id == job).map(|(_, f)| f);
-    if let Some(r) = s.reopening.take_if(|r| r.job == job) {
-        restore(s, &r.record);
-        s.inspection = Some(Current {
-            id: r.record.id.clone(),
-            name: r.record.name.clone(),
-            created_ms: r.record.created_ms,
-            photo: r.photo,
-            photo_kept: true,
-        });
-        return;
-    }
-    let name = s.photo.as_ref().map(|p| p.name.clone()).unwrap_or_default();
-    s.inspection = pending.map(|photo| Current {
-        id: new_id(started_ms, job),
-        name: default_name(&name, started_ms),
-        created_ms: started_ms,
-        photo,
-        photo_kept: false,
-    });
-}
-
-/// Puts back what was drawn, typed and estimated; the markers come from the
-/// new analysis of the same photo, so they are not taken from the record.
-fn restore(s: &mut AppState, r: &Inspection) {
-    s.drawing = Drawing::default();
-    s.drawing.rois = r.rois.clone();
-    s.drawing.reference = r.reference.map(|[a, b]| (a, b));
-    s.reference_mm_text = r.reference_mm_text.clone();
-    s.scale_choice = r.scale_choice;
-    if super::storage::valid_marker_mm(r.marker_mm) {
-        s.marker_mm = r.marker_mm;
-        s.marker_mm_text = format_mm(r.marker_mm);
-    }
-    s.texture = match &r.texture {
-        Some(e) => Texture::Done { id: 0, estimate: Rc::new(e.clone()) },
-        None => Texture::NotRun,
-    };
-}
-
-/// Back to an empty app, as on a first visit.
-fn close(s: &mut AppState) {
-    if let Some(old) = s.photo.as_ref().and_then(|p| p.preview.as_ref()) {
-        old.close();
-    }
-    s.photo = None;
-    s.inspection = None;
-    s.reopening = None;
-    s.texture = Texture::NotRun;
-    s.drawing = Drawing::default();
-    s.reference_mm_text.clear();
-    s.scale_choice = None;
-}
-
-/// The photo shown and the file it came from, while an inspection is open
-/// (what the annotated PNG is drawn from).
-pub fn photo_of(s: &AppState) -> Option<(&Rc<PhotoResult>, &Blob)> {
-    Some((s.photo.as_ref()?, &s.inspection.as_ref()?.photo))
 }

@@ -2,23 +2,10 @@
 //! synth` → `label` → `patches` → `train` (killed with SIGKILL mid-run and
 //! resumed, which must match an uninterrupted run) → `evaluate` → `estimate`.
 
+use crate::common::{lise, ok};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 use std::time::{Duration, Instant};
-
-fn lise(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lise")).args(args).output().expect("lise runs")
-}
-
-fn ok(out: Output, what: &str) -> String {
-    assert!(
-        out.status.success(),
-        "{what} failed:\n{}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
 
 /// A survey of concrete photographed from two distances (2–2.5 and 7–8.5
 /// px/mm, scenes of each), cut into 64 px patches.
@@ -170,7 +157,7 @@ fn train_survives_sigkill_resumes_exactly_then_evaluates_and_estimates() {
     assert_eq!(metrics(&killed).len(), 5);
 
     // Evaluate on the held-out scenes. Five epochs of a tiny network learn
-    // little (the demo model's test, tests/demo_model.rs, checks skill);
+    // little (the demo model's test, tests/native/demo_model.rs, checks skill);
     // here the report must be complete and honest about the baseline.
     let report = dir.path().join("report");
     let model = killed.join("best.lise");

@@ -2,12 +2,8 @@
 //! corrupt photo, a photo without a marker, one with two markers and a photo
 //! outside any scene folder.
 
+use crate::common::lise;
 use std::path::Path;
-use std::process::Command;
-
-fn lise(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_lise")).args(args).output().expect("lise runs")
-}
 
 fn synth(out: &Path, extra: &[&str]) {
     let mut args =

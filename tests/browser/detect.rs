@@ -2,16 +2,12 @@
 //! synthetic scenes with exact ground truth (the same code path the web app
 //! runs in its worker: JPEG bytes → `decode_gray` → `detect` → `MarkerScale`).
 //!
-//! `CHROMEDRIVER=/usr/bin/chromedriver cargo test --target wasm32-unknown-unknown --test wasm_detect`
-
-#![cfg(target_arch = "wasm32")]
+//! `CHROMEDRIVER=/usr/bin/chromedriver cargo test --target wasm32-unknown-unknown --test browser detect`
 
 use lise::geometry::Point;
 use lise::marker::{Detection, DetectorConfig, MarkerScale, detect};
 use lise::synth::{ImageFormat, MarkerSpec, SceneSpec, TextureKind, encode, render};
 use wasm_bindgen_test::*;
-
-wasm_bindgen_test_configure!(run_in_browser);
 
 struct Case {
     dictionary: &'static str,
