@@ -19,7 +19,8 @@ rustup target list --installed | grep -q '^wasm32-unknown-unknown$' || rustup ta
 cargo clippy --all-targets -- -D warnings
 cargo clippy --target wasm32-unknown-unknown --no-default-features --features ui --lib --bin lise-web --test wasm_app \
   -- -D warnings
-cargo clippy --target wasm32-unknown-unknown --lib --bin lise-worker --test browser --bench wasm_bench -- -D warnings
+cargo clippy --target wasm32-unknown-unknown --lib --bin lise-worker --test browser --test wasm_fallback --bench wasm_bench \
+  -- -D warnings
 
 step "set-up"
 scripts/setup.sh
@@ -34,7 +35,7 @@ export CHROMEDRIVER=/usr/bin/chromedriver WASM_BINDGEN_TEST_TIMEOUT=300
 # as the app ships, so that these tests and the end-to-end build share every
 # compiled dependency (a fresh machine compiles Burn for wasm once, not twice).
 cargo test --release --target wasm32-unknown-unknown --no-default-features --features ui --test wasm_app
-cargo test --release --target wasm32-unknown-unknown --test browser
+cargo test --release --target wasm32-unknown-unknown --test browser --test wasm_fallback
 
 step "end-to-end tests of the built app"
 LISE_SKIP_SETUP=1 scripts/e2e.sh

@@ -4,7 +4,9 @@
 //! offers: an adapter request that finds nothing, and no `navigator.gpu` at
 //! all. (A file of its own: the page's WebGPU stays hidden afterwards.)
 //!
-//! `CHROMEDRIVER=/usr/bin/chromedriver cargo test --target wasm32-unknown-unknown --test browser fallback`
+//! `CHROMEDRIVER=/usr/bin/chromedriver cargo test --target wasm32-unknown-unknown --test wasm_fallback`
+
+#![cfg(target_arch = "wasm32")]
 
 use burn::module::Module;
 use burn::tensor::Device;
@@ -15,6 +17,8 @@ use lise::model_file::{LoadedModel, ModelMeta};
 use std::ops::ControlFlow;
 use wasm_bindgen::{JsCast, JsValue};
 use wasm_bindgen_test::*;
+
+wasm_bindgen_test_configure!(run_in_browser);
 
 fn tiny_model() -> LoadedModel {
     let network = ScaleNetConfig::new().with_width(0.25).with_input_px(32).with_head_width(8);
