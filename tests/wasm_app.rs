@@ -5,7 +5,7 @@
 
 #![cfg(target_arch = "wasm32")]
 
-use lise::app::analysis::{PREVIEW_MAX_SIDE, make_preview, preview_size};
+use lise::app::photo_analysis::{PREVIEW_MAX_SIDE, make_preview, preview_size};
 use lise::app::protocol::{Analysis, FoundMarker, Stage};
 use lise::app::state::{Action, AppState, PhotoResult, parse_mm};
 use lise::geometry::Point;
@@ -577,7 +577,7 @@ async fn indexeddb_keeps_the_record_and_its_photo_blob_and_forgets_them_on_delet
     assert!(listed.iter().any(|s| s.id == record.id && s.name == "renamed" && s.roi_count == 1), "{listed:?}");
     let (loaded, photo) = store.load(&record.id).await.unwrap().expect("kept");
     assert_eq!(loaded, record);
-    let bytes = lise::app::analysis::read_bytes(&photo).await.unwrap();
+    let bytes = lise::app::photo_analysis::read_bytes(&photo).await.unwrap();
     assert_eq!(bytes, b"the photo's bytes", "the photo kept without a rewrite");
     store.delete(&record.id).await.unwrap();
     assert!(store.load(&record.id).await.unwrap().is_none());

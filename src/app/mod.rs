@@ -1,58 +1,37 @@
-//! The browser app (wasm32), in two builds of this crate:
-//! - the page (feature `ui`, see [`start`]): Yew function components, one per
-//!   file, with the state in one reducer ([`state`]), and [`analyser`], which
-//!   hands every heavy job to the worker;
+//! The browser app (wasm32), in two builds of this crate, and in rooms:
+//! - the page (feature `ui`, see [`start`]): its components ([`page`]), the
+//!   state in one reducer ([`state`]), the inspections kept on the device
+//!   ([`inspections`]), the settings kept in localStorage ([`storage`],
+//!   [`model_store`]), and [`worker_client`], which hands every heavy job
+//!   to the worker;
 //! - the analysis worker (feature `net`, see [`worker::serve`]): decodes each
 //!   photo, finds its markers, checks model files and runs the texture
-//!   estimate ([`texture`]).
+//!   estimate ([`worker::texture`]).
 //!
-//! [`protocol`], [`analysis`] and [`model_cache`] are shared by both. The page
-//! has no network in it, so it is small and starts fast; the worker's module
-//! is fetched and compiled off the main thread.
+//! [`protocol`] (the messages between the two), [`photo_analysis`] (the work
+//! on one photo, and the helpers both use) and [`model_cache`] are shared by
+//! both. The page has no network in it, so it is small and starts fast; the
+//! worker's module is fetched and compiled off the main thread.
 
-pub mod analysis;
 pub mod model_cache;
+pub mod photo_analysis;
 pub mod protocol;
 
-#[cfg(feature = "net")]
-pub mod texture;
 #[cfg(feature = "net")]
 pub mod worker;
 
 #[cfg(feature = "ui")]
-pub mod analyser;
-#[cfg(feature = "ui")]
-pub mod annotate;
-#[cfg(feature = "ui")]
-pub mod error_banner;
-#[cfg(feature = "ui")]
 pub mod inspections;
-#[cfg(feature = "ui")]
-pub mod marker_size;
-#[cfg(feature = "ui")]
-pub mod model_panel;
 #[cfg(feature = "ui")]
 pub mod model_store;
 #[cfg(feature = "ui")]
-pub mod photo_picker;
-#[cfg(feature = "ui")]
-pub mod photo_view;
-#[cfg(feature = "ui")]
-pub mod progress;
-#[cfg(feature = "ui")]
-pub mod roi_table;
-#[cfg(feature = "ui")]
-pub mod root;
-#[cfg(feature = "ui")]
-pub mod scale_readout;
+pub mod page;
 #[cfg(feature = "ui")]
 pub mod state;
 #[cfg(feature = "ui")]
 pub mod storage;
 #[cfg(feature = "ui")]
-pub mod texture_readout;
-#[cfg(feature = "ui")]
-pub mod toolbar;
+pub mod worker_client;
 
 /// The page's entry point, called by `main` of the `lise-web` binary. The
 /// first render runs in a task of its own, after the one that instantiated
@@ -72,8 +51,8 @@ fn render() {
         Some(el) => {
             // The static first view in index.html goes: the app takes its place.
             el.set_inner_html("");
-            yew::Renderer::<root::App>::with_root(el).render()
+            yew::Renderer::<page::root::App>::with_root(el).render()
         }
-        None => yew::Renderer::<root::App>::new().render(),
+        None => yew::Renderer::<page::root::App>::new().render(),
     };
 }

@@ -4,7 +4,7 @@
 //! to estimate, offline too; the page only remembers which one is in use
 //! (see `model_store`).
 
-use super::analysis::describe;
+use super::photo_analysis::describe;
 use js_sys::{Promise, Reflect};
 use wasm_bindgen::{JsCast, JsValue};
 use wasm_bindgen_futures::JsFuture;

@@ -1,11 +1,14 @@
-//! What the page and the analysis worker say to each other.
+//! What the page and the analysis worker say to each other. Every message
+//! is a plain object with a `kind`, one of [`Ask`]'s (page → worker) or of
+//! [`Answer`]'s (worker → page), which both sides match.
 //!
-//! The page posts `{ id, file }` (a `File`, which the structured clone passes
-//! without copying its bytes). The worker answers with plain objects
-//! `{ id, kind, text, bitmap? }`: `kind` is `"progress"` (text: a [`Stage`]
-//! name), `"done"` (text: an [`Analysis`] as JSON, bitmap: a preview
-//! transferred, when the browser could make one) or `"failed"` (text: the
-//! message for the user).
+//! The page posts `{ id, kind: "analyse", file }` (a `File`, which the
+//! structured clone passes without copying its bytes). The worker answers
+//! with plain objects `{ id, kind, text, bitmap? }`: `kind` is `"progress"`
+//! (text: a [`Stage`] name), `"done"` (text: an [`Analysis`] as JSON,
+//! bitmap: a preview transferred, when the browser could make one) or
+//! `"failed"` (text: the message for the user). The worker's loader
+//! (`www/worker.js`) posts `{ kind: "ready" }` once the module runs.
 //!
 //! A texture estimate of the photo analysed last is asked for with
 //! `{ id, kind: "estimate", photo, model, prefer }` (`photo`: the analysis's
@@ -22,6 +25,66 @@
 
 use crate::geometry::Point;
 use serde::{Deserialize, Serialize};
+
+/// Names the kinds of one direction of the protocol: each kind's `kind`
+/// string, and the kind a string names.
+macro_rules! kinds {
+    ($(#[$doc:meta])* $name:ident { $($(#[$vdoc:meta])* $variant:ident = $text:literal,)+ }) => {
+        $(#[$doc])*
+        #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+        pub enum $name {
+            $($(#[$vdoc])* $variant,)+
+        }
+
+        impl $name {
+            pub const ALL: &[$name] = &[$($name::$variant,)+];
+
+            /// The message's `kind` string.
+            pub const fn name(self) -> &'static str {
+                match self {
+                    $($name::$variant => $text,)+
+                }
+            }
+
+            /// The kind a message's `kind` string names, if any.
+            pub fn from_name(text: &str) -> Option<$name> {
+                $name::ALL.iter().copied().find(|k| k.name() == text)
+            }
+        }
+    };
+}
+
+kinds! {
+    /// What the page asks of the worker.
+    Ask {
+        /// Decode a photo and search it for markers.
+        Analyse = "analyse",
+        /// Estimate the texture scale of the photo analysed last.
+        Estimate = "estimate",
+        /// Stop the estimate under way.
+        Cancel = "cancel",
+        /// Describe the model file at a URL.
+        ModelInfo = "model-info",
+        /// Check an imported model file in full and keep it.
+        ModelImport = "model-import",
+    }
+}
+
+kinds! {
+    /// What the worker tells the page.
+    Answer {
+        /// The worker's module runs and takes messages.
+        Ready = "ready",
+        Progress = "progress",
+        Done = "done",
+        Failed = "failed",
+        EstimateProgress = "estimate-progress",
+        EstimateDone = "estimate-done",
+        EstimateFailed = "estimate-failed",
+        Model = "model",
+        ModelFailed = "model-failed",
+    }
+}
 
 /// One marker found in the photo, as the page keeps it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -10,10 +10,10 @@
 use super::Store;
 use super::record::{Inspection, Summary};
 use super::store::InspectionStore;
-use crate::app::analyser::Analyser;
-use crate::app::analysis::now_ms;
+use crate::app::photo_analysis::now_ms;
 use crate::app::state::{Action, AppState};
 use crate::app::storage::{last_open, remember_open};
+use crate::app::worker_client::Analyser;
 use std::cell::{Cell, RefCell};
 use std::rc::Rc;
 use web_sys::Blob;
@@ -61,7 +61,9 @@ pub fn use_kept_inspections(
             dispatcher.dispatch(Action::Reopen { job, record: Rc::new(record), photo, at_ms: now_ms() });
             match file {
                 Ok(file) => analyser.submit(job, file),
-                Err(e) => dispatcher.dispatch(Action::Failed { id: job, message: crate::app::analysis::describe(&e) }),
+                Err(e) => {
+                    dispatcher.dispatch(Action::Failed { id: job, message: crate::app::photo_analysis::describe(&e) })
+                }
             }
         })
     };

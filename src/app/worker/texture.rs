@@ -3,8 +3,8 @@
 //! as one grayscale copy with its markers, and one estimate at a time,
 //! cancellable between batches.
 
-use super::analysis::describe;
-use super::protocol::TextureEstimate;
+use crate::app::photo_analysis::describe;
+use crate::app::protocol::TextureEstimate;
 use crate::estimate::{EstimateOptions, Progress};
 use crate::inference::{self, BackendName, Engine, Prefer};
 use crate::marker::Detection;
@@ -27,7 +27,7 @@ pub struct Photo {
 
 /// What the worker keeps between requests.
 #[derive(Default)]
-pub struct Texture {
+pub struct TextureService {
     photo: RefCell<Option<Rc<Photo>>>,
     /// The started model with the URL it came from and the backend asked
     /// for; out of its cell while an estimate runs.
@@ -39,7 +39,7 @@ pub struct Texture {
     cancelled: Cell<Option<u32>>,
 }
 
-impl Texture {
+impl TextureService {
     /// Keeps `photo` for later estimates, dropping the one before.
     pub fn keep_photo(&self, photo: Photo) {
         *self.photo.borrow_mut() = Some(Rc::new(photo));
@@ -120,7 +120,7 @@ impl Texture {
 /// Storage, the bundled one on the server (or in the service worker's
 /// cache, offline).
 pub async fn model_bytes(url: &str) -> Result<Vec<u8>, String> {
-    match super::model_cache::cached_bytes(url).await {
+    match crate::app::model_cache::cached_bytes(url).await {
         Some(bytes) => Ok(bytes),
         None => fetch_bytes(url).await,
     }

@@ -3,8 +3,8 @@
 //! backend that ran it, beside a marker how far apart the two are, and a
 //! histogram of the patches' estimates with their median and middle half.
 
-use super::protocol::TextureEstimate;
-use super::state::{Texture, TextureTilt};
+use crate::app::protocol::TextureEstimate;
+use crate::app::state::{Texture, TextureTilt};
 use crate::measure::format_sig;
 use crate::view::histogram::{Histogram, histogram};
 use yew::prelude::*;

@@ -1,7 +1,7 @@
 //! Which model the texture estimate uses, what it was trained on and how
 //! well it did on its held-out photos, and importing another one.
 
-use super::model_store::ModelChoice;
+use crate::app::model_store::ModelChoice;
 use web_sys::{File, HtmlInputElement};
 use yew::prelude::*;
 

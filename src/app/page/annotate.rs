@@ -7,8 +7,8 @@
 //! beyond about 16384 px a side or 268 MP; a larger photo is drawn smaller,
 //! and the footer says by how much.
 
-use super::analysis::describe;
-use super::state::{AppState, photo_of};
+use crate::app::photo_analysis::describe;
+use crate::app::state::{AppState, photo_of};
 use crate::geometry::Point;
 use crate::measure::Roi;
 use crate::measure::format_sig;

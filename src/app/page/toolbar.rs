@@ -2,7 +2,7 @@
 //! and for the reference line, delete, undo, redo, the zoom (fit, −, the
 //! level, +), and what to do next with the tool in use.
 
-use super::state::{Action, Drawing, NAVIGATE_HINT, SELECT_HINT, Tool};
+use crate::app::state::{Action, Drawing, NAVIGATE_HINT, SELECT_HINT, Tool};
 use crate::view::Viewport;
 use yew::prelude::*;
 

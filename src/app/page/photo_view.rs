@@ -8,9 +8,9 @@
 //! Every position goes through one mapping, [`Viewport`], so a point lands
 //! on the photo pixel under the pointer at any zoom.
 
-use super::analysis::preview_size;
-use super::protocol::TextureEstimate;
-use super::state::{Action, Drawing, PhotoResult};
+use crate::app::photo_analysis::preview_size;
+use crate::app::protocol::TextureEstimate;
+use crate::app::state::{Action, Drawing, PhotoResult};
 use crate::geometry::Point;
 use crate::measure::Roi;
 use crate::view::{Frame, Target, Viewport, hit};
@@ -388,7 +388,7 @@ fn use_detail(canvas_ref: &NodeRef, props: &PhotoViewProps) -> Option<Rc<Detail>
                 gloo_timers::callback::Timeout::new(DETAIL_DELAY_MS, move || {
                     wasm_bindgen_futures::spawn_local(async move {
                         let (crop, out) = detail_request(view, size, canvas_w);
-                        let part = super::analysis::photo_part(&file, dims, crop, out).await;
+                        let part = crate::app::photo_analysis::photo_part(&file, dims, crop, out).await;
                         if *generation.borrow() != run {
                             if let Some(b) = part {
                                 b.close();

@@ -1,24 +1,26 @@
 //! The analysis worker's side: the `lise-worker` module, started by
 //! `www/worker.js` inside a dedicated worker, answers the page's requests
-//! (see [`super::protocol`]).
+//! (see [`crate::app::protocol`]).
 
-use super::analysis::{self, now_ms};
-use super::protocol::{FoundMarker, ModelInfo, Stage};
-use super::texture::{Photo, Texture, model_bytes};
+pub mod texture;
+
+use crate::app::photo_analysis::{self, now_ms};
+use crate::app::protocol::{Answer, Ask, FoundMarker, ModelInfo, Stage};
 use crate::inference::Prefer;
 use crate::model_file;
 use js_sys::{Array, Object, Reflect};
 use std::rc::Rc;
+use texture::{Photo, TextureService, model_bytes};
 use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
 use web_sys::{Blob, DedicatedWorkerGlobalScope, MessageEvent};
 
 thread_local! {
     /// The photo analysed last and the started model, kept for estimates.
-    static TEXTURE: Rc<Texture> = Rc::default();
+    static TEXTURE: Rc<TextureService> = Rc::default();
 }
 
-/// Answers every `{ id, file }` message with progress and then a result,
+/// Answers every photo (an [`Ask::Analyse`]) with progress and then a result,
 /// every estimate request with progress and then an estimate, and every
 /// model request with what the model is.
 pub fn serve(scope: DedicatedWorkerGlobalScope) {
@@ -29,9 +31,9 @@ pub fn serve(scope: DedicatedWorkerGlobalScope) {
         let id = get("id").and_then(|v| v.as_f64()).unwrap_or(0.0) as u32;
         let kind = get("kind").and_then(|v| v.as_string()).unwrap_or_default();
         let scope = reply_scope.clone();
-        match kind.as_str() {
-            "cancel" => TEXTURE.with(|t| t.cancel(id)),
-            "estimate" => {
+        match Ask::from_name(&kind) {
+            Some(Ask::Cancel) => TEXTURE.with(|t| t.cancel(id)),
+            Some(Ask::Estimate) => {
                 let photo = get("photo").and_then(|v| v.as_f64()).unwrap_or(0.0) as u32;
                 let model = get("model").and_then(|v| v.as_string()).unwrap_or_default();
                 let prefer = Prefer::from_setting(&get("prefer").and_then(|v| v.as_string()).unwrap_or_default());
@@ -39,28 +41,35 @@ pub fn serve(scope: DedicatedWorkerGlobalScope) {
                     estimate(&scope, id, photo, &model, prefer).await;
                 });
             }
-            "model-info" | "model-import" => {
+            Some(ask @ (Ask::ModelInfo | Ask::ModelImport)) => {
                 let text = |k: &str| get(k).and_then(|v| v.as_string()).unwrap_or_default();
                 let (url, name) = (text("model"), text("name"));
-                let imported = kind == "model-import" || get("imported").and_then(|v| v.as_bool()).unwrap_or(false);
+                let imported = ask == Ask::ModelImport || get("imported").and_then(|v| v.as_bool()).unwrap_or(false);
                 let bytes = get("bytes").filter(|b| !b.is_undefined()).map(|b| js_sys::Uint8Array::new(&b).to_vec());
                 wasm_bindgen_futures::spawn_local(async move {
                     let info = describe_model(&url, &name, imported, bytes).await;
                     match info.and_then(|i| serde_json::to_string(&i).map_err(|e| e.to_string())) {
-                        Ok(json) => post(&scope, id, "model", &json, None),
-                        Err(message) => post(&scope, id, "model-failed", &message, None),
+                        Ok(json) => post(&scope, id, Answer::Model, &json, None),
+                        Err(message) => post(&scope, id, Answer::ModelFailed, &message, None),
                     }
                 });
             }
-            _ => {
+            Some(Ask::Analyse) => {
                 let file = get("file").and_then(|v| v.dyn_into::<Blob>().ok());
                 wasm_bindgen_futures::spawn_local(async move {
                     match file {
                         Some(file) => run(&scope, id, &file).await,
-                        None => post(&scope, id, "failed", "the page sent no file", None),
+                        None => post(&scope, id, Answer::Failed, "the page sent no file", None),
                     }
                 });
             }
+            None => post(
+                &scope,
+                id,
+                Answer::Failed,
+                &format!("the page asked for “{kind}”, which this worker does not know"),
+                None,
+            ),
         }
     });
     scope.set_onmessage(Some(handler.as_ref().unchecked_ref()));
@@ -68,21 +77,21 @@ pub fn serve(scope: DedicatedWorkerGlobalScope) {
 }
 
 async fn run(scope: &DedicatedWorkerGlobalScope, id: u32, file: &Blob) {
-    post(scope, id, "progress", Stage::Reading.name(), None);
+    post(scope, id, Answer::Progress, Stage::Reading.name(), None);
     let bytes = match analysis::read_bytes(file).await {
         Ok(b) => b,
-        Err(message) => return post(scope, id, "failed", &message, None),
+        Err(message) => return post(scope, id, Answer::Failed, &message, None),
     };
-    post(scope, id, "progress", Stage::Decoding.name(), None);
+    post(scope, id, Answer::Progress, Stage::Decoding.name(), None);
     let t0 = now_ms();
     let decoded = analysis::decode(&bytes);
     drop(bytes);
     let gray = match decoded {
         Ok(g) => g,
-        Err(message) => return post(scope, id, "failed", &message, None),
+        Err(message) => return post(scope, id, Answer::Failed, &message, None),
     };
     let t1 = now_ms();
-    post(scope, id, "progress", Stage::Detecting.name(), None);
+    post(scope, id, Answer::Progress, Stage::Detecting.name(), None);
     let detections = analysis::detect_markers(&gray);
     let t2 = now_ms();
     let markers = detections.iter().map(FoundMarker::from).collect();
@@ -90,8 +99,8 @@ async fn run(scope: &DedicatedWorkerGlobalScope, id: u32, file: &Blob) {
     let preview = analysis::make_preview(file, &gray).await;
     TEXTURE.with(|t| t.keep_photo(Photo { id, gray, markers: detections }));
     match serde_json::to_string(&result) {
-        Ok(json) => post(scope, id, "done", &json, preview.as_ref()),
-        Err(e) => post(scope, id, "failed", &e.to_string(), None),
+        Ok(json) => post(scope, id, Answer::Done, &json, preview.as_ref()),
+        Err(e) => post(scope, id, Answer::Failed, &e.to_string(), None),
     }
 }
 
@@ -104,7 +113,7 @@ async fn describe_model(url: &str, name: &str, imported: bool, bytes: Option<Vec
         Some(bytes) => {
             let loaded =
                 model_file::from_bytes(&bytes, name, &burn::tensor::Device::flex()).map_err(|e| e.to_string())?;
-            super::model_cache::keep(url, &bytes).await?;
+            crate::app::model_cache::keep(url, &bytes).await?;
             (loaded.meta, bytes)
         }
         None => {
@@ -120,20 +129,20 @@ async fn estimate(scope: &DedicatedWorkerGlobalScope, id: u32, photo: u32, model
     let texture = TEXTURE.with(Rc::clone);
     let result = texture
         .estimate(id, photo, model, prefer, |p| {
-            post(scope, id, "estimate-progress", &format!("{}/{}", p.done, p.total), None)
+            post(scope, id, Answer::EstimateProgress, &format!("{}/{}", p.done, p.total), None)
         })
         .await
         .and_then(|e| serde_json::to_string(&e).map_err(|e| e.to_string()));
     match result {
-        Ok(json) => post(scope, id, "estimate-done", &json, None),
-        Err(message) => post(scope, id, "estimate-failed", &message, None),
+        Ok(json) => post(scope, id, Answer::EstimateDone, &json, None),
+        Err(message) => post(scope, id, Answer::EstimateFailed, &message, None),
     }
 }
 
-fn post(scope: &DedicatedWorkerGlobalScope, id: u32, kind: &str, text: &str, bitmap: Option<&web_sys::ImageBitmap>) {
+fn post(scope: &DedicatedWorkerGlobalScope, id: u32, kind: Answer, text: &str, bitmap: Option<&web_sys::ImageBitmap>) {
     let msg = Object::new();
     let _ = Reflect::set(&msg, &"id".into(), &JsValue::from(id));
-    let _ = Reflect::set(&msg, &"kind".into(), &JsValue::from_str(kind));
+    let _ = Reflect::set(&msg, &"kind".into(), &JsValue::from_str(kind.name()));
     let _ = Reflect::set(&msg, &"text".into(), &JsValue::from_str(text));
     let sent = match bitmap {
         Some(b) => {
@@ -152,7 +161,7 @@ fn post(scope: &DedicatedWorkerGlobalScope, id: u32, kind: &str, text: &str, bit
         // Without some reply the page would wait for ever.
         let failed = Object::new();
         let _ = Reflect::set(&failed, &"id".into(), &JsValue::from(id));
-        let _ = Reflect::set(&failed, &"kind".into(), &JsValue::from_str("failed"));
+        let _ = Reflect::set(&failed, &"kind".into(), &JsValue::from_str(Answer::Failed.name()));
         let _ = Reflect::set(
             &failed,
             &"text".into(),

@@ -1,23 +1,23 @@
 //! The app: one screen with the photo controls, the photo with its markers,
 //! and the scale they give.
 
-use super::analyser::{Analyser, Reply};
-use super::analysis::now_ms;
 use super::error_banner::ErrorBanner;
-use super::inspections::keeper::use_kept_inspections;
-use super::inspections::list::InspectionList;
 use super::marker_size::MarkerSize;
 use super::model_panel::ModelPanel;
-use super::model_store::{self, BUNDLED_MODEL, BUNDLED_NAME};
 use super::photo_picker::PhotoPicker;
 use super::photo_view::PhotoView;
 use super::progress::Progress;
 use super::roi_table::RoiTable;
 use super::scale_readout::ScaleReadout;
-use super::state::{Action, AppState, Texture, Tool};
-use super::storage;
 use super::texture_readout::TextureReadout;
 use super::toolbar::{Toolbar, ZOOM_STEP};
+use crate::app::inspections::keeper::use_kept_inspections;
+use crate::app::inspections::list::InspectionList;
+use crate::app::model_store::{self, BUNDLED_MODEL, BUNDLED_NAME};
+use crate::app::photo_analysis::now_ms;
+use crate::app::state::{Action, AppState, Texture, Tool};
+use crate::app::storage;
+use crate::app::worker_client::{Analyser, Reply};
 use crate::view::Target;
 use wasm_bindgen::JsCast;
 use web_sys::File;
@@ -147,7 +147,7 @@ pub fn App() -> Html {
             let (dispatcher, analyser) = (dispatcher.clone(), analyser.clone());
             wasm_bindgen_futures::spawn_local(async move {
                 let name = file.name();
-                match super::analysis::read_bytes(&file).await {
+                match crate::app::photo_analysis::read_bytes(&file).await {
                     Ok(bytes) => analyser.import_model(&name, &bytes),
                     Err(message) => dispatcher.dispatch(Action::ModelRefused { name, message }),
                 }

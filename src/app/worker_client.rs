@@ -3,8 +3,8 @@
 //! a 20 MP photo, searching it for markers and running the network never
 //! freeze the page, and the page's own module stays small.
 
-use super::analysis::describe;
-use super::protocol::{Analysis, ModelInfo, Stage, TextureEstimate};
+use super::photo_analysis::describe;
+use super::protocol::{Analysis, Answer, Ask, ModelInfo, Stage, TextureEstimate};
 use js_sys::Reflect;
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -110,7 +110,8 @@ impl Analyser {
             // The worker cannot be interrupted mid-step: replace it.
             self.stop_worker();
         }
-        let sent = self.send(&message(&[("id", id.into()), ("file", file.into())]));
+        let sent =
+            self.send(&message(&[("id", id.into()), ("kind", Ask::Analyse.name().into()), ("file", file.into())]));
         match sent {
             Ok(()) => self.inner.borrow_mut().busy = Some(id),
             Err(why) => self.reply(Reply::Failed(id, why)),
@@ -119,7 +120,7 @@ impl Analyser {
 
     /// Describes the model file at the absolute URL `url`, named `name`.
     pub fn describe_model(&self, url: &str, name: &str, imported: bool) {
-        self.ask_model(name, url, imported, &[("kind", "model-info".into()), ("imported", imported.into())]);
+        self.ask_model(name, url, imported, &[("kind", Ask::ModelInfo.name().into()), ("imported", imported.into())]);
     }
 
     /// Has the worker check `bytes` as a model file named `name` and, if it
@@ -127,7 +128,7 @@ impl Analyser {
     pub fn import_model(&self, name: &str, bytes: &[u8]) {
         let url = super::model_store::app_url(&super::model_cache::imported_path(bytes));
         let array = js_sys::Uint8Array::from(bytes);
-        self.ask_model(name, &url, true, &[("kind", "model-import".into()), ("bytes", array.buffer().into())]);
+        self.ask_model(name, &url, true, &[("kind", Ask::ModelImport.name().into()), ("bytes", array.buffer().into())]);
     }
 
     fn ask_model(&self, name: &str, url: &str, imported: bool, fields: &[(&str, JsValue)]) {
@@ -165,7 +166,7 @@ impl Analyser {
         let prefer = if self.inner.borrow().gpu_failed { "cpu".to_string() } else { backend_setting() };
         let msg = message(&[
             ("id", id.into()),
-            ("kind", "estimate".into()),
+            ("kind", Ask::Estimate.name().into()),
             ("photo", photo.into()),
             ("model", model.as_str().into()),
             ("prefer", prefer.into()),
@@ -180,7 +181,7 @@ impl Analyser {
     pub fn cancel_estimate(&self, id: u32) {
         let inner = self.inner.borrow();
         if let Some(run) = &inner.worker {
-            let _ = run.worker.post_message(&message(&[("id", id.into()), ("kind", "cancel".into())]));
+            let _ = run.worker.post_message(&message(&[("id", id.into()), ("kind", Ask::Cancel.name().into())]));
         }
     }
 
@@ -241,21 +242,22 @@ impl Analyser {
 
     fn on_message(&self, data: JsValue) {
         let get = |k: &str| Reflect::get(&data, &k.into()).ok();
-        let kind = get("kind").and_then(|v| v.as_string()).unwrap_or_default();
+        let kind = get("kind").and_then(|v| v.as_string()).and_then(|k| Answer::from_name(&k));
         let id = get("id").and_then(|v| v.as_f64()).unwrap_or(0.0) as u32;
         let text = get("text").and_then(|v| v.as_string()).unwrap_or_default();
-        let reply = match kind.as_str() {
-            "ready" => {
+        let Some(kind) = kind else { return };
+        let reply = match kind {
+            Answer::Ready => {
                 if let Some(run) = self.inner.borrow_mut().worker.as_mut() {
                     run.ready = true;
                 }
                 return;
             }
-            "progress" => match Stage::from_name(&text) {
+            Answer::Progress => match Stage::from_name(&text) {
                 Some(stage) => Reply::Progress(id, stage),
                 None => return,
             },
-            "done" => {
+            Answer::Done => {
                 self.finish(id);
                 let bitmap = get("bitmap").and_then(|v| v.dyn_into::<ImageBitmap>().ok());
                 match serde_json::from_str::<Analysis>(&text) {
@@ -263,29 +265,29 @@ impl Analyser {
                     Err(e) => Reply::Failed(id, format!("the analysis answered nonsense ({e})")),
                 }
             }
-            "failed" => {
+            Answer::Failed => {
                 self.finish(id);
                 Reply::Failed(id, text)
             }
-            "estimate-progress" => {
+            Answer::EstimateProgress => {
                 let mut parts = text.split('/').map(|n| n.parse::<usize>().unwrap_or(0));
                 let (done, total) = (parts.next().unwrap_or(0), parts.next().unwrap_or(0));
                 Reply::EstimateProgress(id, done, total)
             }
-            "estimate-done" => {
+            Answer::EstimateDone => {
                 self.inner.borrow_mut().estimating = None;
                 match serde_json::from_str::<TextureEstimate>(&text) {
                     Ok(e) => Reply::EstimateDone(id, e),
                     Err(e) => Reply::EstimateFailed(id, format!("the estimate answered nonsense ({e})")),
                 }
             }
-            "estimate-failed" => {
+            Answer::EstimateFailed => {
                 self.inner.borrow_mut().estimating = None;
                 Reply::EstimateFailed(id, text)
             }
-            "model" | "model-failed" => {
+            Answer::Model | Answer::ModelFailed => {
                 let Some(request) = self.take_model_request(id) else { return };
-                if kind == "model-failed" {
+                if kind == Answer::ModelFailed {
                     request.failed(text)
                 } else {
                     match serde_json::from_str::<ModelInfo>(&text) {
@@ -294,7 +296,6 @@ impl Analyser {
                     }
                 }
             }
-            _ => return,
         };
         self.reply(reply);
     }

@@ -1,6 +1,6 @@
 //! What the analysis is doing now.
 
-use super::state::Job;
+use crate::app::state::Job;
 use yew::prelude::*;
 
 #[derive(Properties, PartialEq)]

@@ -4,8 +4,8 @@
 //! exported as CSV; the whole inspection exported as JSON and as an
 //! annotated PNG.
 
-use super::inspections::record::ScaleChoice;
-use super::state::{Action, AppState};
+use crate::app::inspections::record::ScaleChoice;
+use crate::app::state::{Action, AppState};
 use crate::measure::format_sig;
 use crate::measure::{ResultRow, results_csv};
 use wasm_bindgen::JsCast;
@@ -150,7 +150,7 @@ fn ExportButtons(props: &ExportButtonsProps) -> Html {
     let base = s.inspection.as_ref().map(|c| c.name.clone()).unwrap_or_default();
     let json = {
         let (s, base) = (s.clone(), base.clone());
-        move |_: MouseEvent| match s.inspection_record(super::analysis::now_ms()) {
+        move |_: MouseEvent| match s.inspection_record(crate::app::photo_analysis::now_ms()) {
             Some(record) => {
                 download(&format!("{}.json", file_name(&base)), &record.to_json_pretty(), "application/json")
             }

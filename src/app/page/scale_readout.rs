@@ -1,6 +1,6 @@
 //! The photo's scale read off the marker(s) found in it.
 
-use super::state::{PhotoResult, format_mm};
+use crate::app::state::{PhotoResult, format_mm};
 use crate::geometry::Point;
 use crate::marker::{MarkerScale, SurfaceScale};
 use crate::measure::format_sig;

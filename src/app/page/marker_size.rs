@@ -42,7 +42,7 @@ pub fn MarkerSize(props: &MarkerSizeProps) -> Html {
                 if props.valid {
                     {"The black square's outer edge, as printed."}
                 } else {
-                    {format!("Enter a size from 1 to 2000 mm; still using {} mm.", super::state::format_mm(props.in_use_mm))}
+                    {format!("Enter a size from 1 to 2000 mm; still using {} mm.", crate::app::state::format_mm(props.in_use_mm))}
                 }
             </p>
         </div>

@@ -1,0 +1,18 @@
+//! The page's Yew function components, one per file: [`root::App`] holds the
+//! state (one reducer, [`crate::app::state`]) and lays out the rest: the
+//! photo view and its tool bar, the scale and texture readouts, the results
+//! table, the model panel, the photo picker, progress and errors; and the
+//! annotated PNG export ([`annotate`]).
+
+pub mod annotate;
+pub mod error_banner;
+pub mod marker_size;
+pub mod model_panel;
+pub mod photo_picker;
+pub mod photo_view;
+pub mod progress;
+pub mod roi_table;
+pub mod root;
+pub mod scale_readout;
+pub mod texture_readout;
+pub mod toolbar;
