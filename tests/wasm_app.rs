@@ -506,7 +506,7 @@ async fn the_memory_store_keeps_lists_newest_first_and_deletes() {
 
 #[wasm_bindgen_test]
 fn the_annotated_png_keeps_the_photo_size_within_the_canvas_limits() {
-    use lise::app::annotate::{MAX_AREA, MAX_SIDE, canvas_size};
+    use lise::app::page::annotate::{MAX_AREA, MAX_SIDE, canvas_size};
     assert_eq!(canvas_size(5472, 3648), (5472, 3648, 1.0));
     let (w, h, k) = canvas_size(20_000, 10_000);
     assert!(w <= MAX_SIDE && k < 1.0 && (f64::from(h) - 10_000.0 * k).abs() < 1.0, "{w}×{h} at {k}");
@@ -530,7 +530,7 @@ async fn the_annotated_png_is_the_photo_with_its_rois_drawn() {
         Action::Point(p(20.0, 150.0)),
         Action::Point(p(380.0, 150.0)),
     ]);
-    let png = lise::app::annotate::annotated_png(&s).await.expect("a PNG");
+    let png = lise::app::page::annotate::annotated_png(&s).await.expect("a PNG");
     assert_eq!(png.type_(), "image/png");
     let window = web_sys::window().unwrap();
     let bitmap: web_sys::ImageBitmap =
@@ -552,7 +552,7 @@ async fn the_annotated_png_is_the_photo_with_its_rois_drawn() {
 
 #[wasm_bindgen_test]
 fn the_png_footer_names_the_scale_its_source_and_any_downscaling() {
-    use lise::app::annotate::footer_lines;
+    use lise::app::page::annotate::footer_lines;
     let s = measured_inspection();
     let lines = footer_lines(&s, 1.0);
     assert_eq!(lines[0], "Scale 2.000 px/mm from the reference line of 100 mm", "{lines:?}");

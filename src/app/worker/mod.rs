@@ -78,13 +78,13 @@ pub fn serve(scope: DedicatedWorkerGlobalScope) {
 
 async fn run(scope: &DedicatedWorkerGlobalScope, id: u32, file: &Blob) {
     post(scope, id, Answer::Progress, Stage::Reading.name(), None);
-    let bytes = match analysis::read_bytes(file).await {
+    let bytes = match photo_analysis::read_bytes(file).await {
         Ok(b) => b,
         Err(message) => return post(scope, id, Answer::Failed, &message, None),
     };
     post(scope, id, Answer::Progress, Stage::Decoding.name(), None);
     let t0 = now_ms();
-    let decoded = analysis::decode(&bytes);
+    let decoded = photo_analysis::decode(&bytes);
     drop(bytes);
     let gray = match decoded {
         Ok(g) => g,
@@ -92,11 +92,11 @@ async fn run(scope: &DedicatedWorkerGlobalScope, id: u32, file: &Blob) {
     };
     let t1 = now_ms();
     post(scope, id, Answer::Progress, Stage::Detecting.name(), None);
-    let detections = analysis::detect_markers(&gray);
+    let detections = photo_analysis::detect_markers(&gray);
     let t2 = now_ms();
     let markers = detections.iter().map(FoundMarker::from).collect();
-    let result = analysis::analysis(&gray, markers, t1 - t0, t2 - t1, "worker");
-    let preview = analysis::make_preview(file, &gray).await;
+    let result = photo_analysis::analysis(&gray, markers, t1 - t0, t2 - t1, "worker");
+    let preview = photo_analysis::make_preview(file, &gray).await;
     TEXTURE.with(|t| t.keep_photo(Photo { id, gray, markers: detections }));
     match serde_json::to_string(&result) {
         Ok(json) => post(scope, id, Answer::Done, &json, preview.as_ref()),
