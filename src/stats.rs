@@ -12,7 +12,12 @@ pub struct Spread {
     pub mean: f64,
     pub p25: f64,
     pub p75: f64,
+    /// The mean of the middle 60 % ([`TRIMMED_SHARE`] left out at each end).
+    pub trimmed_mean: f64,
 }
+
+/// The share of values the spread's trimmed mean leaves out at each end.
+pub const TRIMMED_SHARE: f64 = 0.2;
 
 /// The `p`-quantile (`0 ≤ p ≤ 1`) of values already sorted ascending, by
 /// linear interpolation between order statistics (Hyndman and Fan's type 7,
@@ -36,8 +41,8 @@ pub fn trimmed_mean(sorted: &[f64], share: f64) -> Option<f64> {
     (!kept.is_empty()).then(|| kept.iter().sum::<f64>() / kept.len() as f64)
 }
 
-/// Median, mean and quartiles (see [`quantile`]) of `values`, in any order;
-/// `None` when there are none.
+/// Median, mean, quartiles (see [`quantile`]) and trimmed mean of `values`,
+/// in any order, sorted once; `None` when there are none.
 pub fn spread(values: &[f64]) -> Option<Spread> {
     let mut sorted = values.to_vec();
     sorted.sort_by(f64::total_cmp);
@@ -46,6 +51,7 @@ pub fn spread(values: &[f64]) -> Option<Spread> {
         mean: sorted.iter().sum::<f64>() / sorted.len() as f64,
         p25: quantile(&sorted, 0.25)?,
         p75: quantile(&sorted, 0.75)?,
+        trimmed_mean: trimmed_mean(&sorted, TRIMMED_SHARE)?,
     })
 }
 
@@ -60,7 +66,7 @@ mod tests {
     #[test]
     fn an_odd_count_has_its_middle_value_as_median() {
         let s = spread(&[3.0, 1.0, 2.0, 5.0, 4.0]).unwrap();
-        assert_eq!(s, Spread { median: 3.0, mean: 3.0, p25: 2.0, p75: 4.0 });
+        assert_eq!(s, Spread { median: 3.0, mean: 3.0, p25: 2.0, p75: 4.0, trimmed_mean: 3.0 });
         let s = spread(&[10.0, 1.0, 2.0]).unwrap();
         assert!(close(s.median, 2.0) && close(s.mean, 13.0 / 3.0) && close(s.p25, 1.5) && close(s.p75, 6.0), "{s:?}");
     }
@@ -75,7 +81,7 @@ mod tests {
 
     #[test]
     fn one_value_is_its_own_spread_and_none_has_none() {
-        assert_eq!(spread(&[7.5]), Some(Spread { median: 7.5, mean: 7.5, p25: 7.5, p75: 7.5 }));
+        assert_eq!(spread(&[7.5]), Some(Spread { median: 7.5, mean: 7.5, p25: 7.5, p75: 7.5, trimmed_mean: 7.5 }));
         assert_eq!(spread(&[]), None);
         assert_eq!(quantile(&[], 0.5), None);
     }

@@ -19,7 +19,7 @@ use super::{Estimate, EstimateError, EstimateOptions, MIN_PATCHES, PatchEstimate
 use crate::marker::Detection;
 use crate::measure::Roi;
 use crate::patches::{Patch, PatchSpec, cut_patch, normalise, sample_patches_partial};
-use crate::stats::{spread, trimmed_mean};
+use crate::stats::spread;
 use image::GrayImage;
 use std::ops::{ControlFlow, Range};
 
@@ -218,15 +218,12 @@ impl<'a> Estimator<'a> {
         let values: Vec<f64> = per_patch.iter().map(|p| f64::from(p.px_per_mm)).collect();
         // Never empty: `new` refuses a photo where no patch fits.
         let s = spread(&values).ok_or(EstimateError::Incomplete { done: 0, total: 0 })?;
-        let mut sorted = values.clone();
-        sorted.sort_by(f64::total_cmp);
-        let trimmed_mean = trimmed_mean(&sorted, 0.2).unwrap_or(s.median);
         Ok(Estimate {
             px_per_mm: s.median,
             mean: s.mean,
             p25: s.p25,
             p75: s.p75,
-            trimmed_mean,
+            trimmed_mean: s.trimmed_mean,
             patches: values.len(),
             per_patch,
         })

@@ -210,7 +210,7 @@ fn mape_loss_kind() -> LossKind {
 }
 
 /// Which optimiser updates the weights.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum OptimizerKind {
     /// SGD with momentum (dampening 0), as in the method.
@@ -219,23 +219,12 @@ pub enum OptimizerKind {
     /// Adam (β 0.9, 0.999); `momentum` is unused.
     Adam,
     /// Adam with decoupled weight decay; `momentum` is unused.
+    #[value(name = "adamw")]
     AdamW,
 }
 
-impl std::str::FromStr for OptimizerKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s.to_ascii_lowercase().as_str() {
-            "sgd" => Ok(OptimizerKind::Sgd),
-            "adam" => Ok(OptimizerKind::Adam),
-            "adamw" => Ok(OptimizerKind::AdamW),
-            _ => Err(format!("unknown optimiser {s:?}: adamw, sgd or adam")),
-        }
-    }
-}
-
 /// How the learning rate moves over a run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum Schedule {
     /// A linear warm-up, then half a cosine down to 1 % of the peak.
@@ -244,19 +233,8 @@ pub enum Schedule {
     TimeDecay,
 }
 
-impl std::str::FromStr for Schedule {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s.to_ascii_lowercase().as_str() {
-            "cosine" => Ok(Schedule::Cosine),
-            "time-decay" => Ok(Schedule::TimeDecay),
-            _ => Err(format!("unknown schedule {s:?}: cosine or time-decay")),
-        }
-    }
-}
-
 /// What training minimises.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum LossKind {
     /// `100 · |ln ŷ − ln y|`: the error in log units, in percent for small
@@ -268,17 +246,6 @@ pub enum LossKind {
     /// than an underestimate by the same factor (so a trained network reads
     /// low), and whose gradient pushes a softplus output towards 0.
     Mape,
-}
-
-impl std::str::FromStr for LossKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s.to_ascii_lowercase().as_str() {
-            "log-l1" => Ok(LossKind::LogL1),
-            "mape" => Ok(LossKind::Mape),
-            _ => Err(format!("unknown loss {s:?}: log-l1 or mape")),
-        }
-    }
 }
 
 /// Why a run could not go on.
