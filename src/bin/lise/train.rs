@@ -42,7 +42,7 @@ pub struct Args {
     pub lr: f64,
     /// How the learning rate moves: cosine (a linear warm-up, then half a cosine down to 1 % of the peak at the
     /// last epoch) or time-decay (the method's lr / (1 + decay · step)).
-    #[arg(long, value_enum, ignore_case = true, default_value = "cosine")]
+    #[arg(long, value_enum, ignore_case = true, hide_possible_values = true, default_value = "cosine")]
     pub schedule: lise::train::Schedule,
     /// Epochs of linear warm-up (cosine schedule).
     #[arg(long, default_value_t = 1.0)]
@@ -54,10 +54,10 @@ pub struct Args {
     #[arg(long, default_value_t = 0.9)]
     pub momentum: f64,
     /// Optimiser: adamw, sgd (the method's) or adam.
-    #[arg(long, value_enum, ignore_case = true, default_value = "adamw")]
+    #[arg(long, value_enum, ignore_case = true, hide_possible_values = true, default_value = "adamw")]
     pub optimizer: lise::train::OptimizerKind,
     /// Loss: log-l1 (|ln predicted − ln label|, in %) or mape (the method's; reads a few % low).
-    #[arg(long, value_enum, ignore_case = true, default_value = "log-l1")]
+    #[arg(long, value_enum, ignore_case = true, hide_possible_values = true, default_value = "log-l1")]
     pub loss: lise::train::LossKind,
     /// The method's first output, softplus(z) px/mm, instead of the scale-free median · exp(z) (needs --loss mape;
     /// for comparisons with models trained before).
