@@ -26,8 +26,8 @@
 use crate::geometry::Point;
 use serde::{Deserialize, Serialize};
 
-/// Names the kinds of one direction of the protocol: each kind's `kind`
-/// string, and the kind a string names.
+/// An enum of the names the protocol sends (a direction's message kinds, an
+/// analysis's stages): each one's string, and the one a string names.
 macro_rules! kinds {
     ($(#[$doc:meta])* $name:ident { $($(#[$vdoc:meta])* $variant:ident = $text:literal,)+ }) => {
         $(#[$doc])*
@@ -39,14 +39,14 @@ macro_rules! kinds {
         impl $name {
             pub const ALL: &[$name] = &[$($name::$variant,)+];
 
-            /// The message's `kind` string.
+            /// The string sent for it.
             pub const fn name(self) -> &'static str {
                 match self {
                     $($name::$variant => $text,)+
                 }
             }
 
-            /// The kind a message's `kind` string names, if any.
+            /// The one a string names, if any.
             pub fn from_name(text: &str) -> Option<$name> {
                 $name::ALL.iter().copied().find(|k| k.name() == text)
             }
@@ -124,32 +124,17 @@ pub struct Analysis {
     pub ran_in: String,
 }
 
-/// The steps of an analysis, reported as they start.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Stage {
-    Reading,
-    Decoding,
-    Detecting,
+kinds! {
+    /// The steps of an analysis, reported as they start (the `text` of a
+    /// `"progress"` answer).
+    Stage {
+        Reading = "reading",
+        Decoding = "decoding",
+        Detecting = "detecting",
+    }
 }
 
 impl Stage {
-    pub fn name(self) -> &'static str {
-        match self {
-            Stage::Reading => "reading",
-            Stage::Decoding => "decoding",
-            Stage::Detecting => "detecting",
-        }
-    }
-
-    pub fn from_name(name: &str) -> Option<Stage> {
-        match name {
-            "reading" => Some(Stage::Reading),
-            "decoding" => Some(Stage::Decoding),
-            "detecting" => Some(Stage::Detecting),
-            _ => None,
-        }
-    }
-
     /// What the page shows while this step runs.
     pub fn label(self) -> &'static str {
         match self {

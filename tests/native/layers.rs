@@ -91,12 +91,12 @@ fn names_after(code: &str, prefix: &str) -> BTreeSet<String> {
         .collect()
 }
 
-/// The top-level module a file of `src/` belongs to (`None`: lib.rs, the
-/// binaries).
+/// The top-level module a file of `src/` belongs to (`None`: lib.rs and the
+/// two faces' entry points, main.rs and bin/).
 fn top_module(path: &Path) -> Option<String> {
     let rel = path.strip_prefix(SRC).unwrap();
     let first = rel.components().next()?.as_os_str().to_str()?.trim_end_matches(".rs").to_owned();
-    LAYERS.contains(&first.as_str()).then_some(first)
+    (!["lib", "main", "bin"].contains(&first.as_str())).then_some(first)
 }
 
 #[test]
@@ -107,16 +107,18 @@ fn every_module_uses_only_the_layers_below_it() {
     let mut wrong = Vec::new();
     for path in &files {
         let Some(module) = top_module(path) else { continue };
+        let Some(&own) = rank.get(module.as_str()) else { continue };
         for used in names_after(&code(path), "crate::") {
             if let Some(&r) = rank.get(used.as_str())
-                && r > rank[module.as_str()]
+                && r > own
             {
                 wrong.push(format!("{} uses {used}", path.strip_prefix(SRC).unwrap().display()));
             }
         }
     }
-    let listed: BTreeSet<String> = files.iter().filter_map(|p| top_module(p)).collect();
-    assert_eq!(listed.len(), LAYERS.len(), "a layer names no module of src/ (or the other way round)");
+    let modules: BTreeSet<String> = files.iter().filter_map(|p| top_module(p)).collect();
+    let layers: BTreeSet<String> = LAYERS.iter().map(|m| m.to_string()).collect();
+    assert_eq!(modules, layers, "src/'s modules and the layers listed here differ: give a new module its layer");
     assert!(wrong.is_empty(), "uses of a higher layer:\n{}", wrong.join("\n"));
 }
 
