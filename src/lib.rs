@@ -27,8 +27,10 @@
 //!   table and plots); [`train`] (the resumable training loop);
 //! - the photo view's arithmetic: [`view`] (zoom and pan, hit testing of
 //!   ROIs and their vertices, the patch histogram's bins);
-//! - browser only: `app` (the page's Yew components with feature `ui`, and
-//!   the analysis worker's side with feature `net`).
+//! - the app: [`app`] (its state and reducer, the inspection record and the
+//!   worker's messages in plain Rust on every target; in the browser only,
+//!   the page's Yew components with feature `ui`, and the analysis worker's
+//!   side with feature `net`).
 //!
 //! Feature `net` (the default) brings the network: [`model`], [`model_file`],
 //! [`inference`], training and evaluation. The web page is built without it
@@ -62,5 +64,4 @@ pub mod survey;
 #[cfg(all(not(target_arch = "wasm32"), feature = "net"))]
 pub mod train;
 
-#[cfg(target_arch = "wasm32")]
 pub mod app;

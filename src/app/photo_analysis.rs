@@ -21,6 +21,19 @@ pub fn now_ms() -> f64 {
     js_sys::Date::now()
 }
 
+/// "2026-12-13 20:58": `ms` in the browser's time zone.
+pub fn local_date_time(ms: f64) -> String {
+    let d = js_sys::Date::new(&ms.into());
+    format!(
+        "{:04}-{:02}-{:02} {:02}:{:02}",
+        d.get_full_year(),
+        d.get_month() + 1,
+        d.get_date(),
+        d.get_hours(),
+        d.get_minutes()
+    )
+}
+
 /// Reads a file's bytes.
 pub async fn read_bytes(file: &Blob) -> Result<Vec<u8>, String> {
     let buffer = JsFuture::from(file.array_buffer())

@@ -3,6 +3,8 @@
 //! use. Storage can be missing or refused (private windows, full quota):
 //! then the defaults apply and nothing fails.
 
+use super::state::valid_marker_mm;
+
 const MARKER_MM_KEY: &str = "lise.marker_mm";
 const OPEN_INSPECTION_KEY: &str = "lise.inspection.open";
 const MODEL_KEY: &str = "lise.model";
@@ -27,11 +29,6 @@ pub fn save_marker_mm(mm: f64) {
     if let Some(s) = storage() {
         let _ = s.set_item(MARKER_MM_KEY, &mm.to_string());
     }
-}
-
-/// Printed markers from 1 mm to 2 m make sense.
-pub fn valid_marker_mm(mm: f64) -> bool {
-    mm.is_finite() && (1.0..=2000.0).contains(&mm)
 }
 
 /// The inspection that was open when the page was last used.

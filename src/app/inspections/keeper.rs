@@ -11,6 +11,7 @@ use super::Store;
 use super::record::{Inspection, Summary};
 use super::store::InspectionStore;
 use crate::app::photo_analysis::now_ms;
+use crate::app::photo_objects::SharedPhotoObjects;
 use crate::app::state::{Action, AppState};
 use crate::app::storage::{last_open, remember_open};
 use crate::app::worker_client::Analyser;
@@ -30,13 +31,15 @@ pub struct Kept {
 
 /// Keeps the open inspection on the device, and the list up to date.
 /// `user_chose` is set once the user picked a photo: then the last visit's
-/// inspection, still loading, no longer replaces it.
+/// inspection, still loading, no longer replaces it. A reopened photo's
+/// file goes into `objects` under its analysis id, as a chosen one does.
 #[hook]
 pub fn use_kept_inspections(
     state: &UseReducerHandle<AppState>,
     analyser: Rc<Analyser>,
     next_id: Rc<RefCell<u32>>,
     user_chose: Rc<Cell<bool>>,
+    objects: SharedPhotoObjects,
 ) -> Kept {
     let store = use_state(|| None::<Rc<Store>>);
     // The [`content`] of the record as the store holds it: set when one is
@@ -46,7 +49,8 @@ pub fn use_kept_inspections(
     // Only a list that differs redraws the app (a first visit reads an empty one).
     let items = use_state_eq(Vec::<Summary>::new);
     let open_job = {
-        let (dispatcher, analyser, next_id, written) = (state.dispatcher(), analyser, next_id, written.clone());
+        let (dispatcher, analyser, next_id, written, objects) =
+            (state.dispatcher(), analyser, next_id, written.clone(), objects.clone());
         Rc::new(move |record: Inspection, photo: Blob| {
             *written.borrow_mut() = Some(content(&record));
             let job = {
@@ -58,9 +62,12 @@ pub fn use_kept_inspections(
             // must bring back this one, not the one open before.
             remember_open(Some(&record.id));
             let file = web_sys::File::new_with_blob_sequence(&js_sys::Array::of1(&photo), &record.photo.name);
-            dispatcher.dispatch(Action::Reopen { job, record: Rc::new(record), photo, at_ms: now_ms() });
+            dispatcher.dispatch(Action::Reopen { job, record: Rc::new(record), at_ms: now_ms() });
             match file {
-                Ok(file) => analyser.submit(job, file),
+                Ok(file) => {
+                    objects.borrow_mut().add_file(job, file.clone());
+                    analyser.submit(job, file)
+                }
                 Err(e) => {
                     dispatcher.dispatch(Action::Failed { id: job, message: crate::app::photo_analysis::describe(&e) })
                 }
@@ -85,7 +92,7 @@ pub fn use_kept_inspections(
             });
         });
     }
-    use_autosave(state, store.as_ref().cloned(), items.clone(), written);
+    use_autosave(state, store.as_ref().cloned(), items.clone(), written, objects);
 
     let open_id = state.inspection.as_ref().map(|c| c.id.clone());
     let on_open = {
@@ -145,12 +152,18 @@ fn use_autosave(
     store: Option<Rc<Store>>,
     items: UseStateHandle<Vec<Summary>>,
     written: Rc<RefCell<Option<Inspection>>>,
+    objects: SharedPhotoObjects,
 ) {
     let queue = use_mut_ref(SaveQueue::default);
     // The record as it would be written, less its time stamp: a change of
     // it is a change worth saving.
     let record = state.inspection_record(0.0);
-    let photo = state.inspection.as_ref().filter(|c| !c.photo_kept).map(|c| c.photo.clone());
+    let photo = state
+        .inspection
+        .as_ref()
+        .filter(|c| !c.photo_kept)
+        .and_then(|_| objects.borrow().file(state.photo_id))
+        .map(Blob::from);
     let writer = Writer { queue, store, items, dispatcher: state.dispatcher(), written };
     use_effect_with((record, writer.store.is_some()), move |(record, _ready)| {
         if let Some(record) = record.clone().filter(|r| Some(content(r)) != *writer.written.borrow()) {

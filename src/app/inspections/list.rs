@@ -3,7 +3,8 @@
 //! in the page, so that one slip of a finger loses nothing. The open one can
 //! be renamed here. On a first visit, with nothing kept, it shows nothing.
 
-use super::record::{Summary, local_date_time};
+use super::record::Summary;
+use crate::app::photo_analysis::local_date_time;
 use yew::prelude::*;
 
 #[derive(Properties, PartialEq)]

@@ -1,88 +1,24 @@
 //! The inspections kept on the device: the record of one ([`record`]: its
-//! schema, JSON and summary), where records are kept ([`store`]: the API and
+//! schema, JSON and summary; plain Rust, on every target), where records are kept ([`store`]: the API and
 //! the in-memory store; [`idb`]: IndexedDB), the page's side that opens,
 //! saves, reopens and deletes them ([`keeper`]) and the list it shows
-//! ([`list`]). [`Store`] is the store the app uses: IndexedDB, or memory
-//! where the browser refuses it. Which inspection was open is remembered
+//! ([`list`]). [`Store`] ([`device`]) is the store the app uses: IndexedDB,
+//! or memory where the browser refuses it. Which inspection was open is remembered
 //! in localStorage ([`crate::app::storage`]), so the app reopens it on the
 //! next visit.
 
-pub mod idb;
-pub mod keeper;
-pub mod list;
 pub mod record;
+
+#[cfg(all(target_arch = "wasm32", feature = "ui"))]
+pub mod device;
+#[cfg(all(target_arch = "wasm32", feature = "ui"))]
+pub mod idb;
+#[cfg(all(target_arch = "wasm32", feature = "ui"))]
+pub mod keeper;
+#[cfg(all(target_arch = "wasm32", feature = "ui"))]
+pub mod list;
+#[cfg(all(target_arch = "wasm32", feature = "ui"))]
 pub mod store;
 
-use record::{Inspection, Summary};
-use std::cell::RefCell;
-use std::collections::HashSet;
-use store::{InspectionStore, MemoryStore};
-use web_sys::Blob;
-
-/// The app's store: IndexedDB where the browser allows it, else memory
-/// (with the reason, to tell the user once). Ids deleted in this visit are
-/// never saved again, so a save still under way cannot bring one back.
-pub struct Store {
-    backend: Backend,
-    deleted: RefCell<HashSet<String>>,
-    /// Why inspections are kept in memory only, if they are.
-    pub memory_only: Option<String>,
-}
-
-enum Backend {
-    Idb(idb::IdbStore),
-    Memory(MemoryStore),
-}
-
-impl Store {
-    /// Opens the device's store, or falls back to memory.
-    pub async fn open() -> Store {
-        match idb::IdbStore::open().await {
-            Ok(idb) => Store::with(Backend::Idb(idb), None),
-            Err(why) => Store::with(Backend::Memory(MemoryStore::default()), Some(why)),
-        }
-    }
-
-    /// A store in memory only (tests).
-    pub fn memory(store: MemoryStore) -> Store {
-        Store::with(Backend::Memory(store), None)
-    }
-
-    fn with(backend: Backend, memory_only: Option<String>) -> Store {
-        Store { backend, deleted: RefCell::default(), memory_only }
-    }
-}
-
-impl InspectionStore for Store {
-    async fn save(&self, record: &Inspection, photo: Option<&Blob>) -> Result<(), String> {
-        if self.deleted.borrow().contains(&record.id) {
-            return Ok(());
-        }
-        match &self.backend {
-            Backend::Idb(s) => s.save(record, photo).await,
-            Backend::Memory(s) => s.save(record, photo).await,
-        }
-    }
-
-    async fn list(&self) -> Result<Vec<Summary>, String> {
-        match &self.backend {
-            Backend::Idb(s) => s.list().await,
-            Backend::Memory(s) => s.list().await,
-        }
-    }
-
-    async fn load(&self, id: &str) -> Result<Option<(Inspection, Blob)>, String> {
-        match &self.backend {
-            Backend::Idb(s) => s.load(id).await,
-            Backend::Memory(s) => s.load(id).await,
-        }
-    }
-
-    async fn delete(&self, id: &str) -> Result<(), String> {
-        self.deleted.borrow_mut().insert(id.to_string());
-        match &self.backend {
-            Backend::Idb(s) => s.delete(id).await,
-            Backend::Memory(s) => s.delete(id).await,
-        }
-    }
-}
+#[cfg(all(target_arch = "wasm32", feature = "ui"))]
+pub use device::Store;

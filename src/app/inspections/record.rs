@@ -3,7 +3,9 @@
 //! exported as JSON.
 //!
 //! The record ([`Inspection`]) holds everything but the photo's bytes, which
-//! the store keeps beside it as a `Blob` (see [`super::store`]).
+//! the store keeps beside it as a `Blob` (see `store`, on the page). Plain
+//! Rust, like the state that makes it: it builds and is tested on every
+//! target.
 //! The same JSON is what the store keeps and what "Export JSON" downloads, so
 //! an export can be read back as it was saved.
 //!
@@ -37,7 +39,6 @@ use crate::geometry::Point;
 use crate::measure::{ResultRow, Roi, Scale};
 use serde::{Deserialize, Serialize};
 use std::rc::Rc;
-use web_sys::Blob;
 
 /// The `format` field of every inspection JSON.
 pub const FORMAT: &str = "lise-inspection";
@@ -153,10 +154,24 @@ pub struct Current {
     pub id: String,
     pub name: String,
     pub created_ms: f64,
-    /// The photo file as chosen, kept with the record.
-    pub photo: Blob,
+    /// The size and MIME type of the photo's file (the page keeps the file
+    /// under the shown photo's analysis id).
+    pub photo_bytes: u64,
+    pub photo_mime: String,
     /// Whether the store holds the photo already (a reopened inspection).
     pub photo_kept: bool,
+}
+
+/// A photo file handed to analysis job `job`, which becomes a new
+/// inspection's photo once the photo is shown.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PendingPhoto {
+    pub job: u32,
+    pub bytes: u64,
+    pub mime: String,
+    /// When it was chosen, as the user's clock reads it ("2026-12-13
+    /// 20:58"): it goes into the inspection's default name.
+    pub local_time: String,
 }
 
 /// An inspection being reopened: applied once its photo is analysed again.
@@ -165,26 +180,13 @@ pub struct Reopening {
     /// The analysis job of its photo.
     pub job: u32,
     pub record: Rc<Inspection>,
-    pub photo: Blob,
 }
 
-/// The default name: the photo's name without extension, and the date.
-pub fn default_name(photo_name: &str, at_ms: f64) -> String {
+/// The default name: the photo's name without extension, and when it was
+/// chosen.
+pub fn default_name(photo_name: &str, local_time: &str) -> String {
     let stem = photo_name.rsplit_once('.').map_or(photo_name, |(s, _)| s);
-    format!("{stem} {}", local_date_time(at_ms))
-}
-
-/// "2026-12-13 20:58" in the browser's time zone.
-pub fn local_date_time(ms: f64) -> String {
-    let d = js_sys::Date::new(&ms.into());
-    format!(
-        "{:04}-{:02}-{:02} {:02}:{:02}",
-        d.get_full_year(),
-        d.get_month() + 1,
-        d.get_date(),
-        d.get_hours(),
-        d.get_minutes()
-    )
+    format!("{stem} {local_time}")
 }
 
 /// An id unique on this device: the time it was made and the analysis job.

@@ -8,10 +8,9 @@
 //! and the footer says by how much.
 
 use crate::app::photo_analysis::describe;
-use crate::app::state::{AppState, photo_of};
+use crate::app::state::AppState;
 use crate::geometry::Point;
 use crate::measure::Roi;
-use crate::measure::format_sig;
 use js_sys::Promise;
 use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
@@ -40,15 +39,17 @@ pub fn canvas_size(w: u32, h: u32) -> (u32, u32, f64) {
     (fit(w), fit(h), k)
 }
 
-/// The annotated PNG of the inspection shown, as a file to download.
-pub async fn annotated_png(state: &AppState) -> Result<Blob, String> {
-    let (photo, file) = photo_of(state).ok_or("there is no photo to export")?;
+/// The annotated PNG of the inspection shown, drawn from its photo's `file`
+/// (or the `preview`, if the browser cannot decode the file again), as a
+/// file to download.
+pub async fn annotated_png(state: &AppState, file: &Blob, preview: Option<&ImageBitmap>) -> Result<Blob, String> {
+    let photo = state.photo.as_ref().filter(|_| state.inspection.is_some()).ok_or("there is no photo to export")?;
     let (pw, ph) = (photo.analysis.width, photo.analysis.height);
     let (cw, ch, k) = canvas_size(pw, ph);
     let canvas = new_canvas(cw, ch)?;
     let ctx = context_2d(&canvas)?;
     let full = decode_full(file).await;
-    match full.as_ref().or(photo.preview.as_ref()) {
+    match full.as_ref().or(preview) {
         Some(bitmap) => ctx
             .draw_image_with_image_bitmap_and_dw_and_dh(bitmap, 0.0, 0.0, f64::from(cw), f64::from(ch))
             .map_err(|e| describe(&e))?,
@@ -165,7 +166,7 @@ fn draw_label(ctx: &CanvasRenderingContext2d, text: &str, at: Point, unit: f64, 
 fn draw_footer(ctx: &CanvasRenderingContext2d, state: &AppState, (cw, ch): (u32, u32), k: f64, unit: f64) {
     let size = (13.0 * unit).max(12.0);
     let (w, h) = (f64::from(cw), f64::from(ch));
-    let lines = footer_lines(state, k);
+    let lines = state.png_footer(k);
     let band = size * 1.5 * lines.len() as f64 + size * 0.8;
     ctx.set_fill_style_str("rgba(0,0,0,0.7)");
     ctx.fill_rect(0.0, h - band, w, band);
@@ -174,31 +175,6 @@ fn draw_footer(ctx: &CanvasRenderingContext2d, state: &AppState, (cw, ch): (u32,
     for (i, line) in lines.iter().enumerate() {
         let _ = ctx.fill_text(line, size * 0.6, h - band + size * (1.4 + 1.5 * i as f64));
     }
-}
-
-/// The footer's text, one entry per line: the range only where the scale
-/// has one (a marker's is exact).
-pub fn footer_lines(state: &AppState, k: f64) -> Vec<String> {
-    let scale = match state.scale() {
-        Some((_, s)) if s.low == s.high => format!("Scale {} px/mm from the {}", format_sig(s.px_per_mm, 4), s.source),
-        Some((_, s)) => format!(
-            "Scale {} px/mm ({}–{}) from the {}",
-            format_sig(s.px_per_mm, 4),
-            format_sig(s.low, 4),
-            format_sig(s.high, 4),
-            s.source
-        ),
-        None => "No scale: sizes are not known".into(),
-    };
-    let mut lines = vec![scale];
-    if let Some(p) = &state.photo {
-        let name = state.inspection.as_ref().map_or(p.name.as_str(), |c| c.name.as_str());
-        lines.push(format!("{name} · {} × {} px · LISE", p.analysis.width, p.analysis.height));
-    }
-    if k < 1.0 {
-        lines.push(format!("Drawn at {:.0} % of the photo's size: the browser's canvas limit", k * 100.0));
-    }
-    lines
 }
 
 /// The canvas as PNG bytes, through `toBlob` (no data-URL copy).

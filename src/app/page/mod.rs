@@ -16,3 +16,15 @@ pub mod root;
 pub mod scale_readout;
 pub mod texture_readout;
 pub mod toolbar;
+
+use crate::app::state::{Action, AppState};
+use std::rc::Rc;
+
+/// Yew's reducer is the state's own [`AppState::apply`].
+impl yew::Reducible for AppState {
+    type Action = Action;
+
+    fn reduce(self: Rc<Self>, action: Action) -> Rc<Self> {
+        self.apply(action)
+    }
+}

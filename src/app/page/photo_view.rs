@@ -19,7 +19,7 @@ use std::f64::consts::TAU;
 use std::rc::Rc;
 use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
-use web_sys::{CanvasRenderingContext2d, HtmlCanvasElement};
+use web_sys::{CanvasRenderingContext2d, HtmlCanvasElement, ImageBitmap};
 use yew::prelude::*;
 
 /// How near a vertex or an outline a click must be to hit it, CSS px: a
@@ -34,6 +34,8 @@ const WHEEL_ZOOM_PER_PX: f64 = 0.002;
 #[derive(Properties, PartialEq)]
 pub struct PhotoViewProps {
     pub photo: Rc<PhotoResult>,
+    /// What the page draws; `None` if the browser could make no bitmap.
+    pub preview: Option<ImageBitmap>,
     /// Index of the marker the scale comes from.
     pub primary: Option<usize>,
     pub drawing: Drawing,
@@ -86,7 +88,7 @@ type Shared<T> = Rc<RefCell<T>>;
 pub fn PhotoView(props: &PhotoViewProps) -> Html {
     let canvas_ref = use_node_ref();
     let a = &props.photo.analysis;
-    let (w, h) = match &props.photo.preview {
+    let (w, h) = match &props.preview {
         Some(b) => (b.width(), b.height()),
         None => preview_size(a.width, a.height),
     };
@@ -298,14 +300,21 @@ fn css_frame(canvas: &HtmlCanvasElement, photo: (f64, f64)) -> Option<Frame> {
 fn use_repaint(canvas_ref: &NodeRef, props: &PhotoViewProps, detail: Option<Rc<Detail>>) {
     let canvas_ref = canvas_ref.clone();
     use_effect_with(
-        (props.photo.clone(), props.primary, props.drawing.clone(), props.texture.clone(), props.view, detail),
-        move |(photo, primary, drawing, texture, view, detail)| {
+        (
+            (props.photo.clone(), props.preview.clone()),
+            props.primary,
+            props.drawing.clone(),
+            props.texture.clone(),
+            props.view,
+            detail,
+        ),
+        move |((photo, preview), primary, drawing, texture, view, detail)| {
             let redraw = {
-                let (photo, primary, drawing, texture, view, detail) =
-                    (photo.clone(), *primary, drawing.clone(), texture.clone(), *view, detail.clone());
+                let (photo, preview, primary, drawing, texture, view, detail) =
+                    (photo.clone(), preview.clone(), *primary, drawing.clone(), texture.clone(), *view, detail.clone());
                 move || {
                     if let Some(canvas) = canvas_ref.cast::<HtmlCanvasElement>() {
-                        draw(&canvas, &photo, primary, view, detail.as_deref());
+                        draw(&canvas, &photo, preview.as_ref(), primary, view, detail.as_deref());
                         draw_overlay(&canvas, &photo, &drawing, texture.as_deref(), view);
                     }
                 }
@@ -366,20 +375,21 @@ const DETAIL_DELAY_MS: u32 = 250;
 fn use_detail(canvas_ref: &NodeRef, props: &PhotoViewProps) -> Option<Rc<Detail>> {
     let detail = use_state(|| None::<Rc<Detail>>);
     let generation = use_mut_ref(|| 0u32);
-    let (canvas_ref, photo, view, source) = (canvas_ref.clone(), props.photo.clone(), props.view, props.source.clone());
+    let (canvas_ref, photo, view, source) =
+        (canvas_ref.clone(), (props.photo.clone(), props.preview.clone()), props.view, props.source.clone());
     {
         let detail = detail.clone();
-        use_effect_with((photo, view, source), move |(photo, view, source)| {
+        use_effect_with((photo, view, source), move |((photo, preview), view, source)| {
             *generation.borrow_mut() += 1;
             let run = *generation.borrow();
             let a = &photo.analysis;
             let size = (f64::from(a.width), f64::from(a.height));
             let canvas_w = canvas_ref.cast::<HtmlCanvasElement>().map_or(0.0, |c| f64::from(c.width()));
-            let preview_w = photo.preview.as_ref().map_or(size.0, |b| f64::from(b.width()));
+            let preview_w = preview.as_ref().map_or(size.0, |b| f64::from(b.width()));
             let (_, shown) = view.visible(size);
             let magnified = canvas_w / (shown.x * preview_w / size.0) > DETAIL_AFTER;
             let current = (*detail).clone();
-            if (!magnified || photo.preview.is_none()) && current.is_some() {
+            if (!magnified || preview.is_none()) && current.is_some() {
                 detail.set(None);
             }
             let wanted = magnified && current.as_ref().is_none_or(|d| !d.covers(*view, size));
@@ -482,6 +492,7 @@ fn canvas_frame(canvas: &HtmlCanvasElement, photo: &PhotoResult) -> Frame {
 fn draw(
     canvas: &HtmlCanvasElement,
     photo: &PhotoResult,
+    preview: Option<&ImageBitmap>,
     primary: Option<usize>,
     view: Viewport,
     detail: Option<&Detail>,
@@ -491,7 +502,7 @@ fn draw(
     let frame = canvas_frame(canvas, photo);
     ctx.set_fill_style_str("#3a3f44");
     ctx.fill_rect(0.0, 0.0, cw, ch);
-    match (detail, &photo.preview) {
+    match (detail, preview) {
         (Some(d), _) => draw_visible_part(&ctx, &d.bitmap, (d.corner, d.size), frame, view),
         (None, Some(bitmap)) => draw_visible_part(
             &ctx,

@@ -14,6 +14,9 @@ use yew::prelude::*;
 #[derive(Properties, PartialEq)]
 pub struct RoiTableProps {
     pub state: UseReducerHandle<AppState>,
+    /// The shown photo's file and preview, which the annotated PNG is drawn from.
+    pub photo_file: Option<web_sys::File>,
+    pub preview: Option<web_sys::ImageBitmap>,
     pub on_choose: Callback<ScaleChoice>,
     pub on_reference_mm: Callback<String>,
     pub on_delete: Callback<usize>,
@@ -138,7 +141,7 @@ pub fn RoiTable(props: &RoiTableProps) -> Html {
                     {"Export CSV"}
                 </button>
             }
-            <ExportButtons state={props.state.clone()} />
+            <ExportButtons state={props.state.clone()} photo_file={props.photo_file.clone()} preview={props.preview.clone()} />
         </section>
     }
 }
@@ -158,11 +161,15 @@ fn ExportButtons(props: &ExportButtonsProps) -> Html {
         }
     };
     let png = {
-        let s = s.clone();
+        let (s, file, preview) = (s.clone(), props.photo_file.clone(), props.preview.clone());
         move |_: MouseEvent| {
-            let (s, base) = (s.clone(), base.clone());
+            let (s, base, file, preview) = (s.clone(), base.clone(), file.clone(), preview.clone());
             wasm_bindgen_futures::spawn_local(async move {
-                match super::annotate::annotated_png(&s).await {
+                let made = match &file {
+                    Some(file) => super::annotate::annotated_png(&s, file, preview.as_ref()).await,
+                    None => Err("the photo's file is no longer at hand".into()),
+                };
+                match made {
                     Ok(blob) => download_blob(&format!("{}.png", file_name(&base)), &blob),
                     Err(e) => s.dispatch(Action::ShowError(format!("The annotated PNG could not be made: {e}."))),
                 }
@@ -181,6 +188,8 @@ fn ExportButtons(props: &ExportButtonsProps) -> Html {
 #[derive(Properties, PartialEq)]
 struct ExportButtonsProps {
     state: UseReducerHandle<AppState>,
+    photo_file: Option<web_sys::File>,
+    preview: Option<web_sys::ImageBitmap>,
 }
 
 /// A name safe as a file name on every system: no path or reserved signs.

@@ -13,9 +13,11 @@ use super::texture_readout::TextureReadout;
 use super::toolbar::{Toolbar, ZOOM_STEP};
 use crate::app::inspections::keeper::use_kept_inspections;
 use crate::app::inspections::list::InspectionList;
+use crate::app::inspections::record::PendingPhoto;
 use crate::app::model_store::{self, BUNDLED_MODEL, BUNDLED_NAME};
-use crate::app::photo_analysis::now_ms;
-use crate::app::state::{Action, AppState, Texture, Tool};
+use crate::app::photo_analysis::{local_date_time, now_ms};
+use crate::app::photo_objects::{PhotoObjects, SharedPhotoObjects};
+use crate::app::state::{Action, AppState, Texture, Tool, parse_mm};
 use crate::app::storage;
 use crate::app::worker_client::{Analyser, Reply};
 use crate::view::Target;
@@ -23,28 +25,26 @@ use wasm_bindgen::JsCast;
 use web_sys::File;
 use yew::prelude::*;
 
-/// How many chosen files are kept: the shown photo's, with room for a few
-/// later ones that failed or are still being read.
-const KEPT_FILES: usize = 4;
-
 #[component]
 pub fn App() -> Html {
     let state = use_reducer(|| AppState::new(storage::load_marker_mm()));
     let next_id = use_mut_ref(|| 1u32);
-    // The files of the last few photos chosen, by analysis id: the shown
-    // photo's is read again at full resolution for a deep zoom.
-    let files = use_mut_ref(Vec::<(u32, File)>::new);
+    // The files and previews of the photos in play, by analysis id: the
+    // shown photo's file is read again at full resolution for a deep zoom.
+    let objects: SharedPhotoObjects = use_mut_ref(PhotoObjects::default);
     let analyser = {
         let dispatcher = state.dispatcher();
+        let objects = objects.clone();
         use_memo((), move |_| {
             Analyser::new(Callback::from(move |reply: Reply| {
                 dispatcher.dispatch(match reply {
                     Reply::Progress(id, stage) => Action::Progress { id, stage },
-                    Reply::Done(id, analysis, preview) => Action::Done {
-                        id,
-                        analysis,
-                        preview,
-                    },
+                    Reply::Done(id, analysis, preview) => {
+                        if let Some(preview) = preview {
+                            objects.borrow_mut().set_preview(id, preview);
+                        }
+                        Action::Done { id, analysis }
+                    }
                     Reply::Failed(id, message) => Action::Failed { id, message },
                     Reply::EstimateProgress(id, done, total) => Action::EstimateProgress { id, done, total },
                     Reply::EstimateDone(id, estimate) => Action::EstimateDone { id, estimate },
@@ -75,12 +75,12 @@ pub fn App() -> Html {
     // Set once a photo is chosen: the last visit's inspection, if it is
     // still loading, then stays closed.
     let user_chose = use_memo((), |_| std::cell::Cell::new(false));
-    let kept = use_kept_inspections(&state, analyser.clone(), next_id.clone(), user_chose.clone());
+    let kept = use_kept_inspections(&state, analyser.clone(), next_id.clone(), user_chose.clone(), objects.clone());
     let on_file = {
         let dispatcher = state.dispatcher();
         let analyser = analyser.clone();
         let next_id = next_id.clone();
-        let files = files.clone();
+        let objects = objects.clone();
         Callback::from(move |file: File| {
             user_chose.set(true);
             let id = {
@@ -88,17 +88,24 @@ pub fn App() -> Html {
                 *n += 1;
                 *n
             };
-            {
-                let mut kept = files.borrow_mut();
-                kept.push((id, file.clone()));
-                let excess = kept.len().saturating_sub(KEPT_FILES);
-                kept.drain(..excess);
-            }
-            dispatcher.dispatch(Action::Started { id, name: file.name(), at_ms: now_ms() });
-            dispatcher.dispatch(Action::PhotoFile { id, file: file.clone().into() });
+            objects.borrow_mut().add_file(id, file.clone());
+            let at_ms = now_ms();
+            dispatcher.dispatch(Action::Started { id, name: file.name(), at_ms });
+            dispatcher.dispatch(Action::PhotoFile(PendingPhoto {
+                job: id,
+                bytes: file.size() as u64,
+                mime: file.type_(),
+                local_time: local_date_time(at_ms),
+            }));
             analyser.submit(id, file);
         })
     };
+    let shown = state.photo.is_some().then_some(state.photo_id);
+    {
+        // A new photo shown, or none: the previews of the others are closed.
+        let objects = objects.clone();
+        use_effect_with(shown, move |shown| objects.borrow_mut().show(*shown));
+    }
     let on_estimate = {
         let dispatcher = state.dispatcher();
         let analyser = analyser.clone();
@@ -172,11 +179,21 @@ pub fn App() -> Html {
         Texture::Done { estimate, .. } => Some(estimate.clone()),
         _ => None,
     };
-    let source = files.borrow().iter().find(|(id, _)| *id == state.photo_id).map(|(_, f)| f.clone()).or_else(|| {
-        // A reopened inspection's photo comes from the device's store.
-        state.inspection.as_ref().and_then(|c| c.photo.clone().dyn_into::<File>().ok())
-    });
-    let on_marker_mm = Callback::from(state.dispatcher()).reform(Action::MarkerMmInput);
+    let (source, preview) = match shown {
+        Some(id) => (objects.borrow().file(id), objects.borrow().preview(id)),
+        None => (None, None),
+    };
+    let on_marker_mm = {
+        let dispatcher = state.dispatcher();
+        Callback::from(move |text: String| {
+            // Kept for the next visit, as typed: a reopened inspection's
+            // marker side is not the user's new default.
+            if let Some(mm) = parse_mm(&text) {
+                storage::save_marker_mm(mm);
+            }
+            dispatcher.dispatch(Action::MarkerMmInput(text));
+        })
+    };
     let on_dismiss = Callback::from(state.dispatcher()).reform(|_: ()| Action::DismissError);
 
     html! {
@@ -206,13 +223,15 @@ pub fn App() -> Html {
                     <div class="results">
                         <div class="workspace">
                             <Toolbar drawing={state.drawing.clone()} view={state.view} on_action={on_action.clone()} />
-                            <PhotoView photo={photo.clone()} primary={photo.primary_marker()} drawing={state.drawing.clone()}
-                                view={state.view} texture={texture_done} {source} {on_action} />
+                            <PhotoView photo={photo.clone()} preview={preview.clone()} primary={photo.primary_marker()}
+                                drawing={state.drawing.clone()} view={state.view} texture={texture_done}
+                                source={source.clone()} {on_action} />
                         </div>
                         <div class="readouts">
                             <ScaleReadout photo={photo.clone()} marker_mm={state.marker_mm} />
                             <TextureReadout texture={state.texture.clone()} {marker_px_per_mm} {tilt} {on_estimate} {on_cancel} />
-                            <RoiTable state={state.clone()} {on_choose} {on_reference_mm} {on_delete} {on_select} />
+                            <RoiTable state={state.clone()} photo_file={source} {preview} {on_choose} {on_reference_mm}
+                                {on_delete} {on_select} />
                         </div>
                     </div>
                 } else {

@@ -1,26 +1,34 @@
-//! The app's state and the one reducer that changes it.
+//! The app's state and the one reducer that changes it, in plain Rust: it
+//! builds and is tested on every target. Browser objects (a photo's file,
+//! its preview bitmap) never enter it; the page keeps them by the photo's
+//! analysis id ([`AppState::photo_id`]), and what touches the browser
+//! (localStorage, closing a bitmap) happens on the page's side, in its
+//! event handlers and effects.
+
+mod drawing;
+#[cfg(test)]
+mod tests;
+
+pub use drawing::{Drawing, NAVIGATE_HINT, SELECT_HINT, Tool};
 
 use super::inspections::record::{
-    Current, FORMAT, Inspection, PhotoInfo, Reopening, ScaleChoice, UsedScale, VERSION, default_name, new_id,
+    Current, FORMAT, Inspection, PendingPhoto, PhotoInfo, Reopening, ScaleChoice, UsedScale, VERSION, default_name,
+    new_id,
 };
-use super::protocol::{Analysis, Stage, TextureEstimate};
-use super::storage::{self, valid_marker_mm};
+use super::protocol::{Analysis, ModelInfo, Stage, TextureEstimate};
 use crate::geometry::Point;
 use crate::marker::MarkerScale;
 use crate::measure::ScaleField;
-use crate::measure::{Perspective, ResultRow, Roi, Scale, ScaleSource, measure};
-use crate::view::{Target, Viewport, hit};
+use crate::measure::{Perspective, ResultRow, Scale, ScaleSource, format_sig, measure};
+use crate::view::{Target, Viewport};
 use std::rc::Rc;
-use web_sys::{Blob, ImageBitmap};
-use yew::Reducible;
 
-/// A photo that was decoded and searched, with what was found.
+/// A photo that was decoded and searched, with what was found. The page
+/// keeps its file and preview bitmap under [`AppState::photo_id`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct PhotoResult {
     pub name: String,
     pub analysis: Analysis,
-    /// What the page draws; `None` if the browser could make no bitmap.
-    pub preview: Option<ImageBitmap>,
 }
 
 /// The photo being analysed now.
@@ -49,203 +57,6 @@ pub enum Texture {
     Failed(String),
 }
 
-/// The drawing tools: the five ROI shapes and the reference line.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Tool {
-    Line,
-    Polyline,
-    Polygon,
-    Rect,
-    Width,
-    Reference,
-}
-
-impl Tool {
-    pub const ALL: [Tool; 6] = [Tool::Line, Tool::Polyline, Tool::Polygon, Tool::Rect, Tool::Width, Tool::Reference];
-
-    /// The `data-testid` key and the keyboard shortcut.
-    pub fn key(self) -> (&'static str, &'static str) {
-        match self {
-            Tool::Line => ("line", "l"),
-            Tool::Polyline => ("polyline", "p"),
-            Tool::Polygon => ("polygon", "g"),
-            Tool::Rect => ("rect", "r"),
-            Tool::Width => ("width", "w"),
-            Tool::Reference => ("reference", "s"),
-        }
-    }
-
-    pub fn label(self) -> &'static str {
-        match self {
-            Tool::Line => "Line",
-            Tool::Polyline => "Crack length",
-            Tool::Polygon => "Area",
-            Tool::Rect => "Rectangle",
-            Tool::Width => "Crack width",
-            Tool::Reference => "Reference length",
-        }
-    }
-
-    /// Two-point shapes end at their second point; paths end when finished.
-    fn two_points(self) -> bool {
-        !matches!(self, Tool::Polyline | Tool::Polygon)
-    }
-
-    fn min_points(self) -> usize {
-        if self == Tool::Polygon { 3 } else { 2 }
-    }
-
-    /// What the user is told while drawing with it.
-    pub fn hint(self) -> &'static str {
-        match self {
-            Tool::Polyline => "Click along the crack; double-click or press Enter to finish, Escape to cancel.",
-            Tool::Polygon => "Click around the area; double-click or press Enter to close it, Escape to cancel.",
-            Tool::Width => "Click the two edges of the crack, straight across it.",
-            Tool::Reference => "Click both ends of something of known length, then type its length.",
-            _ => "Click two points.",
-        }
-    }
-}
-
-/// The shapes as undo and redo keep them.
-type Snapshot = (Vec<Roi>, Option<(Point, Point)>);
-
-/// What the user is told in select mode, the mode with no drawing tool.
-pub const SELECT_HINT: &str = "Click a shape to select it, drag its points to move them, Delete removes it. \
-    Drag the photo to pan; wheel, pinch or + and − to zoom.";
-
-/// How to move around the photo while a drawing tool is in use.
-pub const NAVIGATE_HINT: &str = "Wheel or pinch to zoom; drag with the middle button or two fingers to pan.";
-
-/// The shapes drawn on the photo, with their history for undo and redo.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct Drawing {
-    pub rois: Vec<Roi>,
-    pub reference: Option<(Point, Point)>,
-    /// The drawing tool in use; `None`: select mode.
-    pub tool: Option<Tool>,
-    /// The points of the shape being drawn.
-    pub draft: Vec<Point>,
-    /// The shape selected in select mode (highlighted, its vertices movable).
-    pub selected: Option<Target>,
-    undo: Vec<Snapshot>,
-    redo: Vec<Snapshot>,
-    /// The shapes as they were when the vertex being dragged was grabbed:
-    /// the whole drag becomes one undo step when it ends.
-    drag_from: Option<Snapshot>,
-}
-
-impl Drawing {
-    pub fn can_undo(&self) -> bool {
-        !self.undo.is_empty()
-    }
-
-    pub fn can_redo(&self) -> bool {
-        !self.redo.is_empty()
-    }
-
-    fn snapshot(&self) -> Snapshot {
-        (self.rois.clone(), self.reference)
-    }
-
-    fn remember(&mut self) {
-        self.undo.push(self.snapshot());
-        self.redo.clear();
-    }
-
-    /// Whether `target` names a shape that is there.
-    fn exists(&self, target: Target) -> bool {
-        hit::target_vertices(&self.rois, self.reference, target).is_some()
-    }
-
-    /// Puts vertex `vertex` of `target` at `to`; the first move of a drag
-    /// remembers the shapes as they were.
-    fn move_vertex(&mut self, target: Target, vertex: usize, to: Point) {
-        if !self.exists(target) {
-            return;
-        }
-        if self.drag_from.is_none() {
-            self.drag_from = Some(self.snapshot());
-        }
-        match target {
-            Target::Roi(i) => self.rois[i] = hit::with_vertex(&self.rois[i], vertex, to),
-            Target::Reference => {
-                if let Some((a, b)) = &mut self.reference {
-                    match vertex {
-                        0 => *a = to,
-                        1 => *b = to,
-                        _ => {}
-                    }
-                }
-            }
-        }
-    }
-
-    /// Ends a vertex drag: one undo step, if anything moved.
-    fn end_move(&mut self) {
-        if let Some(before) = self.drag_from.take()
-            && before != self.snapshot()
-        {
-            self.undo.push(before);
-            self.redo.clear();
-        }
-    }
-
-    /// Removes the selected shape (an ROI or the reference line).
-    fn delete_selected(&mut self) {
-        match self.selected.take() {
-            Some(Target::Roi(i)) if i < self.rois.len() => {
-                self.remember();
-                self.rois.remove(i);
-            }
-            Some(Target::Reference) if self.reference.is_some() => {
-                self.remember();
-                self.reference = None;
-            }
-            _ => {}
-        }
-    }
-
-    fn add_point(&mut self, p: Point) {
-        let Some(tool) = self.tool else { return };
-        if self.draft.last() == Some(&p) {
-            return;
-        }
-        self.draft.push(p);
-        if tool.two_points() && self.draft.len() == 2 {
-            self.finish();
-        }
-    }
-
-    fn finish(&mut self) {
-        let Some(tool) = self.tool else { return };
-        let points = std::mem::take(&mut self.draft);
-        if points.len() < tool.min_points() {
-            return;
-        }
-        self.remember();
-        let (a, b) = (points[0], points[points.len() - 1]);
-        match tool {
-            Tool::Line => self.rois.push(Roi::Line { a, b }),
-            Tool::Rect => self.rois.push(Roi::Rect { a, b }),
-            Tool::Width => self.rois.push(Roi::Width { a, b }),
-            Tool::Polyline => self.rois.push(Roi::Polyline { points }),
-            Tool::Polygon => self.rois.push(Roi::Polygon { points }),
-            Tool::Reference => self.reference = Some((a, b)),
-        }
-    }
-
-    fn step(&mut self, back: bool) {
-        let (from, to) = if back { (&mut self.undo, &mut self.redo) } else { (&mut self.redo, &mut self.undo) };
-        if let Some((rois, reference)) = from.pop() {
-            to.push((std::mem::replace(&mut self.rois, rois), std::mem::replace(&mut self.reference, reference)));
-        }
-        self.draft.clear();
-        self.drag_from = None;
-        self.selected = self.selected.filter(|&t| self.exists(t));
-    }
-}
-
 #[derive(Debug, Clone, PartialEq)]
 pub struct AppState {
     /// The marker's printed side, mm (the last valid entry).
@@ -266,12 +77,12 @@ pub struct AppState {
     /// The scale the user picked; `None`: the best there is.
     pub scale_choice: Option<ScaleChoice>,
     /// The model texture estimates use; `None` until its description loads.
-    pub model: Option<super::model_store::ModelChoice>,
+    pub model: Option<ModelInfo>,
     pub error: Option<String>,
     /// The inspection shown, kept on the device ([`super::inspections`]).
     pub inspection: Option<Current>,
-    /// The file of photo job `.0`, which becomes a new inspection's photo.
-    pub pending_photo: Option<(u32, web_sys::Blob)>,
+    /// The file of a photo job, which becomes a new inspection's photo.
+    pub pending_photo: Option<PendingPhoto>,
     /// An inspection whose photo is being analysed again, to be restored.
     pub reopening: Option<Reopening>,
 }
@@ -325,7 +136,6 @@ pub enum Action {
     Done {
         id: u32,
         analysis: Analysis,
-        preview: Option<ImageBitmap>,
     },
     Failed {
         id: u32,
@@ -380,7 +190,7 @@ pub enum Action {
     ReferenceMm(String),
     ChooseScale(ScaleChoice),
     /// The model to estimate with from now on.
-    Model(super::model_store::ModelChoice),
+    Model(ModelInfo),
     /// Back to the bundled model, whose description follows.
     UseBundled,
     /// An imported file that is no model: the message; the model in use stays.
@@ -388,16 +198,14 @@ pub enum Action {
         name: String,
         message: String,
     },
-    /// The file of photo job `id`, kept as the new inspection's photo.
-    PhotoFile {
-        id: u32,
-        file: web_sys::Blob,
-    },
-    /// A kept inspection is opened: its photo goes to analysis job `job`.
+    /// The file of a photo job (which the page keeps), to become the new
+    /// inspection's photo.
+    PhotoFile(PendingPhoto),
+    /// A kept inspection is opened: its photo (which the page keeps) goes
+    /// to analysis job `job`.
     Reopen {
         job: u32,
         record: Rc<Inspection>,
-        photo: web_sys::Blob,
         at_ms: f64,
     },
     RenameInspection(String),
@@ -409,16 +217,16 @@ pub enum Action {
     ModelUnavailable(String),
 }
 
-impl Reducible for AppState {
-    type Action = Action;
-
-    fn reduce(self: Rc<Self>, action: Action) -> Rc<Self> {
+impl AppState {
+    /// The state after `action`: this one itself when the action changes
+    /// nothing (a stale answer, a move with no photo), so that nothing
+    /// redraws for it.
+    pub fn apply(self: Rc<Self>, action: Action) -> Rc<Self> {
         let mut s = (*self).clone();
         match action {
             Action::MarkerMmInput(text) => {
                 if let Some(mm) = parse_mm(&text) {
                     s.marker_mm = mm;
-                    storage::save_marker_mm(mm);
                 }
                 s.marker_mm_text = text;
             }
@@ -429,14 +237,11 @@ impl Reducible for AppState {
                 Some(job) if job.id == id => job.stage = stage,
                 _ => return self,
             },
-            Action::Done { id, analysis, preview } => {
+            Action::Done { id, analysis } => {
                 let Some(job) = s.job.take_if(|j| j.id == id) else {
                     return self;
                 };
-                if let Some(old) = s.photo.as_ref().and_then(|p| p.preview.as_ref()) {
-                    old.close();
-                }
-                s.photo = Some(Rc::new(PhotoResult { name: job.name, analysis, preview }));
+                s.photo = Some(Rc::new(PhotoResult { name: job.name, analysis }));
                 s.photo_id = id;
                 s.texture = Texture::NotRun;
                 s.drawing = Drawing::default();
@@ -544,6 +349,11 @@ impl Reducible for AppState {
         }
         Rc::new(s)
     }
+}
+
+/// Printed markers from 1 mm to 2 m make sense.
+pub fn valid_marker_mm(mm: f64) -> bool {
+    mm.is_finite() && (1.0..=2000.0).contains(&mm)
 }
 
 /// A marker side typed by the user, if it is a sensible one. Accepts a comma
@@ -671,8 +481,8 @@ impl AppState {
                 name: photo.name.clone(),
                 width: a.width,
                 height: a.height,
-                bytes: current.photo.size() as u64,
-                mime: current.photo.type_(),
+                bytes: current.photo_bytes,
+                mime: current.photo_mime.clone(),
             },
             marker_mm: self.marker_mm,
             analysis: a.clone(),
@@ -688,16 +498,44 @@ impl AppState {
             results: self.measurements().into_iter().filter_map(Result::ok).collect(),
         })
     }
+
+    /// The annotated PNG's footer, one entry per line: the scale with its
+    /// source (its range only where it has one: a marker's is exact), the
+    /// photo, and a note when it is drawn at `k` < 1 of its size.
+    pub fn png_footer(&self, k: f64) -> Vec<String> {
+        let scale = match self.scale() {
+            Some((_, s)) if s.low == s.high => {
+                format!("Scale {} px/mm from the {}", format_sig(s.px_per_mm, 4), s.source)
+            }
+            Some((_, s)) => format!(
+                "Scale {} px/mm ({}–{}) from the {}",
+                format_sig(s.px_per_mm, 4),
+                format_sig(s.low, 4),
+                format_sig(s.high, 4),
+                s.source
+            ),
+            None => "No scale: sizes are not known".into(),
+        };
+        let mut lines = vec![scale];
+        if let Some(p) = &self.photo {
+            let name = self.inspection.as_ref().map_or(p.name.as_str(), |c| c.name.as_str());
+            lines.push(format!("{name} · {} × {} px · LISE", p.analysis.width, p.analysis.height));
+        }
+        if k < 1.0 {
+            lines.push(format!("Drawn at {:.0} % of the photo's size: the browser's canvas limit", k * 100.0));
+        }
+        lines
+    }
 }
 
 /// The reducer's part for inspections: a photo file handed in, an
 /// inspection reopened, renamed or closed, a storage problem.
 fn reduce_inspection(s: &mut AppState, action: Action) {
     match action {
-        Action::PhotoFile { id, file } => s.pending_photo = Some((id, file)),
-        Action::Reopen { job, record, photo, at_ms } => {
+        Action::PhotoFile(file) => s.pending_photo = Some(file),
+        Action::Reopen { job, record, at_ms } => {
             s.job = Some(Job { id: job, name: record.photo.name.clone(), stage: Stage::Reading, started_ms: at_ms });
-            s.reopening = Some(Reopening { job, record, photo });
+            s.reopening = Some(Reopening { job, record });
         }
         Action::RenameInspection(name) => {
             if let Some(c) = s.inspection.as_mut() {
@@ -713,24 +551,26 @@ fn reduce_inspection(s: &mut AppState, action: Action) {
 /// After photo `job` was analysed and shown: it is the inspection being
 /// reopened, restored as it was kept, or a new one.
 fn on_photo_shown(s: &mut AppState, job: u32, started_ms: f64) {
-    let pending = s.pending_photo.take_if(|(id, _)| *id == job).map(|(_, f)| f);
+    let pending = s.pending_photo.take_if(|p| p.job == job);
     if let Some(r) = s.reopening.take_if(|r| r.job == job) {
         restore(s, &r.record);
         s.inspection = Some(Current {
             id: r.record.id.clone(),
             name: r.record.name.clone(),
             created_ms: r.record.created_ms,
-            photo: r.photo,
+            photo_bytes: r.record.photo.bytes,
+            photo_mime: r.record.photo.mime.clone(),
             photo_kept: true,
         });
         return;
     }
     let name = s.photo.as_ref().map(|p| p.name.clone()).unwrap_or_default();
-    s.inspection = pending.map(|photo| Current {
+    s.inspection = pending.map(|file| Current {
         id: new_id(started_ms, job),
-        name: default_name(&name, started_ms),
+        name: default_name(&name, &file.local_time),
         created_ms: started_ms,
-        photo,
+        photo_bytes: file.bytes,
+        photo_mime: file.mime,
         photo_kept: false,
     });
 }
@@ -755,9 +595,6 @@ fn restore(s: &mut AppState, r: &Inspection) {
 
 /// Back to an empty app, as on a first visit.
 fn close(s: &mut AppState) {
-    if let Some(old) = s.photo.as_ref().and_then(|p| p.preview.as_ref()) {
-        old.close();
-    }
     s.photo = None;
     s.inspection = None;
     s.reopening = None;
@@ -765,10 +602,4 @@ fn close(s: &mut AppState) {
     s.drawing = Drawing::default();
     s.reference_mm_text.clear();
     s.scale_choice = None;
-}
-
-/// The photo shown and the file it came from, while an inspection is open
-/// (what the annotated PNG is drawn from).
-pub fn photo_of(s: &AppState) -> Option<(&Rc<PhotoResult>, &Blob)> {
-    Some((s.photo.as_ref()?, &s.inspection.as_ref()?.photo))
 }
