@@ -3,11 +3,13 @@
 `lise synth` writes beside each image (<image>.json: px_per_mm_at_centre, the
 surface's scale at the photo's centre).
 
-    python3 bench/photo_accuracy.py estimates.jsonl [--by-texture] [--field px_per_mm|trimmed_mean|mean]
+    python3 bench/photo_accuracy.py estimates.jsonl [--by-texture] [--by-scale] [--field px_per_mm|trimmed_mean|mean]
 
 Prints the mean ± sd, median and within-10 %/20 % shares of the absolute
 percentage error, the bias, and how often the stated interval held the truth;
-with --json one object instead. Standard library only.
+per texture photo with --by-texture, per band of true scale with --by-scale
+(0.4 px/mm wide from 0.5); with --json one object instead. Standard library
+only.
 """
 import argparse
 import json
@@ -53,6 +55,7 @@ def main():
     ap.add_argument("estimates")
     ap.add_argument("--field", default="px_per_mm")
     ap.add_argument("--by-texture", action="store_true")
+    ap.add_argument("--by-scale", action="store_true")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     rows = []
@@ -64,28 +67,37 @@ def main():
         value = e[args.field]
         lo, hi = e.get("interval", [None, None])
         held = None if lo is None or e.get("coverage") is None else lo <= truth <= hi
-        rows.append({"texture": texture, "error": 100 * (value / truth - 1), "held": held,
+        rows.append({"texture": texture, "truth": truth, "error": 100 * (value / truth - 1), "held": held,
                      "warnings": e.get("warnings", [])})
     if not rows:
         sys.exit(f"{args.estimates}: no estimates")
     total = summary(rows)
-    if args.json:
-        out = {"all": total}
-        if args.by_texture:
-            groups = defaultdict(list)
-            for r in rows:
-                groups[r["texture"]].append(r)
-            out["by_texture"] = {k: summary(v) for k, v in sorted(groups.items())}
-        print(json.dumps(out))
-        return
-    print(f"{'photos':<28} {'n':>6} {'mean ± sd %':>15} {'median':>7} {'≤10 %':>8} {'≤20 %':>8} {'bias':>7} {'held':>6}  {'warned':>6}")
+    groupings = []
     if args.by_texture:
+        groupings.append(("by_texture", lambda r: r["texture"]))
+    if args.by_scale:
+        groupings.append(("by_scale", scale_band))
+    grouped = {}
+    for key, of in groupings:
         groups = defaultdict(list)
         for r in rows:
-            groups[r["texture"]].append(r)
-        for name, group in sorted(groups.items()):
-            print(line(name, summary(group)))
+            groups[of(r)].append(r)
+        grouped[key] = {k: summary(v) for k, v in sorted(groups.items())}
+    if args.json:
+        print(json.dumps({"all": total, **grouped}))
+        return
+    print(f"{'photos':<28} {'n':>6} {'mean ± sd %':>15} {'median':>7} {'≤10 %':>8} {'≤20 %':>8} {'bias':>7} {'held':>6}  {'warned':>6}")
+    for groups in grouped.values():
+        for name, s in groups.items():
+            print(line(name, s))
     print(line("all", total))
+
+
+def scale_band(row, start=0.5, width=0.4):
+    """The band of true scale a photo falls in, e.g. "0.90–1.30 px/mm"."""
+    k = max(0, math.floor((row["truth"] - start) / width))
+    lo = start + k * width
+    return f"{lo:.2f}–{lo + width:.2f} px/mm"
 
 
 if __name__ == "__main__":
