@@ -24,7 +24,8 @@ if ! "$PY" -c "import cv2, numpy, sys; sys.exit(cv2.__version__ != '${OPENCV#*==
   "$PY" -m pip install --quiet "$OPENCV" "$NUMPY"
 fi
 
-echo "[bench] building target/release/lise" >&2
+LISE="${CARGO_TARGET_DIR:-$PWD/target}/release/lise"
+echo "[bench] building $LISE" >&2
 cargo build --release --quiet --bin lise
 
-exec "$PY" bench/aruco_bench.py --command "scripts/bench-markers.sh${*:+ $*}" "$@"
+exec "$PY" bench/aruco_bench.py --lise "$LISE" --command "scripts/bench-markers.sh${*:+ $*}" "$@"
