@@ -445,14 +445,14 @@ test('first view: the page shows before its module arrives, and the app takes it
   });
   await page.goto(url);
   await page.getByTestId('photo-input').waitFor({ state: 'attached' });
-  await page.getByTestId('model-meta').waitFor({ timeout: 60_000 });
+  await page.locator('[data-testid=model-meta][data-loaded=true]').waitFor({ timeout: 60_000 });
   const after = await boxes(page);
   const shift = await page.evaluate(() => window.__shift);
   await live.close();
   const keys = Object.keys(before);
   assert(keys.length >= 8, `the static first view has its parts (${keys.join(', ')})`);
   for (const key of keys) {
-    if (key.startsWith('P:Loading the bundled model')) continue; // replaced by the model's description
+    if (/^P:(Loading the bundled model|Its accuracy)/.test(key)) continue; // replaced by the model's description
     assert(after[key], `"${key}" of the first view is not in the app`);
     assert(before[key].every((v, i) => Math.abs(v - after[key][i]) <= 1), `"${key}" moved: ${before[key]} → ${after[key]}`);
   }
@@ -810,7 +810,7 @@ test('a reference line over a known length gives the scale, named as such', asyn
 
 test('a wrong model file is refused and the working model kept; a real one is used and remembered', async ({ context, url }) => {
   const { page, errors } = await openApp(context, `${url}?backend=cpu`);
-  await page.getByTestId('model-meta').waitFor({ timeout: 60_000 });
+  await page.locator('[data-testid=model-meta][data-loaded=true]').waitFor({ timeout: 60_000 });
   assert((await page.getByTestId('model-name').textContent()) === 'Bundled demo model', 'bundled first');
   const { bytes } = await fixture('marker');
   await upload(page, 'not-a-model.lise', 'application/octet-stream', bytes, 'model-import');
