@@ -1,14 +1,15 @@
 //! What of the web app needs a browser, in headless Chromium: the preview
 //! the browser makes of a photo, the inspection stores (memory and
-//! IndexedDB) and the annotated PNG. The state and its reducer are plain
-//! Rust, tested natively (src/app/state/tests.rs).
+//! IndexedDB) and the annotated PNG. The state, its reducer and the sizes
+//! the page draws at are plain Rust, tested natively (src/app/state/tests.rs,
+//! src/view/sizes.rs).
 //!
 //! `CHROMEDRIVER=/usr/bin/chromedriver cargo test --target wasm32-unknown-unknown --no-default-features --features ui --test wasm_app`
 
 #![cfg(target_arch = "wasm32")]
 
 use lise::app::inspections::record::{Inspection, PendingPhoto};
-use lise::app::photo_analysis::{PREVIEW_MAX_SIDE, make_preview, preview_size};
+use lise::app::photo_analysis::make_preview;
 use lise::app::protocol::Analysis;
 use lise::app::state::{Action, AppState, Tool};
 use lise::geometry::Point;
@@ -23,13 +24,6 @@ wasm_bindgen_test_configure!(run_in_browser);
 /// (src/app/state/tests.rs keeps it so).
 fn example_record() -> Inspection {
     Inspection::from_json(include_str!("fixtures/inspection.json")).unwrap()
-}
-
-#[wasm_bindgen_test]
-fn preview_sizes_keep_the_shape() {
-    assert_eq!(preview_size(640, 480), (640, 480));
-    assert_eq!(preview_size(5472, 3648), (PREVIEW_MAX_SIDE, 1365));
-    assert_eq!(preview_size(3648, 5472), (1365, PREVIEW_MAX_SIDE));
 }
 
 #[wasm_bindgen_test]
@@ -84,16 +78,6 @@ async fn the_memory_store_keeps_lists_newest_first_and_deletes() {
     assert_eq!(store.save(&first, None).await.unwrap_err(), "the quota is used up");
     *store.fail_with.borrow_mut() = None;
     assert_eq!(store.list().await.unwrap().len(), 1);
-}
-
-#[wasm_bindgen_test]
-fn the_annotated_png_keeps_the_photo_size_within_the_canvas_limits() {
-    use lise::app::page::annotate::{MAX_AREA, MAX_SIDE, canvas_size};
-    assert_eq!(canvas_size(5472, 3648), (5472, 3648, 1.0));
-    let (w, h, k) = canvas_size(20_000, 10_000);
-    assert!(w <= MAX_SIDE && k < 1.0 && (f64::from(h) - 10_000.0 * k).abs() < 1.0, "{w}×{h} at {k}");
-    let (w, h, _) = canvas_size(16_000, 16_000);
-    assert!(u64::from(w) * u64::from(h) <= MAX_AREA && w == h, "{w}×{h}");
 }
 
 #[wasm_bindgen_test]

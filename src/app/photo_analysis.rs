@@ -4,17 +4,13 @@
 
 use super::protocol::{Analysis, FoundMarker};
 use crate::marker::{Detection, DetectorConfig, detect};
+use crate::view::sizes::preview_size;
 use image::GrayImage;
 use js_sys::{Array, Promise};
 use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
 use wasm_bindgen_futures::JsFuture;
 use web_sys::{Blob, ImageBitmap, ImageBitmapOptions, ImageData, ResizeQuality};
-
-/// The longest side of the preview the page draws, px. Enough for a sharp
-/// picture on a desktop screen or a 3× phone screen; a 20 MP photo at full
-/// size would cost 80 MB of bitmap for nothing.
-pub const PREVIEW_MAX_SIDE: u32 = 2048;
 
 /// Milliseconds since some fixed moment, where the page and workers both have it.
 pub fn now_ms() -> f64 {
@@ -59,17 +55,6 @@ pub fn detect_markers(gray: &GrayImage) -> Vec<Detection> {
 /// Puts the timings and results together.
 pub fn analysis(gray: &GrayImage, markers: Vec<FoundMarker>, decode_ms: f64, detect_ms: f64, ran_in: &str) -> Analysis {
     Analysis { width: gray.width(), height: gray.height(), markers, decode_ms, detect_ms, ran_in: ran_in.to_string() }
-}
-
-/// Size of a preview of a `w`×`h` photo: the same shape, its longer side at
-/// most [`PREVIEW_MAX_SIDE`].
-pub fn preview_size(w: u32, h: u32) -> (u32, u32) {
-    let long = w.max(h).max(1);
-    if long <= PREVIEW_MAX_SIDE {
-        return (w.max(1), h.max(1));
-    }
-    let k = f64::from(PREVIEW_MAX_SIDE) / f64::from(long);
-    (((f64::from(w) * k).round() as u32).max(1), ((f64::from(h) * k).round() as u32).max(1))
 }
 
 /// A colour preview of the photo made by the browser's own decoder (which

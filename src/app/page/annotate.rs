@@ -11,33 +11,15 @@ use crate::app::photo_analysis::describe;
 use crate::app::state::AppState;
 use crate::geometry::Point;
 use crate::measure::Roi;
+use crate::view::sizes::canvas_size;
 use js_sys::Promise;
 use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
 use wasm_bindgen_futures::JsFuture;
 use web_sys::{Blob, CanvasRenderingContext2d, HtmlCanvasElement, ImageBitmap};
 
-/// The longest canvas side browsers draw, px.
-pub const MAX_SIDE: u32 = 16_384;
-/// The largest canvas area browsers draw (Chromium's limit), px.
-pub const MAX_AREA: u64 = 268_435_456;
-
 const ROI_COLOUR: &str = "#ffb703";
 const REFERENCE_COLOUR: &str = "#38d9ff";
-
-/// The canvas size for a `w`×`h` photo and the factor it is drawn at: 1
-/// unless the photo is beyond the browser's canvas limits.
-pub fn canvas_size(w: u32, h: u32) -> (u32, u32, f64) {
-    let (w, h) = (w.max(1), h.max(1));
-    let by_side = f64::from(MAX_SIDE) / f64::from(w.max(h));
-    let by_area = (MAX_AREA as f64 / (f64::from(w) * f64::from(h))).sqrt();
-    let k = by_side.min(by_area).min(1.0);
-    if k >= 1.0 {
-        return (w, h, 1.0);
-    }
-    let fit = |v: u32| ((f64::from(v) * k).floor() as u32).max(1);
-    (fit(w), fit(h), k)
-}
 
 /// The annotated PNG of the inspection shown, drawn from its photo's `file`
 /// (or the `preview`, if the browser cannot decode the file again), as a

@@ -8,11 +8,11 @@
 //! Every position goes through one mapping, [`Viewport`], so a point lands
 //! on the photo pixel under the pointer at any zoom.
 
-use crate::app::photo_analysis::preview_size;
 use crate::app::protocol::TextureEstimate;
 use crate::app::state::{Action, Drawing, PhotoResult};
 use crate::geometry::Point;
 use crate::measure::Roi;
+use crate::view::sizes::preview_size;
 use crate::view::{Frame, Target, Viewport, hit};
 use std::cell::RefCell;
 use std::f64::consts::TAU;
