@@ -5,7 +5,9 @@
 # patches and trained on with the default recipe; then marker-free photos of
 # the other half of every texture photo, never seen in training, estimated
 # and scored against their exact truth (bench/photo_accuracy.py), per
-# texture, with the interval's coverage.
+# texture and per band of scale, with the interval's coverage. Then as many
+# marker-free photos of new scenes of the half it trained on: the gap
+# between the two is what the unseen half costs, the rest is the model's.
 #
 # Resumable: every stage is skipped when its output is there, and training
 # resumes from its last checkpoint.
@@ -33,6 +35,8 @@ SCENE=(--texture-split 0.5 --texture-px-per-mm 3.1 --structures 15 --size 1600x1
   --scenes 90 --images-per-scene 3 --marker-mm 94 --dictionary 5X5_100 --seed 1
 [ -f test-survey/survey.json ] || "$LISE" synth test-survey "${photos[@]}" "${SCENE[@]}" --texture-part test \
   --structure-seed 1 --scenes 45 --images-per-scene 3 --markers 0 --seed 2
+[ -f seen-survey/survey.json ] || "$LISE" synth seen-survey "${photos[@]}" "${SCENE[@]}" --texture-part train \
+  --structure-seed 1 --scenes 45 --images-per-scene 3 --markers 0 --seed 3
 [ -f labels.csv ] || "$LISE" label train-survey --marker-mm 94 -d 5X5_100 --out labels.csv
 [ -f patches/manifest.json ] || "$LISE" patches --labels labels.csv --out patches --out-px 128 \
   --train-per-bin 600 --validation-per-bin 150 --test-per-photo 10
@@ -46,7 +50,10 @@ fi
 touch run/done
 [ -f run/calibrated ] || { "$LISE" calibrate --model run/best.lise --patches patches && touch run/calibrated; }
 "$LISE" estimate --json --model run/best.lise test-survey/*/*.jpg > estimates.jsonl
-python3 "$REPO/bench/photo_accuracy.py" estimates.jsonl --by-texture
+python3 "$REPO/bench/photo_accuracy.py" estimates.jsonl --by-texture --by-scale
+echo "== new scenes of the half the model trained on"
+"$LISE" estimate --json --model run/best.lise seen-survey/*/*.jpg > estimates-seen.jsonl
+python3 "$REPO/bench/photo_accuracy.py" estimates-seen.jsonl --by-texture --by-scale
 
 [ "${ABLATE:-0}" = 1 ] || exit 0
 score() { # name, estimate flags...

@@ -1,7 +1,8 @@
 //! Balancing the patches over the range of image scales.
 //!
-//! The photos' scales (px/mm) are binned into a histogram of equal-width
-//! bins over their range (10 bins by default, as the method's authors do),
+//! The photos' scales (px/mm) are binned into a histogram over their range
+//! (10 bins by default, as the method's authors do): bins of equal ratio by
+//! default, or of equal width as the authors' were (see [`BinSpacing`]),
 //! and every non-empty bin gets the same number of patches, shared as evenly
 //! as possible among its photos: a photo alone in its bin gives as many
 //! patches as a whole crowded bin. So the network sees every part of the
@@ -18,7 +19,29 @@ use std::fmt;
 
 use super::Split;
 
-/// Equal-width bins over a range of scales.
+/// How the bins divide the range of scales.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum BinSpacing {
+    /// Bins of equal ratio (equal width in ln px/mm). The network's error is
+    /// a ratio (its loss is in log units), so every bin then asks for the
+    /// same relative precision: at 0.5–2.5 px/mm equal-width bins give the
+    /// 0.4–0.6 px/mm bin as many patches as the 2.4–2.6 one although it is
+    /// five times wider in ratio, and the low scales are learnt worst.
+    #[default]
+    Log,
+    /// Bins of equal width in px/mm, as the method's authors binned.
+    Linear,
+}
+
+impl BinSpacing {
+    /// What manifests written before there was a choice used.
+    pub fn linear() -> Self {
+        BinSpacing::Linear
+    }
+}
+
+/// Bins over a range of scales.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ScaleBins {
     /// `bins + 1` ascending edges in px/mm; the last bin includes its upper edge.
@@ -26,13 +49,18 @@ pub struct ScaleBins {
 }
 
 impl ScaleBins {
-    /// `bins` bins spanning the smallest to the largest of `scales`.
-    pub fn spanning(scales: &[f64], bins: usize) -> ScaleBins {
+    /// `bins` bins spanning the smallest to the largest of `scales`, spaced
+    /// as `spacing` says (equal width where a scale is not positive).
+    pub fn spanning(scales: &[f64], bins: usize, spacing: BinSpacing) -> ScaleBins {
         let lo = scales.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = scales.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (0.0, 0.0) };
         let bins = bins.max(1);
-        let edges = (0..=bins).map(|i| if i == bins { hi } else { lo + (hi - lo) * i as f64 / bins as f64 }).collect();
+        let at = |t: f64| match spacing {
+            BinSpacing::Log if lo > 0.0 => lo * (hi / lo).powf(t),
+            _ => lo + (hi - lo) * t,
+        };
+        let edges = (0..=bins).map(|i| if i == bins { hi } else { at(i as f64 / bins as f64) }).collect();
         ScaleBins { edges }
     }
 
@@ -46,8 +74,8 @@ impl ScaleBins {
         if hi <= lo {
             return 0;
         }
-        let t = (scale - lo) / (hi - lo) * self.count() as f64;
-        (t.max(0.0) as usize).min(self.count() - 1)
+        // The inner edges at or below `scale`: bins of any spacing.
+        self.edges[1..self.count()].partition_point(|&edge| edge <= scale)
     }
 
     /// How many of `scales` fall in each bin.
@@ -128,7 +156,7 @@ mod tests {
 
     #[test]
     fn bins_span_the_range_and_hold_their_ends() {
-        let bins = ScaleBins::spanning(&[2.0, 3.0, 12.0], 10);
+        let bins = ScaleBins::spanning(&[2.0, 3.0, 12.0], 10, BinSpacing::Linear);
         assert_eq!(bins.count(), 10);
         assert_eq!(bins.edges[0], 2.0);
         assert_eq!(bins.edges[10], 12.0);
@@ -138,14 +166,25 @@ mod tests {
         assert_eq!(bins.bin_of(2.999), 0);
         assert_eq!(bins.histogram([2.0, 3.0, 12.0, 11.9]), vec![1, 1, 0, 0, 0, 0, 0, 0, 0, 2]);
         // One scale only: everything in the first bin.
-        let flat = ScaleBins::spanning(&[4.0, 4.0], 10);
+        let flat = ScaleBins::spanning(&[4.0, 4.0], 10, BinSpacing::Log);
         assert_eq!(flat.bin_of(4.0), 0);
+    }
+
+    #[test]
+    fn log_bins_are_of_equal_ratio() {
+        let bins = ScaleBins::spanning(&[0.5, 1.0, 8.0], 4, BinSpacing::Log);
+        for (edge, want) in bins.edges.iter().zip([0.5, 1.0, 2.0, 4.0, 8.0]) {
+            assert!((edge - want).abs() < 1e-12, "{:?}", bins.edges);
+        }
+        assert_eq!(bins.histogram([0.5, 0.99, 1.0, 3.9, 4.1, 8.0, 9.0]), vec![2, 1, 1, 3]);
+        // A range reaching 0 cannot be spaced by ratio: equal widths instead.
+        assert_eq!(ScaleBins::spanning(&[0.0, 4.0], 2, BinSpacing::Log).edges, vec![0.0, 2.0, 4.0]);
     }
 
     #[test]
     fn the_report_shows_photos_before_and_patches_after_per_bin() {
         let report = BalanceReport {
-            bins: ScaleBins::spanning(&[1.0, 3.0], 2),
+            bins: ScaleBins::spanning(&[1.0, 3.0], 2, BinSpacing::Linear),
             splits: vec![SplitBalance {
                 split: Split::Train,
                 photos_per_bin: vec![5, 1],

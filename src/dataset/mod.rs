@@ -24,7 +24,7 @@ pub mod patch_size;
 mod plan;
 pub mod split;
 
-pub use balance::{BalanceReport, ScaleBins};
+pub use balance::{BalanceReport, BinSpacing, ScaleBins};
 pub use labels::{LabelRow, parse_labels, read_labels};
 pub use manifest::{Manifest, PatchEntry, PhotoEntry, SkippedPhoto};
 pub use patch_size::PatchSizeRule;
@@ -50,6 +50,10 @@ pub struct DatasetConfig {
     pub marker_margin: f64,
     /// Bins of the scale histogram.
     pub bins: usize,
+    /// How they divide the range. Manifests written before there was a
+    /// choice had equal-width bins.
+    #[serde(default = "BinSpacing::linear")]
+    pub bin_spacing: BinSpacing,
     pub train_patches_per_bin: usize,
     pub validation_patches_per_bin: usize,
     pub test_patches_per_photo: usize,
@@ -94,7 +98,8 @@ impl PatchLabel {
 }
 
 impl Default for DatasetConfig {
-    /// The method's numbers, with patches labelled at their local scale: 299 px inputs, 10 bins, 50 test patches per
+    /// The method's numbers, with patches labelled at their local scale and
+    /// bins of equal ratio: 299 px inputs, 10 bins, 50 test patches per
     /// photo, 20 % of scenes for test and 20 % of the rest for validation,
     /// zoom in [0.8, 1.25]; about 4000 training patches when all bins fill.
     fn default() -> Self {
@@ -104,6 +109,7 @@ impl Default for DatasetConfig {
             out_px: 299,
             marker_margin: 0.5,
             bins: 10,
+            bin_spacing: BinSpacing::default(),
             train_patches_per_bin: 400,
             validation_patches_per_bin: 100,
             test_patches_per_photo: 50,

@@ -84,7 +84,7 @@ pub fn plan_dataset(labels: &[LabelRow], cfg: &DatasetConfig) -> Result<Manifest
         photos.iter().map(|p| p.row.scene.clone()).collect::<BTreeSet<_>>().into_iter().collect();
     let scenes =
         split_scenes(&scene_names, cfg.test_fraction, cfg.validation_fraction, mix_seed(cfg.seed, SPLIT_STREAM))?;
-    let bins = ScaleBins::spanning(&photos.iter().map(|p| p.px_per_mm).collect::<Vec<_>>(), cfg.bins);
+    let bins = ScaleBins::spanning(&photos.iter().map(|p| p.px_per_mm).collect::<Vec<_>>(), cfg.bins, cfg.bin_spacing);
     for p in &mut photos {
         p.split = scenes.of(&p.row.scene).unwrap_or(Split::Train);
         p.bin = bins.bin_of(p.px_per_mm);
@@ -594,6 +594,7 @@ mod tests {
         ];
         let cfg = DatasetConfig {
             patch_size: PatchSizeRule::Fixed { px: 500.0 },
+            bin_spacing: crate::dataset::BinSpacing::Linear,
             test_fraction: 0.0,
             validation_fraction: 0.0,
             max_tries_per_patch: 200,

@@ -99,6 +99,10 @@ fn patches_of_tilted_photos_carry_the_surfaces_true_local_scale() {
             "10",
             "--test-per-photo",
             "10",
+            // The labels are under test, not the balance: the bins that
+            // gave the patch count below.
+            "--bin-spacing",
+            "linear",
             "--manifest-only",
         ]
     }

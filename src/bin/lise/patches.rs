@@ -5,7 +5,7 @@
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use lise::dataset::cut::write_patch_images;
-use lise::dataset::{DatasetConfig, PatchLabel, PatchSizeRule, plan_dataset, read_labels};
+use lise::dataset::{BinSpacing, DatasetConfig, PatchLabel, PatchSizeRule, plan_dataset, read_labels};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -30,6 +30,10 @@ pub struct Args {
     /// Side of the cut patches, the network input, in pixels.
     #[arg(long, default_value_t = 299, value_name = "PX")]
     pub out_px: u32,
+    /// How the 10 scale bins divide the photos' range: log (bins of equal
+    /// ratio) or linear (of equal width, as the method's authors binned).
+    #[arg(long, value_enum, default_value_t = BinSpacing::default(), hide_possible_values = true)]
+    pub bin_spacing: BinSpacing,
     /// Training patches per scale bin (every bin gets exactly this many).
     #[arg(long, default_value_t = 400, value_name = "N")]
     pub train_per_bin: usize,
@@ -63,6 +67,7 @@ pub fn run(args: Args) -> Result<()> {
             None => defaults.patch_size,
         },
         out_px: args.out_px,
+        bin_spacing: args.bin_spacing,
         train_patches_per_bin: args.train_per_bin,
         validation_patches_per_bin: args.validation_per_bin,
         test_patches_per_photo: args.test_per_photo,
