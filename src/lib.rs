@@ -5,7 +5,7 @@
 //! the native command-line binary. Its modules in layers, each using only
 //! those before it in this list (`tests/native/layers.rs` checks it):
 //! - primitives: [`geometry`], [`photo`], [`stats`] (quantiles, spread),
-//!   `fsutil` (atomic writes, native), `parallel` (rayon where there are
+//!   [`fsutil`] (bounded reads of regular files, atomic writes), `parallel` (rayon where there are
 //!   threads);
 //! - domain: [`marker`] (ArUco dictionaries, detection, scale from a marker);
 //!   [`patches`] (sampling texture patches away from the marker and ROIs,
@@ -37,6 +37,7 @@
 //! and hands that work to its worker.
 
 pub mod estimate;
+pub mod fsutil;
 pub mod geometry;
 #[cfg(feature = "net")]
 pub mod inference;
@@ -57,8 +58,6 @@ pub mod view;
 pub mod dataset;
 #[cfg(all(not(target_arch = "wasm32"), feature = "net"))]
 pub mod evaluate;
-#[cfg(not(target_arch = "wasm32"))]
-pub mod fsutil;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod survey;
 #[cfg(all(not(target_arch = "wasm32"), feature = "net"))]

@@ -311,7 +311,8 @@ pub fn write(path: &std::path::Path, net: &ScaleNet, meta: &ModelMeta) -> Result
 #[cfg(not(target_arch = "wasm32"))]
 pub fn read(path: &std::path::Path, device: &Device) -> Result<LoadedModel, ModelFileError> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|source| ModelFileError::Io { name: name.clone(), source })?;
+    let bytes = crate::fsutil::read_file(path, crate::fsutil::MAX_MODEL_FILE_BYTES)
+        .map_err(|source| ModelFileError::Io { name: name.clone(), source })?;
     from_bytes(&bytes, &name, device)
 }
 

@@ -21,13 +21,17 @@ pub struct SurveyPhoto {
 }
 
 /// The photos of a survey, sorted by scene and name, the image files found
-/// outside any scene folder, and the scene folders that could not be read
-/// (with the reason).
+/// outside any scene folder, the scene folders that could not be read
+/// (with the reason), the entries that look like photos or hold them but
+/// cannot be labelled (with the reason), and the photos whose names are not
+/// UTF-8 (labels and manifests store paths as text, so these are refused).
 #[derive(Debug, Default)]
 pub struct Survey {
     pub photos: Vec<SurveyPhoto>,
     pub outside_scenes: Vec<PathBuf>,
     pub unreadable_scenes: Vec<(PathBuf, String)>,
+    pub left_out: Vec<(PathBuf, String)>,
+    pub not_utf8: Vec<PathBuf>,
 }
 
 /// Whether a file name has a photo extension (`jpg`, `jpeg`, `png`, any case).
@@ -38,29 +42,68 @@ pub fn is_photo(path: &Path) -> bool {
 }
 
 /// Lists a survey folder. Fails only when the root itself cannot be read;
-/// a scene folder that cannot be read is reported in the survey.
+/// a scene folder that cannot be read is reported in the survey, and so is
+/// every entry that was not taken as a photo although it looks like one or
+/// could hold some (other files, such as the JSON beside synthetic photos,
+/// are passed over in silence).
 pub fn list_survey(root: &Path) -> std::io::Result<Survey> {
     let mut survey = Survey::default();
     for entry in sorted_entries(root)? {
         if entry.is_dir() {
-            let scene = entry.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-            let files = match sorted_entries(&entry) {
-                Ok(files) => files,
-                Err(e) => {
-                    survey.unreadable_scenes.push((entry, e.to_string()));
-                    continue;
-                }
-            };
-            for file in files {
-                if file.is_file() && is_photo(&file) {
-                    survey.photos.push(SurveyPhoto { path: file, scene: scene.clone() });
-                }
+            if entry.file_name().and_then(|n| n.to_str()).is_none() {
+                survey.not_utf8.push(entry);
+                continue;
             }
+            list_scene(&entry, &mut survey);
         } else if is_photo(&entry) {
-            survey.outside_scenes.push(entry);
+            match why_not_a_photo_file(&entry) {
+                None => survey.outside_scenes.push(entry),
+                Some(reason) => survey.left_out.push((entry, reason)),
+            }
         }
     }
     Ok(survey)
+}
+
+fn list_scene(folder: &Path, survey: &mut Survey) {
+    let scene = folder.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let files = match sorted_entries(folder) {
+        Ok(files) => files,
+        Err(e) => {
+            survey.unreadable_scenes.push((folder.to_path_buf(), e.to_string()));
+            return;
+        }
+    };
+    for file in files {
+        if std::fs::symlink_metadata(&file).is_ok_and(|m| m.is_dir()) || file.is_dir() {
+            let reason = if is_photo(&file) {
+                "a folder, although named like a photo".to_string()
+            } else {
+                "a folder inside a scene folder: photos must sit directly in <root>/<scene>/".to_string()
+            };
+            survey.left_out.push((file, reason));
+        } else if is_photo(&file) {
+            if let Some(reason) = why_not_a_photo_file(&file) {
+                survey.left_out.push((file, reason));
+            } else if file.to_str().is_none() {
+                survey.not_utf8.push(file);
+            } else {
+                survey.photos.push(SurveyPhoto { path: file, scene: scene.clone() });
+            }
+        }
+    }
+}
+
+/// Why an entry named like a photo cannot be read as one, if it cannot.
+fn why_not_a_photo_file(path: &Path) -> Option<String> {
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_file() => None,
+        Ok(m) => Some(format!("{}, not a regular file", crate::fsutil::kind_of(&m.file_type()))),
+        Err(e) if std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink()) => {
+            Some(format!("a symbolic link that leads to no file ({e})"))
+        }
+        Err(e) => Some(e.to_string()),
+    }
 }
 
 fn sorted_entries(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
@@ -127,7 +170,7 @@ pub fn label_photo(photo: &SurveyPhoto, marker_mm: f64, cfg: &DetectorConfig) ->
         marker: None,
         scale: None,
     };
-    let gray = match std::fs::read(&photo.path)
+    let gray = match crate::fsutil::read_file(&photo.path, crate::fsutil::MAX_PHOTO_FILE_BYTES)
         .map_err(|e| e.to_string())
         .and_then(|b| photo::decode_gray(&b).map_err(|e| e.to_string()))
     {
@@ -340,6 +383,39 @@ mod tests {
             .collect();
         assert_eq!(names, [("a".into(), "1.JPG".into()), ("a".into(), "2.png".into()), ("b".into(), "x.Jpeg".into())]);
         assert_eq!(s.outside_scenes.len(), 1);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn names_every_entry_it_cannot_label_and_every_name_that_is_not_utf8() {
+        use std::os::unix::ffi::OsStrExt;
+        use std::os::unix::fs::symlink;
+        let dir = tempfile::tempdir().unwrap();
+        let scene = dir.path().join("s");
+        std::fs::create_dir_all(scene.join("x.jpg")).unwrap();
+        std::fs::create_dir_all(scene.join("deeper")).unwrap();
+        std::fs::write(scene.join("deeper/1.jpg"), b"x").unwrap();
+        std::fs::write(scene.join("ok.jpg"), b"x").unwrap();
+        assert!(std::process::Command::new("mkfifo").arg(scene.join("pipe.jpg")).status().unwrap().success());
+        symlink("gone.jpg", scene.join("dangling.jpg")).unwrap();
+        symlink("loop.jpg", scene.join("loop.jpg")).unwrap();
+        let latin1 = scene.join(std::ffi::OsStr::from_bytes(b"caf\xe9.jpg"));
+        std::fs::write(&latin1, b"x").unwrap();
+        let s = list_survey(dir.path()).unwrap();
+        assert_eq!(s.photos.len(), 1, "{:?}", s.photos);
+        let left_out: Vec<(String, &str)> = s
+            .left_out
+            .iter()
+            .map(|(p, why)| (p.file_name().unwrap().to_string_lossy().into_owned(), why.as_str()))
+            .collect();
+        let reason_of = |name: &str| left_out.iter().find(|(n, _)| n == name).map(|(_, w)| *w).unwrap_or("");
+        assert_eq!(left_out.len(), 5, "{left_out:?}");
+        assert!(reason_of("x.jpg").contains("a folder, although named like a photo"));
+        assert!(reason_of("deeper").contains("a folder inside a scene folder"));
+        assert!(reason_of("pipe.jpg").contains("a FIFO"));
+        assert!(reason_of("dangling.jpg").contains("leads to no file"));
+        assert!(reason_of("loop.jpg").contains("leads to no file"));
+        assert_eq!(s.not_utf8, [latin1]);
     }
 
     #[test]

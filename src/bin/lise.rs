@@ -22,6 +22,9 @@ mod label;
 #[path = "lise/patches.rs"]
 mod patches;
 #[cfg(not(target_arch = "wasm32"))]
+#[path = "lise/ranges.rs"]
+mod ranges;
+#[cfg(not(target_arch = "wasm32"))]
 #[path = "lise/report.rs"]
 mod report;
 #[cfg(not(target_arch = "wasm32"))]

@@ -32,7 +32,8 @@ pub fn photo_path(base: Option<&Path>, photo: &str) -> PathBuf {
 
 /// Reads a photo and checks it is the size the manifest planned for.
 pub fn load_photo(path: &Path, width: u32, height: u32) -> Result<GrayImage, DatasetError> {
-    let bytes = std::fs::read(path).map_err(|source| DatasetError::Read { path: path.into(), source })?;
+    let bytes = crate::fsutil::read_file(path, crate::fsutil::MAX_PHOTO_FILE_BYTES)
+        .map_err(|source| DatasetError::Read { path: path.into(), source })?;
     let img = decode_gray(&bytes).map_err(|source| DatasetError::Photo { path: path.into(), source })?;
     if img.dimensions() != (width, height) {
         return Err(DatasetError::PhotoChanged {

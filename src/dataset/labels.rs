@@ -72,7 +72,9 @@ const NEEDED: [&str; 14] = [
 
 /// Reads a `labels.csv` file.
 pub fn read_labels(path: &Path) -> Result<Vec<LabelRow>, DatasetError> {
-    let file = std::fs::File::open(path).map_err(|source| DatasetError::Read { path: path.into(), source })?;
+    let file = crate::fsutil::read_file(path, crate::fsutil::MAX_TEXT_FILE_BYTES)
+        .map(std::io::Cursor::new)
+        .map_err(|source| DatasetError::Read { path: path.into(), source })?;
     parse_labels(file, path)
 }
 

@@ -123,7 +123,8 @@ impl Manifest {
 
     /// Reads a manifest, refusing other files and other layouts by name.
     pub fn read(path: &Path) -> Result<Manifest, DatasetError> {
-        let bytes = std::fs::read(path).map_err(|source| DatasetError::Read { path: path.into(), source })?;
+        let bytes = crate::fsutil::read_file(path, crate::fsutil::MAX_TEXT_FILE_BYTES)
+            .map_err(|source| DatasetError::Read { path: path.into(), source })?;
         Manifest::from_json(&bytes, path)
     }
 

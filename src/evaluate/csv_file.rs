@@ -64,7 +64,9 @@ pub(super) fn read_rows<T>(
     needed: &[&'static str],
     parse: impl Fn(&Row) -> Result<T, String>,
 ) -> Result<Vec<T>, EvaluateError> {
-    let file = std::fs::File::open(path).map_err(|source| EvaluateError::Read { path: path.into(), source })?;
+    let file = crate::fsutil::read_file(path, crate::fsutil::MAX_TEXT_FILE_BYTES)
+        .map(std::io::Cursor::new)
+        .map_err(|source| EvaluateError::Read { path: path.into(), source })?;
     parse_rows(file, path, needed, parse)
 }
 

@@ -41,7 +41,7 @@ pub use effects::Effects;
 pub use encode::encode;
 pub use print::{MarkerContent, MarkerSpec};
 pub use render::{Rendered, SceneSpec, render, render_with};
-pub use sample::{ImageFormat, Span, SurveyOptions, TextureChoice, scene_spec};
+pub use sample::{ImageFormat, RANGES, Span, SurveyOptions, TextureChoice, scene_spec};
 #[cfg(not(target_arch = "wasm32"))]
 pub use survey::{WrittenImage, write_survey};
 pub use texture::TextureKind;

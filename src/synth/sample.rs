@@ -255,6 +255,7 @@ impl SurveyOptions {
         if self.tilt_deg.min < 0.0 || self.focal_factor <= 0.0 {
             return invalid("tilt must be ≥ 0° and the focal factor positive".to_owned());
         }
+        self.check_ranges()?;
         if let Some(photos) = &self.photos {
             validate_photos(photos)?;
         }
@@ -275,6 +276,70 @@ impl SurveyOptions {
             ));
         }
         Ok(())
+    }
+}
+
+/// The valid range of each setting (the command line's help states them):
+/// beyond these a draw is meaningless or its rendering unbounded in time or
+/// memory (a blur of 1e6 px convolves every pixel with a kernel of millions).
+pub const RANGES: &[(&str, f64, f64)] = &[
+    ("image side (px)", 16.0, 20_000.0),
+    ("image pixels (MP)", 0.0, 80.0),
+    ("px/mm", 0.01, 1000.0),
+    ("marker side (mm)", 1.0, 10_000.0),
+    ("marker side (px)", 4.0, 20_000.0),
+    ("tilt (°)", 0.0, 60.0),
+    ("focal factor", 0.1, 10.0),
+    ("blur (px)", 0.0, 50.0),
+    ("noise (levels)", 0.0, 128.0),
+    ("gamma", 0.1, 10.0),
+    ("brightness", 0.0, 10.0),
+    ("vignetting", 0.0, 1.0),
+    ("gradient", 0.0, 1.0),
+    ("JPEG quality", 1.0, 100.0),
+    ("supersampling", 1.0, 16.0),
+    ("scenes", 1.0, 1_000_000.0),
+    ("images per scene", 1.0, 10_000.0),
+    ("markers per image", 0.0, 16.0),
+    ("decoys per image", 0.0, 64.0),
+];
+
+/// Whether `lo..=hi` lies within the range [`RANGES`] gives `name`.
+fn check_range(name: &str, lo: f64, hi: f64) -> Result<(), SynthError> {
+    let &(_, min, max) = RANGES.iter().find(|(n, ..)| *n == name).expect("a named range");
+    if lo.is_finite() && hi.is_finite() && min <= lo && hi <= max {
+        return Ok(());
+    }
+    let short = |v: f64| if v != 0.0 && !(1e-3..1e6).contains(&v.abs()) { format!("{v:e}") } else { format!("{v}") };
+    let got = if lo == hi { short(lo) } else { format!("{}:{}", short(lo), short(hi)) };
+    Err(SynthError::Invalid(format!("{name} must lie within {min}–{max}, got {got}")))
+}
+
+impl SurveyOptions {
+    fn check_ranges(&self) -> Result<(), SynthError> {
+        let span = |name: &str, s: Span| check_range(name, s.min, s.max);
+        let one = |name: &str, v: f64| check_range(name, v, v);
+        span("image side (px)", Span::new(self.width.min(self.height) as f64, self.width.max(self.height) as f64))?;
+        one("image pixels (MP)", self.width as f64 * self.height as f64 / 1e6)?;
+        span("px/mm", self.px_per_mm)?;
+        span("marker side (mm)", self.marker_mm)?;
+        if let Some(px) = self.marker_side_px {
+            span("marker side (px)", px)?;
+        }
+        span("tilt (°)", self.tilt_deg)?;
+        one("focal factor", self.focal_factor)?;
+        span("blur (px)", self.blur_px)?;
+        span("noise (levels)", self.noise)?;
+        span("gamma", self.gamma)?;
+        span("brightness", self.brightness)?;
+        span("vignetting", self.vignetting)?;
+        span("gradient", self.gradient)?;
+        span("JPEG quality", self.jpeg_quality)?;
+        one("supersampling", self.supersampling as f64)?;
+        one("scenes", self.scenes as f64)?;
+        one("images per scene", self.images_per_scene as f64)?;
+        one("markers per image", self.markers as f64)?;
+        span("decoys per image", self.decoys)
     }
 }
 
@@ -564,6 +629,23 @@ fn reach_px(marker: &MarkerSpec, view: &PlaneView) -> Result<(Point, f64), Synth
 mod tests {
     use super::*;
     use crate::synth::texture::photo::PhotoPart;
+
+    #[test]
+    fn settings_beyond_their_range_are_refused_by_name_before_rendering() {
+        let with = |f: fn(&mut SurveyOptions)| {
+            let mut o = SurveyOptions::default();
+            f(&mut o);
+            o.validate().map_err(|e| e.to_string())
+        };
+        assert!(with(|_| {}).is_ok());
+        let err = with(|o| o.blur_px = Span::fixed(1e300)).unwrap_err();
+        assert!(err.contains("blur (px) must lie within 0–50, got 1e300"), "{err}");
+        assert!(with(|o| o.blur_px = Span::new(0.0, 1e6)).unwrap_err().contains("blur"));
+        assert!(with(|o| o.noise = Span::fixed(f64::INFINITY)).unwrap_err().contains("noise"));
+        assert!(with(|o| (o.width, o.height) = (20_000, 20_000)).unwrap_err().contains("image pixels"));
+        assert!(with(|o| o.supersampling = 0).unwrap_err().contains("supersampling"));
+        assert!(with(|o| o.jpeg_quality = Span::fixed(101.0)).unwrap_err().contains("JPEG quality"));
+    }
 
     #[test]
     fn spans_parse() {

@@ -78,7 +78,7 @@ impl Checkpoint {
     /// The state of the last finished epoch.
     pub fn read_state(&self) -> Result<RunState, TrainError> {
         let path = self.state_file();
-        let bytes = std::fs::read(&path).map_err(|e| {
+        let bytes = crate::fsutil::read_file(&path, crate::fsutil::MAX_TEXT_FILE_BYTES).map_err(|e| {
             self.broken(&path, format!("no checkpoint to resume from ({e}); start the run without --resume"))
         })?;
         serde_json::from_slice(&bytes).map_err(|e| self.broken(&path, format!("damaged checkpoint state: {e}")))
@@ -135,7 +135,7 @@ pub fn start_run(run_dir: &Path, run_file: &Path, cfg: &TrainConfig) -> Result<(
 
 /// The settings of the run being resumed.
 pub fn read_run_config(run_file: &Path) -> Result<TrainConfig, TrainError> {
-    let bytes = std::fs::read(run_file)
+    let bytes = crate::fsutil::read_file(run_file, crate::fsutil::MAX_TEXT_FILE_BYTES)
         .map_err(|e| TrainError::Run { path: run_file.into(), reason: format!("no run to resume here ({e})") })?;
     serde_json::from_slice(&bytes)
         .map_err(|e| TrainError::Run { path: run_file.into(), reason: format!("damaged run settings: {e}") })
@@ -152,5 +152,6 @@ fn write(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
 }
 
 fn read(path: &Path) -> Result<Vec<u8>, TrainError> {
-    std::fs::read(path).map_err(|source| TrainError::Io { path: path.into(), source })
+    crate::fsutil::read_file(path, crate::fsutil::MAX_MODEL_FILE_BYTES)
+        .map_err(|source| TrainError::Io { path: path.into(), source })
 }

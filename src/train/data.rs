@@ -102,7 +102,8 @@ impl PatchSet {
 
 fn read_patch(path: &Path, side: u32) -> Result<GrayImage, TrainError> {
     let bad = |reason: String| TrainError::Patch { path: path.into(), reason };
-    let bytes = std::fs::read(path).map_err(|e| bad(format!("cannot read it ({e}); run `lise patches` first")))?;
+    let bytes = crate::fsutil::read_file(path, crate::fsutil::MAX_PHOTO_FILE_BYTES)
+        .map_err(|e| bad(format!("cannot read it ({e}); run `lise patches` first")))?;
     let img = image::load_from_memory(&bytes).map_err(|e| bad(format!("not an image: {e}")))?.into_luma8();
     if img.dimensions() != (side, side) {
         return Err(bad(format!("{}×{} px, the manifest says {side}×{side}", img.width(), img.height())));

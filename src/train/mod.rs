@@ -461,7 +461,8 @@ pub fn train(
 /// refused unless its shape is `network`.
 fn warm_start(path: &Path, network: &ScaleNetConfig, device: &Device) -> Result<ScaleNet, TrainError> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|source| TrainError::Io { path: path.into(), source })?;
+    let bytes = crate::fsutil::read_file(path, crate::fsutil::MAX_MODEL_FILE_BYTES)
+        .map_err(|source| TrainError::Io { path: path.into(), source })?;
     let meta = model_file::read_meta(&bytes, &name)?;
     if meta.network != *network {
         return Err(TrainError::Config(format!(

@@ -5,6 +5,7 @@
 //! later estimate's interval is scaled by.
 
 use super::estimate::{EstimateFlags, estimate_photo};
+use crate::ranges::within;
 use anyhow::{Context, Result, bail};
 use lise::dataset::cut::photo_path;
 use lise::dataset::{Manifest, Split};
@@ -27,8 +28,8 @@ pub struct Args {
     /// Folder the manifest's relative photo paths start from (default: the current folder).
     #[arg(long, value_name = "DIR")]
     pub photos_from: Option<PathBuf>,
-    /// Patches per validation photo, as `lise estimate --patches` will take.
-    #[arg(long, default_value_t = 50, value_name = "N")]
+    /// Patches per validation photo, as `lise estimate --patches` will take (1–1000).
+    #[arg(long, default_value_t = 50, value_name = "N", value_parser = within(1usize, 1000))]
     pub photo_patches: usize,
     /// How the validation photos are estimated: as `lise estimate` will be.
     #[command(flatten)]
@@ -41,7 +42,8 @@ pub struct Args {
 pub fn run(args: Args) -> Result<()> {
     let device = args.backend.device().map_err(anyhow::Error::msg)?;
     let name = args.model.display().to_string();
-    let bytes = std::fs::read(&args.model).with_context(|| format!("cannot read {name}"))?;
+    let bytes = lise::fsutil::read_file(&args.model, lise::fsutil::MAX_MODEL_FILE_BYTES)
+        .with_context(|| format!("cannot read {name}"))?;
     let loaded = model_file::from_bytes(&bytes, &name, &device)?;
     let manifest = Manifest::read(&args.patches.join("manifest.json"))?;
     if manifest.out_px as usize != loaded.meta.network.input_px {

@@ -1,5 +1,6 @@
 //! `lise detect`: markers in each image, as JSON lines or a table.
 
+use crate::ranges::within;
 use anyhow::{Context, Result, bail};
 use lise::marker::{DetectorConfig, Dictionary, detect};
 use std::path::PathBuf;
@@ -18,8 +19,8 @@ pub struct Args {
     /// One JSON object per line per image instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// Smallest marker side in pixels to search for.
-    #[arg(long, default_value_t = 16.0, value_name = "PX")]
+    /// Smallest marker side in pixels to search for (4–10000).
+    #[arg(long, default_value_t = 16.0, value_name = "PX", value_parser = within(4.0, 10_000.0))]
     pub min_side: f64,
     /// Skip sub-pixel corner refinement.
     #[arg(long)]
@@ -61,7 +62,7 @@ pub fn run(args: Args) -> Result<()> {
         );
     }
     for path in &args.images {
-        let gray = match std::fs::read(path)
+        let gray = match lise::fsutil::read_file(path, lise::fsutil::MAX_PHOTO_FILE_BYTES)
             .with_context(|| format!("cannot read {}", path.display()))
             .and_then(|b| lise::photo::decode_gray(&b).with_context(|| format!("{}", path.display())))
         {

@@ -4,6 +4,7 @@
 //! interval the model's calibration gives and warnings where the photo is
 //! unlike its validation photos.
 
+use crate::ranges::within;
 use anyhow::{Context, Result, bail};
 use lise::estimate::{Confidence, Estimate, EstimateOptions, Views, estimate, judge};
 use lise::geometry::Point;
@@ -29,8 +30,8 @@ pub struct Args {
     /// polygons, each a list of [x, y] image points. Applies to every photo.
     #[arg(long, value_name = "FILE")]
     pub exclude: Option<PathBuf>,
-    /// Patches per photo.
-    #[arg(long, default_value_t = 50)]
+    /// Patches per photo (1–1000).
+    #[arg(long, default_value_t = 50, value_parser = within(1usize, 1000))]
     pub patches: usize,
     #[command(flatten)]
     pub flags: EstimateFlags,
@@ -48,11 +49,11 @@ pub struct EstimateFlags {
     /// Seed of the patch placement.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Sizes each patch is read at (test-time zoom; 1: the trained size only).
-    #[arg(long, default_value_t = Views::default().zooms)]
+    /// Sizes each patch is read at (test-time zoom; 1: the trained size only; 1–9).
+    #[arg(long, default_value_t = Views::default().zooms, value_parser = within(1u32, 9))]
     pub zooms: u32,
-    /// The largest size as a multiple of the trained patch (and its inverse the smallest).
-    #[arg(long, default_value_t = Views::default().zoom_span)]
+    /// The largest size as a multiple of the trained patch (and its inverse the smallest; 1–4).
+    #[arg(long, default_value_t = Views::default().zoom_span, value_parser = within(1.0, 4.0))]
     pub zoom_span: f64,
     /// Read each size mirrored as well.
     #[arg(long, default_value_t = Views::default().mirror, action = clap::ArgAction::Set, value_name = "BOOL")]
@@ -145,7 +146,8 @@ pub fn estimate_photo(
     search_markers: bool,
     predictor: &mut NetPredictor,
 ) -> Result<(Estimate, (u32, u32))> {
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let bytes = lise::fsutil::read_file(path, lise::fsutil::MAX_PHOTO_FILE_BYTES)
+        .with_context(|| format!("cannot read {}", path.display()))?;
     let photo = lise::photo::decode_gray(&bytes).with_context(|| path.display().to_string())?;
     let markers = if search_markers { detect(&photo, detector) } else { Vec::new() };
     let e = estimate(&photo, rois, &markers, options, predictor).with_context(|| path.display().to_string())?;
@@ -200,7 +202,9 @@ fn json_line(path: &Path, e: &Estimate, c: &Confidence) -> String {
 
 /// Polygons from `[[[x, y], ...], ...]`, each as a polygon ROI.
 fn read_exclusions(path: &Path) -> Result<Vec<Roi>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let bytes = lise::fsutil::read_file(path, lise::fsutil::MAX_TEXT_FILE_BYTES)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    let text = String::from_utf8(bytes).with_context(|| format!("{}: not UTF-8 text", path.display()))?;
     let polygons: Vec<Vec<[f64; 2]>> = serde_json::from_str(&text)
         .with_context(|| format!("{}: expected a list of polygons, each a list of [x, y] points", path.display()))?;
     polygons

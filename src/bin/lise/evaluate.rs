@@ -114,7 +114,8 @@ fn mean_training_label(manifest: &Manifest) -> f64 {
 
 fn record_test_error(path: &std::path::Path, report: &AccuracyReport) -> Result<()> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {name}"))?;
+    let bytes = lise::fsutil::read_file(path, lise::fsutil::MAX_MODEL_FILE_BYTES)
+        .with_context(|| format!("cannot read {name}"))?;
     let mut meta = model_file::read_meta(&bytes, &name)?;
     let row = &report.model.per_image_median;
     meta.test_error = Some(TestError {

@@ -1,5 +1,6 @@
 //! `lise label`: every photo of a survey labelled with its scale from its marker.
 
+use crate::ranges::within;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use lise::survey::{CSV_HEADER, Label, LabelStatus, LabelSummary, label_photo, list_survey};
@@ -10,8 +11,8 @@ use std::path::{Path, PathBuf};
 pub struct Args {
     /// Survey folder: one sub-folder per scene, photos (jpg/jpeg/png, any case) inside.
     pub root: PathBuf,
-    /// Printed side of the marker's black square, in millimetres.
-    #[arg(long, value_name = "MM")]
+    /// Printed side of the marker's black square, in millimetres (1–10000).
+    #[arg(long, value_name = "MM", value_parser = within(1.0, 10_000.0))]
     pub marker_mm: f64,
     /// Dictionary of the marker (default: search the common ones).
     #[arg(long = "dictionary", short = 'd', value_name = "D")]
@@ -19,8 +20,8 @@ pub struct Args {
     /// Where to write the CSV (one row per photo).
     #[arg(long, default_value = "labels.csv")]
     pub out: PathBuf,
-    /// Smallest marker side in pixels to search for.
-    #[arg(long, default_value_t = 16.0, value_name = "PX")]
+    /// Smallest marker side in pixels to search for (4–10000).
+    #[arg(long, default_value_t = 16.0, value_name = "PX", value_parser = within(4.0, 10_000.0))]
     pub min_side: f64,
 }
 
@@ -28,12 +29,22 @@ pub struct Args {
 const PHOTOS_AT_ONCE: usize = 4;
 
 pub fn run(args: Args) -> Result<()> {
-    if !(args.marker_mm.is_finite() && args.marker_mm > 0.0) {
-        bail!("--marker-mm must be a positive length in mm, got {}", args.marker_mm);
-    }
     let cfg = super::detect::detector_config(&args.dictionaries, args.min_side, true)?;
+    lise::fsutil::check_writable_file(&args.out).with_context(|| format!("cannot write {}", args.out.display()))?;
     let survey =
         list_survey(&args.root).with_context(|| format!("cannot read survey folder {}", args.root.display()))?;
+    if !survey.not_utf8.is_empty() {
+        let names: Vec<String> = survey.not_utf8.iter().map(|p| format!("  {}", p.display())).collect();
+        bail!(
+            "{} photo or scene names are not UTF-8 (labels.csv and the patch manifest store paths as UTF-8 text); \
+             rename them and run again:\n{}",
+            names.len(),
+            names.join("\n")
+        );
+    }
+    for (entry, reason) in &survey.left_out {
+        eprintln!("lise: left out {}: {reason}", entry.display());
+    }
     for stray in &survey.outside_scenes {
         eprintln!("lise: skipped {}: photos must sit in a scene folder (<root>/<scene>/<photo>)", stray.display());
     }
@@ -67,8 +78,10 @@ pub fn run(args: Args) -> Result<()> {
     }
     let s = LabelSummary::of(&labels);
     let scenes: std::collections::BTreeSet<&str> = labels.iter().map(|l| l.photo.scene.as_str()).collect();
+    let left_out = survey.left_out.len() + survey.outside_scenes.len() + survey.unreadable_scenes.len();
     println!(
-        "{} photos in {} scenes: {} labelled, {} no marker, {} several markers, {} implausible, {} unreadable; written to {}",
+        "{} photos in {} scenes: {} labelled, {} no marker, {} several markers, {} implausible, {} unreadable; \
+         {left_out} entries left out (named above); written to {}",
         s.total(),
         scenes.len(),
         s.ok,

@@ -2,6 +2,7 @@
 //! every patch (balanced by scale, split by scene) and, unless asked not to,
 //! the patch images themselves.
 
+use crate::ranges::within;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use lise::dataset::cut::write_patch_images;
@@ -24,24 +25,24 @@ pub struct Args {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Patch side in source pixels; default: the largest that fits beside
-    /// the marker in the closest photo (the method's rule), with headroom.
-    #[arg(long, value_name = "PX")]
+    /// the marker in the closest photo (the method's rule), with headroom (8–10000).
+    #[arg(long, value_name = "PX", value_parser = within(8.0, 10_000.0))]
     pub patch_px: Option<f64>,
-    /// Side of the cut patches, the network input, in pixels.
-    #[arg(long, default_value_t = 299, value_name = "PX")]
+    /// Side of the cut patches, the network input, in pixels (32–1024, the inputs `lise train` takes).
+    #[arg(long, default_value_t = 299, value_name = "PX", value_parser = within(32u32, 1024))]
     pub out_px: u32,
     /// How the 10 scale bins divide the photos' range: log (bins of equal
     /// ratio) or linear (of equal width, as the method's authors binned).
     #[arg(long, value_enum, default_value_t = BinSpacing::default(), hide_possible_values = true)]
     pub bin_spacing: BinSpacing,
-    /// Training patches per scale bin (every bin gets exactly this many).
-    #[arg(long, default_value_t = 400, value_name = "N")]
+    /// Training patches per scale bin (every bin gets exactly this many; 1–100000).
+    #[arg(long, default_value_t = 400, value_name = "N", value_parser = within(1usize, 100_000))]
     pub train_per_bin: usize,
-    /// Validation patches per scale bin.
-    #[arg(long, default_value_t = 100, value_name = "N")]
+    /// Validation patches per scale bin (1–100000).
+    #[arg(long, default_value_t = 100, value_name = "N", value_parser = within(1usize, 100_000))]
     pub validation_per_bin: usize,
-    /// Test patches per held-out photo.
-    #[arg(long, default_value_t = 50, value_name = "N")]
+    /// Test patches per held-out photo (1–1000).
+    #[arg(long, default_value_t = 50, value_name = "N", value_parser = within(1usize, 1000))]
     pub test_per_photo: usize,
     /// No zoom augmentation of training patches.
     #[arg(long)]

@@ -30,8 +30,15 @@ Examples:
   lise synth out/real-train --texture-image a.jpg --texture-image b.jpg --structures 2 --texture-part train
   lise synth out/real-test --texture-image a.jpg --texture-image b.jpg --structures 2 --texture-part test --markers 0";
 
+/// The examples and the valid range of every setting.
+fn after_help() -> String {
+    let ranges: Vec<String> = lise::synth::RANGES.iter().map(|(name, lo, hi)| format!("{name} {lo}–{hi}")).collect();
+    let lines: Vec<String> = ranges.chunks(4).map(|c| format!("  {}", c.join(", "))).collect();
+    format!("{AFTER_HELP}\n\nValid ranges, checked before anything is rendered:\n{}", lines.join("\n"))
+}
+
 #[derive(clap::Args)]
-#[command(after_help = AFTER_HELP)]
+#[command(after_help = after_help())]
 pub struct Args {
     /// Output folder; scenes become sub-folders `scene_000/`, images `img_000.jpg` + `img_000.json`.
     pub out: PathBuf,

@@ -1,6 +1,7 @@
 //! `lise train`: the scale estimator from a patch dataset, with a progress
 //! bar, per-epoch metrics and checkpoints, and `--resume` after a stop.
 
+use crate::ranges::within;
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use lise::evaluate::EpochMetrics;
@@ -25,33 +26,34 @@ pub struct Args {
     /// shape is taken from it, so --width and --head-width are not needed.
     #[arg(long, value_name = "MODEL", conflicts_with = "resume")]
     pub init: Option<PathBuf>,
-    /// Epochs to train in all.
-    #[arg(long)]
+    /// Epochs to train in all (1–10000).
+    #[arg(long, value_parser = within(1usize, 10_000))]
     pub epochs: Option<usize>,
-    /// MobileNetV2 width multiplier.
-    #[arg(long, default_value_t = 1.0)]
+    /// MobileNetV2 width multiplier (0.1–2).
+    #[arg(long, default_value_t = 1.0, value_parser = within(0.1, 2.0))]
     pub width: f64,
-    /// Width of the head's dense layer.
-    #[arg(long, default_value_t = 1280)]
+    /// Width of the head's dense layer (1–8192).
+    #[arg(long, default_value_t = 1280, value_parser = within(1usize, 8192))]
     pub head_width: usize,
-    #[arg(long, default_value_t = 32)]
+    /// Patches per optimiser step (1–1024).
+    #[arg(long, default_value_t = 32, value_parser = within(1usize, 1024))]
     pub batch_size: usize,
     /// Peak learning rate (reached after the warm-up; the starting one with --schedule time-decay). The default
-    /// suits adamw; the method's sgd used 1e-3…1e-4.
-    #[arg(long, default_value_t = 3e-3)]
+    /// suits adamw; the method's sgd used 1e-3…1e-4 (1e-7–1).
+    #[arg(long, default_value_t = 3e-3, value_parser = within(1e-7, 1.0))]
     pub lr: f64,
     /// How the learning rate moves: cosine (a linear warm-up, then half a cosine down to 1 % of the peak at the
     /// last epoch) or time-decay (the method's lr / (1 + decay · step)).
     #[arg(long, value_enum, ignore_case = true, hide_possible_values = true, default_value = "cosine")]
     pub schedule: lise::train::Schedule,
-    /// Epochs of linear warm-up (cosine schedule).
-    #[arg(long, default_value_t = 1.0)]
+    /// Epochs of linear warm-up (cosine schedule; 0–1000).
+    #[arg(long, default_value_t = 1.0, value_parser = within(0.0, 1000.0))]
     pub warmup_epochs: f64,
-    /// Time-based learning-rate decay per step: lr / (1 + decay · step) (time-decay schedule).
-    #[arg(long, default_value_t = 1e-3)]
+    /// Time-based learning-rate decay per step: lr / (1 + decay · step) (time-decay schedule; 0–1).
+    #[arg(long, default_value_t = 1e-3, value_parser = within(0.0, 1.0))]
     pub lr_decay: f64,
-    /// Momentum of SGD.
-    #[arg(long, default_value_t = 0.9)]
+    /// Momentum of SGD (0–0.999).
+    #[arg(long, default_value_t = 0.9, value_parser = within(0.0, 0.999))]
     pub momentum: f64,
     /// Optimiser: adamw, sgd (the method's) or adam.
     #[arg(long, value_enum, ignore_case = true, hide_possible_values = true, default_value = "adamw")]
@@ -63,12 +65,12 @@ pub struct Args {
     /// for comparisons with models trained before).
     #[arg(long)]
     pub softplus_output: bool,
-    /// Weight decay: decoupled for adamw, an L2 penalty for sgd and adam.
-    #[arg(long, default_value_t = 1e-4)]
+    /// Weight decay: decoupled for adamw, an L2 penalty for sgd and adam (0–1).
+    #[arg(long, default_value_t = 1e-4, value_parser = within(0.0, 1.0))]
     pub weight_decay: f64,
     /// Copies of the network that share each batch, one thread each, their gradients averaged (data-parallel): uses
-    /// cores one copy leaves idle. Batch norm then sees batch-size / replicas patches at a time.
-    #[arg(long, default_value_t = 1, value_name = "N")]
+    /// cores one copy leaves idle. Batch norm then sees batch-size / replicas patches at a time (1–64).
+    #[arg(long, default_value_t = 1, value_name = "N", value_parser = within(1usize, 64))]
     pub replicas: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -96,7 +98,8 @@ pub fn run(args: Args) -> Result<()> {
     let device = args.backend.device().map_err(anyhow::Error::msg)?;
     let (network, log_output) = match &args.init {
         Some(model) => {
-            let bytes = std::fs::read(model).with_context(|| format!("cannot read {}", model.display()))?;
+            let bytes = lise::fsutil::read_file(model, lise::fsutil::MAX_MODEL_FILE_BYTES)
+                .with_context(|| format!("cannot read {}", model.display()))?;
             let meta = lise::model_file::read_meta(&bytes, &model.display().to_string())?;
             (meta.network, meta.head != ScaleHead::Softplus)
         }

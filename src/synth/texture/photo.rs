@@ -220,7 +220,8 @@ pub struct PhotoTexture {
 impl PhotoTexture {
     /// Reads, decodes and checks the photo at `path` (see [`Self::from_gray`]).
     pub fn load(path: &Path, part: PhotoPart, split: f64) -> Result<PhotoTexture, SynthError> {
-        let bytes = std::fs::read(path).map_err(|e| photo_error(path, format!("cannot read it: {e}")))?;
+        let bytes = crate::fsutil::read_file(path, crate::fsutil::MAX_PHOTO_FILE_BYTES)
+            .map_err(|e| photo_error(path, format!("cannot read it: {e}")))?;
         let gray = crate::photo::decode_gray(&bytes).map_err(|e| photo_error(path, e.to_string()))?;
         PhotoTexture::from_gray(path, gray, part, split)
     }
