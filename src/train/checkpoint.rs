@@ -32,6 +32,10 @@ pub struct RunState {
     /// from); runs from before the field had the softplus output.
     #[serde(default)]
     pub head: Option<ScaleHead>,
+    /// SHA-256 of each checkpoint file by name, checked before it is
+    /// loaded; empty in checkpoints written before checksums.
+    #[serde(default)]
+    pub checksums: std::collections::BTreeMap<String, String>,
 }
 
 /// A run's checkpoint folder.
@@ -69,10 +73,20 @@ impl Checkpoint {
         write(&self.model_file(epoch), &weights)?;
         let optim_bytes = optim.into_bytes().map_err(|e| self.broken(&self.optim_file(epoch), e.to_string()))?;
         write(&self.optim_file(epoch), &optim_bytes)?;
-        let json = serde_json::to_vec_pretty(state).expect("run state serialises");
+        let mut state = state.clone();
+        state.checksums = [(self.model_file(epoch), &weights[..]), (self.optim_file(epoch), &optim_bytes[..])]
+            .into_iter()
+            .map(|(path, bytes)| (file_name(&path), crate::fsutil::sha256_hex(bytes)))
+            .collect();
+        let json = serde_json::to_vec_pretty(&state).expect("run state serialises");
         write(&self.state_file(), &json)?;
         self.remove_other_epochs(epoch);
         Ok(())
+    }
+
+    /// Whether an epoch was ever saved here.
+    pub fn has_state(&self) -> bool {
+        self.state_file().exists()
     }
 
     /// The state of the last finished epoch.
@@ -92,15 +106,34 @@ impl Checkpoint {
         device: &Device,
     ) -> Result<(ScaleNet, ModuleOptimizer), TrainError> {
         let model_path = self.model_file(state.epochs_done);
-        let bytes = read(&model_path)?;
+        let bytes = self.read_checked(&model_path, state)?;
         let mut net = cfg.network.init(device).with_scale_head(state.head.unwrap_or(ScaleHead::Softplus));
         model_file::load_weights(&mut net, &bytes, &model_path.display().to_string(), false)?;
         let optim_path = self.optim_file(state.epochs_done);
         let optim = cfg
             .optimizer()
-            .from_bytes(Bytes::from_bytes_vec(read(&optim_path)?))
+            .from_bytes(Bytes::from_bytes_vec(self.read_checked(&optim_path, state)?))
             .map_err(|e| self.broken(&optim_path, format!("damaged optimiser state: {e}")))?;
         Ok((net, optim))
+    }
+
+    /// A checkpoint file's bytes, refused when they are not those its
+    /// checksum in the state records (a disk error, an edit, a copy cut
+    /// short): training on from damaged weights would only show up later
+    /// as a diverged loss.
+    fn read_checked(&self, path: &Path, state: &RunState) -> Result<Vec<u8>, TrainError> {
+        let bytes = read(path)?;
+        if let Some(expected) = state.checksums.get(&file_name(path))
+            && crate::fsutil::sha256_hex(&bytes) != *expected
+        {
+            return Err(self.broken(
+                path,
+                "checkpoint damaged: its bytes do not match the checksum state.json records; start the run again \
+                 (or from best.lise with --init)"
+                    .into(),
+            ));
+        }
+        Ok(bytes)
     }
 
     fn remove_other_epochs(&self, keep: usize) {
@@ -120,9 +153,14 @@ impl Checkpoint {
     }
 }
 
-/// Creates the run folder and its `run.json`, refusing to overwrite a run.
-pub fn start_run(run_dir: &Path, run_file: &Path, cfg: &TrainConfig) -> Result<(), TrainError> {
-    if run_file.exists() {
+fn file_name(path: &Path) -> String {
+    path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()
+}
+
+/// Creates the run folder and its `run.json`, refusing to overwrite a run
+/// that finished an epoch (one that did not has nothing to lose).
+pub fn start_run(run_dir: &Path, run_file: &Path, cfg: &TrainConfig, ckpt: &Checkpoint) -> Result<(), TrainError> {
+    if run_file.exists() && ckpt.has_state() {
         return Err(TrainError::Run {
             path: run_dir.into(),
             reason: "holds a run already: pass --resume to continue it, or choose another folder".into(),

@@ -346,7 +346,14 @@ pub fn train(
     observer: &mut dyn TrainObserver,
 ) -> Result<TrainSummary, TrainError> {
     let run_file = run_dir.join("run.json");
-    let resume = matches!(start, Start::Resume { .. });
+    // Held to the end: a second run on this folder is refused, not raced.
+    let _lock = crate::fsutil::FolderLock::acquire(run_dir, "run.lock")
+        .map_err(|e| TrainError::Run { path: run_dir.into(), reason: e.to_string() })?;
+    let ckpt = Checkpoint::new(run_dir.join("checkpoint"));
+    // A run killed before its first epoch ended has settings but nothing
+    // trained: resuming it starts it over with those settings, and a new
+    // run may take its place.
+    let resume = matches!(start, Start::Resume { .. }) && ckpt.has_state();
     let cfg = match start {
         Start::New => cfg.clone(),
         Start::Resume { epochs } => {
@@ -372,7 +379,6 @@ pub fn train(
     }
 
     let autodiff = device.clone().autodiff();
-    let ckpt = Checkpoint::new(run_dir.join("checkpoint"));
     let (mut net, mut optim, mut state) = if resume {
         let state = ckpt.read_state()?;
         let (net, optim) = ckpt.load(&state, &cfg, &autodiff)?;
@@ -393,7 +399,7 @@ pub fn train(
                     .into(),
             ));
         }
-        checkpoint::start_run(run_dir, &run_file, &cfg)?;
+        checkpoint::start_run(run_dir, &run_file, &cfg, &ckpt)?;
         (net.clone(), cfg.optimizer(), RunState { head: Some(net.scale_head()), ..RunState::default() })
     };
     let steps_per_epoch = train_set.len().div_ceil(cfg.batch_size);

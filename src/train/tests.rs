@@ -177,13 +177,23 @@ fn a_checkpoint_continues_exactly_where_it_stopped() {
     // Straight on, and from the checkpoint: the momentum must have been kept.
     let straight = step(net, &mut optim);
     let read = ckpt.read_state().unwrap();
-    assert_eq!(read, state);
+    assert_eq!(RunState { checksums: Default::default(), ..read.clone() }, state);
+    assert_eq!(read.checksums.len(), 2, "{:?}", read.checksums);
     let (restored, mut restored_optim) = ckpt.load(&read, &cfg, &device).unwrap();
     let resumed = step(restored, &mut restored_optim);
 
     let probe = Tensor::<4>::random([2, 1, 32, 32], Distribution::Uniform(-1.0, 1.0), &Device::flex());
     let want = straight.valid().forward(probe.clone()).into_data();
     resumed.valid().forward(probe).into_data().assert_approx_eq::<f32>(&want, Tolerance::relative(1e-5));
+
+    // One flipped byte in the optimiser's state, and the checkpoint is refused by name.
+    let optim_file = dir.path().join("checkpoint/optim-0001.bpk");
+    let mut bytes = std::fs::read(&optim_file).unwrap();
+    let last = bytes.len() - 1;
+    bytes[last] ^= 1;
+    std::fs::write(&optim_file, bytes).unwrap();
+    let err = ckpt.load(&read, &cfg, &device).map(|_| ()).unwrap_err().to_string();
+    assert!(err.contains("optim-0001.bpk") && err.contains("checkpoint damaged"), "{err}");
 }
 
 #[test]

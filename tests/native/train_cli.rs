@@ -136,6 +136,10 @@ fn train_survives_sigkill_resumes_exactly_then_evaluates_and_estimates() {
         assert!(Instant::now() < deadline, "no checkpoint after 600 s");
         std::thread::sleep(Duration::from_millis(10));
     }
+    // While it runs, the folder is its own: a second run on it is refused by the lock.
+    let rival = lise(&["train", "--resume", "--out", killed.to_str().unwrap()]);
+    let rival_err = String::from_utf8_lossy(&rival.stderr);
+    assert!(!rival.status.success() && rival_err.contains(&format!("in use by process {}", child.id())), "{rival_err}");
     child.kill().unwrap(); // SIGKILL on Unix
     child.wait().unwrap();
     let at_kill = epochs_done(&killed);
@@ -155,6 +159,40 @@ fn train_survives_sigkill_resumes_exactly_then_evaluates_and_estimates() {
     }
     ok(lise(&["train", "--resume", "--epochs", "5", "--patches", p, "--out", killed.to_str().unwrap()]), "resume");
     assert_eq!(metrics(&killed).len(), 5);
+
+    // A checkpoint damaged on disk is refused as such, not trained on.
+    let weights = killed.join("checkpoint/model-0005.bpk");
+    let mut bytes = std::fs::read(&weights).unwrap();
+    let middle = bytes.len() / 2;
+    bytes[middle..middle + 64].iter_mut().for_each(|b| *b ^= 0x5a);
+    std::fs::write(&weights, &bytes).unwrap();
+    let damaged = lise(&["train", "--resume", "--epochs", "6", "--out", killed.to_str().unwrap()]);
+    let damaged_err = String::from_utf8_lossy(&damaged.stderr);
+    assert!(!damaged.status.success() && damaged_err.contains("checkpoint damaged"), "{damaged_err}");
+
+    // Killed before its first epoch ended: resumed (from its saved settings,
+    // no --patches needed) or started afresh, without hand work.
+    for (name, how) in [("early-resumed", "resume"), ("early-restarted", "restart")] {
+        let early = dir.path().join(name);
+        let mut child = Command::new(env!("CARGO_BIN_EXE_lise"))
+            .args(train_args(p, early.to_str().unwrap(), "1"))
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        while !early.join("run.json").exists() {
+            assert!(child.try_wait().unwrap().is_none(), "the run ended before it could be killed");
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        child.kill().unwrap();
+        child.wait().unwrap();
+        assert_eq!(epochs_done(&early), 0, "{name}: killed too late");
+        let out = early.to_str().unwrap();
+        match how {
+            "resume" => ok(lise(&["train", "--resume", "--out", out]), name),
+            _ => ok(lise(&train_args(p, out, "1")), name),
+        };
+        assert_eq!(epochs_done(&early), 1, "{name}");
+    }
 
     // Evaluate on the held-out scenes. Five epochs of a tiny network learn
     // little (the demo model's test, tests/native/demo_model.rs, checks skill);

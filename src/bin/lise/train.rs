@@ -105,8 +105,14 @@ pub fn run(args: Args) -> Result<()> {
         }
         None => (ScaleNetConfig::new().with_width(args.width).with_head_width(args.head_width), !args.softplus_output),
     };
-    let mut cfg = config(&args, network)?;
-    cfg.log_output = log_output;
+    // A resumed run keeps its saved settings, its dataset's place included.
+    let cfg = if args.resume {
+        lise::train::checkpoint::read_run_config(&args.out.join("run.json"))?
+    } else {
+        let mut cfg = config(&args, network)?;
+        cfg.log_output = log_output;
+        cfg
+    };
     let start = if args.resume { Start::Resume { epochs: args.epochs } } else { Start::New };
     let mut bar = Bars::new();
     let summary = train(&cfg, &args.out, start, &device, &mut bar)
