@@ -4,8 +4,9 @@
 //! The library is shared by both faces of the crate, the web app (wasm32) and
 //! the native command-line binary. Its modules in layers, each using only
 //! those before it in this list (`tests/native/layers.rs` checks it):
-//! - primitives: [`geometry`], [`photo`], [`stats`] (quantiles, spread),
-//!   [`fsutil`] (bounded reads of regular files, atomic writes), `parallel` (rayon where there are
+//! - primitives: [`geometry`], [`fsutil`] (bounded reads of regular files,
+//!   atomic writes, checksums, folder locks), [`photo`] (bounded decoding),
+//!   [`stats`] (quantiles, spread), `parallel` (rayon where there are
 //!   threads);
 //! - domain: [`marker`] (ArUco dictionaries, detection, scale from a marker);
 //!   [`patches`] (sampling texture patches away from the marker and ROIs,

@@ -4,15 +4,19 @@
 //! seen in training and the accuracy measured on held-out scenes.
 //!
 //! The same bytes load natively and in the browser. Loading checks the file
-//! before trusting it and refuses a foreign, truncated or mismatched file
-//! with a message that says which and why.
+//! before trusting it and refuses a foreign, truncated, padded, damaged or
+//! mismatched file with a message that says which and why: from format 3 on
+//! the file carries the SHA-256 of its weights ([`CHECKSUM_KEY`]), so a
+//! flipped byte anywhere in them is caught before a single estimate is made.
 
 use crate::model::{ScaleHead, ScaleNet, ScaleNetConfig};
 use burn::module::Module;
-use burn::store::burn_pack::{Reader, Writer};
+use burn::store::burn_pack::{Reader, Tensor as PackTensor, Writer};
 use burn::store::{BurnpackStore, HalfPrecisionAdapter, ModuleSnapshot};
+use burn::tensor::DType;
 use burn::tensor::{Bytes, Device};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// Metadata key naming the kind of file; only LISE scale models carry it.
 pub const KIND_KEY: &str = "lise.kind";
@@ -20,10 +24,20 @@ pub const KIND_KEY: &str = "lise.kind";
 pub const KIND: &str = "lise-scale-model";
 /// Metadata key of the JSON [`ModelMeta`].
 pub const META_KEY: &str = "lise.meta";
-/// The layout of [`ModelMeta`] this code writes. Version 2 added
+/// Metadata key of the weights' checksum: the SHA-256, in hex, of every
+/// tensor's name, type, shape and bytes in name order ([`weights_checksum`]).
+pub const CHECKSUM_KEY: &str = "lise.weights_sha256";
+/// The layout of [`ModelMeta`] this code writes. Version 3 added the
+/// weights' checksum (required from it on); version 2 added
 /// [`ModelMeta::head`] (the scale-free output); version 1 files, whose
-/// networks all end in a softplus, still load.
-pub const FORMAT_VERSION: u32 = 2;
+/// networks all end in a softplus, and version 2 files still load, their
+/// weights unverified ([`Integrity::Unverified`]).
+pub const FORMAT_VERSION: u32 = 3;
+/// The first layout that carries the weights' checksum.
+pub const CHECKSUM_FORMAT_VERSION: u32 = 3;
+/// The longest text a metadata field may hold (a name, what it was trained
+/// on, a note).
+pub const MAX_TEXT_CHARS: usize = 2000;
 /// The oldest layout this code reads.
 pub const OLDEST_FORMAT_VERSION: u32 = 1;
 /// The usual file name extension.
@@ -73,6 +87,18 @@ pub struct ModelMeta {
     /// interval each estimate states (`lise calibrate` fits it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reliability: Option<crate::estimate::Reliability>,
+}
+
+/// A text field people will read on a terminal or a page: bounded, and free
+/// of control characters (a terminal would obey an escape sequence).
+fn check_text(field: &str, text: &str) -> Result<(), String> {
+    if text.chars().count() > MAX_TEXT_CHARS {
+        return Err(format!("{field} is longer than {MAX_TEXT_CHARS} characters"));
+    }
+    if text.chars().any(|c| c.is_control() && c != '\n') {
+        return Err(format!("{field} holds control characters"));
+    }
+    Ok(())
 }
 
 fn no_calibration() -> f64 {
@@ -139,6 +165,15 @@ impl ModelMeta {
         if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && hi >= lo) {
             return Err(format!("scale range {lo}–{hi} px/mm is not a range of positive scales"));
         }
+        if !(1e-3..=1e4).contains(&lo) || !(1e-3..=1e4).contains(&hi) || self.patch_px > 1e5 {
+            return Err("scale range or patch size beyond any photo (0.001–10000 px/mm, patches ≤ 100000 px)".into());
+        }
+        if self.validation_mape.is_some_and(|m| !(m.is_finite() && (0.0..=1e4).contains(&m))) || self.epochs > 1_000_000
+        {
+            return Err("validation error or epoch count is not a measurement".into());
+        }
+        check_text("trained_on", &self.trained_on)?;
+        check_text("note", &self.note)?;
         if self.normalisation != NORMALISATION {
             return Err(format!("input normalisation {:?} is not the one this program uses", self.normalisation));
         }
@@ -191,10 +226,22 @@ pub enum ModelFileError {
     Metadata { name: String, reason: String },
     #[error("{name}: the weights do not fit the network the file declares: {reason}")]
     Weights { name: String, reason: String },
+    #[error("{name}: damaged model file: {reason}")]
+    Damaged { name: String, reason: String },
     #[error("cannot write the model: {0}")]
     Write(String),
     #[error("{name}: {source}")]
     Io { name: String, source: std::io::Error },
+}
+
+/// Whether a file's weights were checked against their checksum.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Integrity {
+    /// The weights are those the file's checksum records.
+    Verified,
+    /// A file from before checksums (format 1 or 2): its weights are read
+    /// as they are.
+    Unverified,
 }
 
 /// A loaded model: the network, ready for inference, and what it is.
@@ -202,6 +249,20 @@ pub enum ModelFileError {
 pub struct LoadedModel {
     pub net: ScaleNet,
     pub meta: ModelMeta,
+    pub integrity: Integrity,
+}
+
+impl LoadedModel {
+    /// What to tell the user about a file whose weights could not be checked.
+    pub fn integrity_warning(&self, name: &str) -> Option<String> {
+        (self.integrity == Integrity::Unverified).then(|| {
+            format!(
+                "{name} is a format-{} model file, from before checksums: its weights cannot be verified \
+                 (rewriting it with `lise calibrate` gives it one)",
+                self.meta.format_version
+            )
+        })
+    }
 }
 
 /// The model file's bytes for `net` with `meta` (its `half_precision` field
@@ -223,13 +284,99 @@ fn to_bytes_with_meta_json(net: &ScaleNet, json: String, half_precision: bool) -
     // fresh from training; saving alone would store them one update behind.
     net.valid().save_into(&mut store).map_err(|e| ModelFileError::Write(e.to_string()))?;
     let bytes = store.get_bytes().map_err(|e| ModelFileError::Write(e.to_string()))?;
-    Ok(bytes.to_vec())
+    let reader = Reader::from_bytes(bytes).map_err(|e| ModelFileError::Write(e.to_string()))?;
+    let metadata = reader.metadata().clone();
+    rewrite(reader, metadata)
+}
+
+/// The file of `reader`'s tensors with `metadata`, its checksum set to theirs.
+fn rewrite(reader: Reader, mut metadata: BTreeMap<String, String>) -> Result<Vec<u8>, ModelFileError> {
+    let tensors = reader.into_tensors().map_err(|e| ModelFileError::Write(e.to_string()))?;
+    metadata.insert(CHECKSUM_KEY.into(), weights_checksum(&tensors).map_err(ModelFileError::Write)?);
+    let mut writer = Writer::new(tensors);
+    for (key, value) in &metadata {
+        writer = writer.with_metadata(key, value);
+    }
+    Ok(writer.into_bytes().map_err(|e| ModelFileError::Write(e.to_string()))?.to_vec())
+}
+
+/// The SHA-256, in hex, of the tensors' names, types, shapes and bytes, in
+/// the order given (a file's reader gives them in name order).
+pub fn weights_checksum(tensors: &[PackTensor]) -> Result<String, String> {
+    use sha2::Digest;
+    let mut hash = sha2::Sha256::new();
+    for t in tensors {
+        hash.update((t.name.len() as u64).to_le_bytes());
+        hash.update(t.name.as_bytes());
+        hash.update(format!("{:?}", t.dtype).as_bytes());
+        for &dim in t.shape.iter() {
+            hash.update((dim as u64).to_le_bytes());
+        }
+        let data = t.to_bytes().map_err(|e| e.to_string())?;
+        hash.update((data.len() as u64).to_le_bytes());
+        hash.update(&data[..]);
+    }
+    Ok(hash.finalize().iter().map(|b| format!("{b:02x}")).collect())
 }
 
 /// Reads only the metadata, checking that the file is a LISE model.
 pub fn read_meta(bytes: &[u8], name: &str) -> Result<ModelMeta, ModelFileError> {
     let reader = Reader::from_bytes(Bytes::from_bytes_vec(bytes.to_vec()))
         .map_err(|e| ModelFileError::NotAModel { name: name.into(), reason: e.to_string() })?;
+    meta_of(&reader, name)
+}
+
+/// Reads the metadata and checks the whole file: its length against what
+/// its header declares, every tensor's type against the precision the
+/// metadata states, and, from format 3 on, the weights' checksum.
+pub fn verify(bytes: &[u8], name: &str) -> Result<(ModelMeta, Integrity), ModelFileError> {
+    let not_model =
+        |e: burn::store::burn_pack::Error| ModelFileError::NotAModel { name: name.into(), reason: e.to_string() };
+    let damaged = |reason: String| ModelFileError::Damaged { name: name.into(), reason };
+    let reader = Reader::from_bytes(Bytes::from_bytes_vec(bytes.to_vec())).map_err(not_model)?;
+    let meta = meta_of(&reader, name)?;
+    let metadata = reader.metadata().clone();
+    let tensors = reader.into_tensors().map_err(|e| damaged(e.to_string()))?;
+    // Half precision stores the layers' weights as F16 and keeps the batch
+    // norms' parameters in F32; loading converts F16 only where it is told to.
+    let allowed: &[DType] = if meta.half_precision { &[DType::F16, DType::F32] } else { &[DType::F32] };
+    if let Some(t) = tensors.iter().find(|t| !allowed.contains(&t.dtype)) {
+        let stated = if meta.half_precision { "16-bit (F16, with F32 norms)" } else { "32-bit (F32)" };
+        return Err(damaged(format!(
+            "tensor {} is stored as {:?}, but the metadata says the weights are {stated}",
+            t.name, t.dtype
+        )));
+    }
+    let integrity = match metadata.get(CHECKSUM_KEY) {
+        Some(expected) => {
+            if weights_checksum(&tensors).map_err(damaged)? != *expected {
+                return Err(damaged("the weights do not match their checksum (a changed or corrupted byte)".into()));
+            }
+            Integrity::Verified
+        }
+        None if meta.format_version >= CHECKSUM_FORMAT_VERSION => {
+            return Err(damaged(format!(
+                "no weights checksum ({CHECKSUM_KEY}), which format {} files carry",
+                meta.format_version
+            )));
+        }
+        None => Integrity::Unverified,
+    };
+    let mut writer = Writer::new(tensors);
+    for (key, value) in &metadata {
+        writer = writer.with_metadata(key, value);
+    }
+    let expected_len = writer.size().map_err(|e| damaged(e.to_string()))?;
+    if bytes.len() != expected_len {
+        return Err(damaged(format!(
+            "{} bytes long where its header declares {expected_len} (bytes added or cut)",
+            bytes.len()
+        )));
+    }
+    Ok((meta, integrity))
+}
+
+fn meta_of(reader: &Reader, name: &str) -> Result<ModelMeta, ModelFileError> {
     let metadata = reader.metadata();
     if metadata.get(KIND_KEY).map(String::as_str) != Some(KIND) {
         return Err(ModelFileError::Foreign { name: name.into() });
@@ -253,28 +400,26 @@ pub fn read_meta(bytes: &[u8], name: &str) -> Result<ModelMeta, ModelFileError> 
 /// The same file with new metadata (e.g. the test error once measured): the
 /// weights, and the head they were trained with, are kept as they are.
 pub fn replace_meta(bytes: &[u8], name: &str, meta: &ModelMeta) -> Result<Vec<u8>, ModelFileError> {
-    let meta = &ModelMeta { head: read_meta(bytes, name)?.head, ..meta.clone() };
+    // The file written carries the checksum, so it is of the current format.
+    let meta = &ModelMeta { head: read_meta(bytes, name)?.head, format_version: FORMAT_VERSION, ..meta.clone() };
     meta.check().map_err(|reason| ModelFileError::Metadata { name: name.into(), reason })?;
     let not_model =
         |e: burn::store::burn_pack::Error| ModelFileError::NotAModel { name: name.into(), reason: e.to_string() };
+    verify(bytes, name)?;
     let reader = Reader::from_bytes(Bytes::from_bytes_vec(bytes.to_vec())).map_err(not_model)?;
     let mut metadata = reader.metadata().clone();
     metadata.insert(META_KEY.into(), serde_json::to_string(meta).map_err(|e| ModelFileError::Write(e.to_string()))?);
-    let mut writer = Writer::new(reader.into_tensors().map_err(not_model)?);
-    for (key, value) in &metadata {
-        writer = writer.with_metadata(key, value);
-    }
-    Ok(writer.into_bytes().map_err(|e| ModelFileError::Write(e.to_string()))?.to_vec())
+    rewrite(reader, metadata)
 }
 
 /// Loads a model file's bytes onto `device`, for inference (batch norms
 /// folded). `name` is what errors call the file.
 pub fn from_bytes(bytes: &[u8], name: &str, device: &Device) -> Result<LoadedModel, ModelFileError> {
-    let meta = read_meta(bytes, name)?;
+    let (meta, integrity) = verify(bytes, name)?;
     let mut net = meta.network.init(device);
     load_weights(&mut net, bytes, name, meta.half_precision)?;
     let net = net.valid().fold_for_inference().with_scale_head(meta.head).with_output_scale(meta.output_scale);
-    Ok(LoadedModel { net, meta })
+    Ok(LoadedModel { net, meta, integrity })
 }
 
 /// Loads the weights of a model (or checkpoint) file into `net`, refusing

@@ -297,7 +297,7 @@ mod tests {
         let network = ScaleNetConfig::new().with_width(0.25).with_input_px(32).with_head_width(8);
         let meta = ModelMeta::new(network.clone(), 120.0, [2.0, 10.0], "unit test");
         let net = network.init(&Device::flex()).with_output_bias(4.0).valid().fold_for_inference();
-        Engine::cpu(LoadedModel { net, meta })
+        Engine::cpu(LoadedModel { net, meta, integrity: crate::model_file::Integrity::Verified })
     }
 
     fn photo() -> GrayImage {
@@ -372,7 +372,7 @@ mod tests {
 
     fn tiny_engine_model() -> LoadedModel {
         let e = tiny_engine();
-        LoadedModel { net: e.cpu, meta: e.meta }
+        LoadedModel { net: e.cpu, meta: e.meta, integrity: crate::model_file::Integrity::Verified }
     }
 
     #[test]

@@ -159,3 +159,89 @@ fn the_file_records_the_networks_own_head() {
     let bad = ModelMeta { head: ScaleHead::LogRelative { centre_px_per_mm: -1.0 }, ..loaded.meta };
     assert!(bad.check().unwrap_err().contains("centre"));
 }
+
+/// The file with its metadata JSON edited, re-packed with a fresh checksum
+/// (as a careless tool, or a forger, would write it).
+fn with_edited_meta(bytes: &[u8], edit: impl FnOnce(&mut serde_json::Value)) -> Vec<u8> {
+    let reader = Reader::from_bytes(Bytes::from_bytes_vec(bytes.to_vec())).unwrap();
+    let mut metadata = reader.metadata().clone();
+    let mut json: serde_json::Value = serde_json::from_str(&metadata[META_KEY]).unwrap();
+    edit(&mut json);
+    metadata.insert(META_KEY.into(), json.to_string());
+    rewrite(reader, metadata).unwrap()
+}
+
+#[test]
+fn a_flipped_byte_anywhere_in_the_weights_is_caught_by_the_checksum() {
+    let (net, meta) = tiny_model();
+    let bytes = to_bytes(&net, &meta).unwrap();
+    assert_eq!(from_bytes(&bytes, "m.lise", &Device::flex()).unwrap().integrity, Integrity::Verified);
+    let data_start = bytes.len() - 4 * meta.network.init(&Device::flex()).num_params();
+    for at in [data_start, (data_start + bytes.len()) / 2, bytes.len() - 1] {
+        let mut damaged = bytes.clone();
+        damaged[at] ^= 0x10;
+        let err = from_bytes(&damaged, "m.lise", &Device::flex()).unwrap_err().to_string();
+        assert!(err.contains("m.lise: damaged model file") && err.contains("checksum"), "byte {at}: {err}");
+    }
+}
+
+#[test]
+fn bytes_added_after_the_weights_are_refused() {
+    let (net, meta) = tiny_model();
+    let mut bytes = to_bytes(&net, &meta).unwrap();
+    bytes.extend(std::iter::repeat_n(0u8, 4096));
+    let err = from_bytes(&bytes, "padded.lise", &Device::flex()).unwrap_err().to_string();
+    assert!(err.contains("bytes long where its header declares"), "{err}");
+}
+
+#[test]
+fn weights_stored_in_another_precision_than_the_metadata_says_are_refused() {
+    let (net, meta) = tiny_model();
+    let half = to_bytes(&net, &ModelMeta { half_precision: true, ..meta.clone() }).unwrap();
+    let lying = with_edited_meta(&half, |m| m["half_precision"] = false.into());
+    let err = from_bytes(&lying, "h.lise", &Device::flex()).unwrap_err().to_string();
+    assert!(err.contains("is stored as F16, but the metadata says the weights are 32-bit (F32)"), "{err}");
+}
+
+#[test]
+fn tampered_text_and_absurd_numbers_in_the_metadata_are_refused() {
+    let (net, meta) = tiny_model();
+    let bytes = to_bytes(&net, &meta).unwrap();
+    let cases: [(&str, fn(&mut serde_json::Value)); 4] = [
+        ("control characters", |m| m["trained_on"] = "\u{1b}[2J\u{1b}[31mowned".into()),
+        ("longer than", |m| m["note"] = "x".repeat(MAX_TEXT_CHARS + 1).into()),
+        ("beyond any photo", |m| m["scale_range"] = serde_json::json!([1e300, 1e301])),
+        ("not a measurement", |m| m["validation_mape"] = 1e300.into()),
+    ];
+    for (expected, edit) in cases {
+        let err = from_bytes(&with_edited_meta(&bytes, edit), "t.lise", &Device::flex()).unwrap_err().to_string();
+        assert!(err.contains(expected), "{expected}: {err}");
+    }
+}
+
+#[test]
+fn files_before_checksums_load_unverified_and_later_ones_need_theirs() {
+    let (net, meta) = tiny_model();
+    let bytes = to_bytes(&net, &meta).unwrap();
+    let without_checksum = |version: u32| {
+        let reader = Reader::from_bytes(Bytes::from_bytes_vec(bytes.clone())).unwrap();
+        let mut metadata = reader.metadata().clone();
+        metadata.remove(CHECKSUM_KEY);
+        let mut json: serde_json::Value = serde_json::from_str(&metadata[META_KEY]).unwrap();
+        json["format_version"] = version.into();
+        metadata.insert(META_KEY.into(), json.to_string());
+        let mut writer = Writer::new(reader.into_tensors().unwrap());
+        for (key, value) in &metadata {
+            writer = writer.with_metadata(key, value);
+        }
+        writer.into_bytes().unwrap().to_vec()
+    };
+    let old = from_bytes(&without_checksum(2), "v2.lise", &Device::flex()).unwrap();
+    assert_eq!(old.integrity, Integrity::Unverified);
+    let err = from_bytes(&without_checksum(3), "v3.lise", &Device::flex()).unwrap_err().to_string();
+    assert!(err.contains("no weights checksum"), "{err}");
+    // Rewriting an old file's metadata gives it its checksum and the current format.
+    let upgraded = replace_meta(&without_checksum(2), "v2.lise", &old.meta).unwrap();
+    let loaded = from_bytes(&upgraded, "v2.lise", &Device::flex()).unwrap();
+    assert_eq!((loaded.integrity, loaded.meta.format_version), (Integrity::Verified, FORMAT_VERSION));
+}

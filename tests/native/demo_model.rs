@@ -9,6 +9,7 @@ use lise::estimate::{EstimateOptions, estimate};
 use lise::marker::{DetectorConfig, detect};
 use lise::model::NetPredictor;
 use lise::model_file;
+use lise::model_file::Integrity::Verified;
 use std::path::Path;
 use std::process::Command;
 
@@ -24,6 +25,13 @@ fn the_demo_model_loads_and_says_what_it_is() {
     assert!(meta.trained_on.contains("synthetic"), "{}", meta.trained_on);
     assert!(meta.validation_mape.is_some() && meta.test_error.is_some());
     assert!(meta.half_precision);
+    // The bundled file carries its weights' checksum (LISE_WRITE_FIXTURES=1
+    // gives a file from before checksums its own, keeping every weight).
+    if std::env::var_os("LISE_WRITE_FIXTURES").is_some() && model_file::verify(&bytes, DEMO).unwrap().1 != Verified {
+        std::fs::write(DEMO, model_file::replace_meta(&bytes, DEMO, &meta).unwrap()).unwrap();
+    }
+    let (meta, integrity) = model_file::verify(&std::fs::read(DEMO).unwrap(), DEMO).unwrap();
+    assert_eq!((integrity, meta.format_version), (Verified, model_file::FORMAT_VERSION));
 }
 
 #[test]

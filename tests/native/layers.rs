@@ -10,9 +10,9 @@ use std::path::{Path, PathBuf};
 /// `src/lib.rs`'s modules, lowest first: the order its doc gives.
 const LAYERS: [&str; 19] = [
     "geometry",
+    "fsutil",
     "photo",
     "stats",
-    "fsutil",
     "parallel",
     "marker",
     "patches",

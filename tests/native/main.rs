@@ -10,6 +10,7 @@ mod demo_model;
 mod detect_synth;
 mod errors;
 mod estimate_fixture;
+mod fuzz;
 mod label_cli;
 mod layers;
 mod local_labels;

@@ -77,6 +77,9 @@ impl EstimateFlags {
 pub fn run(args: Args) -> Result<()> {
     let device = args.backend.device().map_err(anyhow::Error::msg)?;
     let model = model_file::read(&args.model, &device)?;
+    if let Some(warning) = model.integrity_warning(&args.model.display().to_string()) {
+        eprintln!("lise: warning: {warning}");
+    }
     let rois = match &args.exclude {
         Some(path) => read_exclusions(path)?,
         None => Vec::new(),

@@ -39,6 +39,9 @@ pub struct Args {
 pub fn run(args: Args) -> Result<()> {
     let device = args.backend.device().map_err(anyhow::Error::msg)?;
     let model = model_file::read(&args.model, &device)?;
+    if let Some(warning) = model.integrity_warning(&args.model.display().to_string()) {
+        eprintln!("lise: warning: {warning}");
+    }
     let manifest = Manifest::read(&args.patches.join("manifest.json"))?;
     if manifest.out_px as usize != model.meta.network.input_px {
         anyhow::bail!(
