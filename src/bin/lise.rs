@@ -68,8 +68,8 @@ mod cli {
         Estimate(estimate::Args),
     }
 
-    pub fn main() -> anyhow::Result<()> {
-        match Cli::parse().command {
+    pub fn run(command: Command) -> anyhow::Result<()> {
+        match command {
             Command::Detect(args) => detect::run(args),
             Command::Label(args) => label::run(args),
             Command::Patches(args) => patches::run(args),
@@ -96,9 +96,35 @@ mod cli {
 
 #[cfg(not(target_arch = "wasm32"))]
 fn main() {
-    if let Err(err) = cli::main() {
+    use clap::Parser;
+    let reporting = std::env::var_os("LISE_REPORT_PEAK_MEMORY").is_some();
+    let result = match cli::Cli::try_parse() {
+        Ok(cli) => cli::run(cli.command),
+        Err(usage) => {
+            if reporting {
+                report_peak_memory();
+            }
+            usage.exit()
+        }
+    };
+    if reporting {
+        report_peak_memory();
+    }
+    if let Err(err) = result {
         eprintln!("lise: error: {}", report::once(err.as_ref()));
         std::process::exit(1);
+    }
+}
+
+/// With `LISE_REPORT_PEAK_MEMORY` set, the process's peak resident memory
+/// (Linux's VmHWM) on stderr at its end, for the tests that hold it to a
+/// ceiling: a parent cannot measure it, since a child's recorded peak
+/// includes the parent's memory from before the child's exec.
+#[cfg(not(target_arch = "wasm32"))]
+fn report_peak_memory() {
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    if let Some(kb) = status.lines().find_map(|l| l.strip_prefix("VmHWM:")) {
+        eprintln!("lise: peak memory {} kB", kb.trim().trim_end_matches("kB").trim());
     }
 }
 

@@ -11,6 +11,8 @@ mod detect_synth;
 mod errors;
 mod estimate_fixture;
 mod fuzz;
+#[cfg(target_os = "linux")]
+mod hostile;
 mod label_cli;
 mod layers;
 mod local_labels;

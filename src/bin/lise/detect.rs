@@ -51,6 +51,7 @@ pub fn detector_config(names: &[String], min_side: f64, refine: bool) -> Result<
 
 pub fn run(args: Args) -> Result<()> {
     let cfg = detector_config(&args.dictionaries, args.min_side, !args.no_refine)?;
+    refuse_names_that_are_not_utf8(&args.images)?;
     let mut failures = 0;
     // Start the worker threads now, so the first image's time is its own.
     rayon::broadcast(|_| ());
@@ -108,6 +109,22 @@ pub fn run(args: Args) -> Result<()> {
     }
     if failures > 0 {
         bail!("{failures} of {} images could not be read", args.images.len());
+    }
+    Ok(())
+}
+
+/// Output names each photo by its path as text (`--json` above all), so a
+/// path that is not UTF-8 would be written wrong: it is refused, by name,
+/// before any work.
+pub fn refuse_names_that_are_not_utf8(paths: &[PathBuf]) -> Result<()> {
+    let bad: Vec<String> =
+        paths.iter().filter(|p| p.to_str().is_none()).map(|p| format!("  {}", p.display())).collect();
+    if !bad.is_empty() {
+        bail!(
+            "{} photo paths are not UTF-8 (the output names photos as UTF-8 text); rename them:\n{}",
+            bad.len(),
+            bad.join("\n")
+        );
     }
     Ok(())
 }

@@ -75,6 +75,7 @@ impl EstimateFlags {
 }
 
 pub fn run(args: Args) -> Result<()> {
+    super::detect::refuse_names_that_are_not_utf8(&args.photos)?;
     let device = args.backend.device().map_err(anyhow::Error::msg)?;
     let model = model_file::read(&args.model, &device)?;
     if let Some(warning) = model.integrity_warning(&args.model.display().to_string()) {

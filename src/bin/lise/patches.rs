@@ -35,11 +35,11 @@ pub struct Args {
     /// ratio) or linear (of equal width, as the method's authors binned).
     #[arg(long, value_enum, default_value_t = BinSpacing::default(), hide_possible_values = true)]
     pub bin_spacing: BinSpacing,
-    /// Training patches per scale bin (every bin gets exactly this many; 1–100000).
-    #[arg(long, default_value_t = 400, value_name = "N", value_parser = within(1usize, 100_000))]
+    /// Training patches per scale bin (every bin gets exactly this many; 1–20000).
+    #[arg(long, default_value_t = 400, value_name = "N", value_parser = within(1usize, 20_000))]
     pub train_per_bin: usize,
-    /// Validation patches per scale bin (1–100000).
-    #[arg(long, default_value_t = 100, value_name = "N", value_parser = within(1usize, 100_000))]
+    /// Validation patches per scale bin (1–20000).
+    #[arg(long, default_value_t = 100, value_name = "N", value_parser = within(1usize, 20_000))]
     pub validation_per_bin: usize,
     /// Test patches per held-out photo (1–1000).
     #[arg(long, default_value_t = 50, value_name = "N", value_parser = within(1usize, 1000))]
