@@ -7,6 +7,7 @@
 #
 #   LISE_SKIP_SETUP=1   skip scripts/setup.sh (when the caller ran it already)
 #   E2E_SCREENSHOTS=DIR also save phone and desktop screenshots there
+#   E2E_ONLY=REGEX      run just the tests whose names match
 set -uo pipefail
 cd "$(dirname "$0")/.."
 
@@ -45,6 +46,7 @@ synth big --size 5472x3648 --px-per-mm 3:8 --tilt-deg 0:15 --seed 13
 echo "[e2e] running the browser tests"
 args=(--dist "$OUT/dist" --fixtures "$FIX" --report "$OUT/report.json")
 [ -n "${E2E_SCREENSHOTS:-}" ] && args+=(--screenshots "$E2E_SCREENSHOTS")
+[ -n "${E2E_ONLY:-}" ] && args+=(--only "$E2E_ONLY")
 node tests/e2e/run.mjs "${args[@]}" &
 pid=$!
 # The test server runs inside that node process: stopping it stops the server.

@@ -12,6 +12,6 @@ cd "$(dirname "$0")/.."
 export FUZZ_EXECS="${FUZZ_EXECS:-200000}"
 for seed in ${SEEDS:-1 2 3}; do
   echo "== seed $seed, $FUZZ_EXECS executions per reader"
-  FUZZ_SEED="$seed" cargo test --release --test native fuzz::no_reader_panics -- --nocapture 2>&1 |
+  FUZZ_SEED="$seed" cargo test --test native fuzz::no_reader_panics -- --nocapture 2>&1 |
     grep -E '^fuzz |test result|panicked|crash on|hang on'
 done

@@ -833,6 +833,77 @@ test('a wrong model file is refused and the working model kept; a real one is us
   await page.close();
 });
 
+/** CRC-32 of `buf` (PNG's chunk checksum). */
+function crc32(buf) {
+  let c = ~0;
+  for (const b of buf) {
+    c ^= b;
+    for (let k = 0; k < 8; k++) c = (c >>> 1) ^ (0xedb88320 & -(c & 1));
+  }
+  return ~c >>> 0;
+}
+
+/** A PNG header (checksum mended) claiming 8900 × 8900 px of 16-bit RGBA, and no pixels. */
+function deepPngHeader() {
+  const ihdr = Buffer.alloc(17);
+  ihdr.write('IHDR', 0, 'latin1');
+  ihdr.writeUInt32BE(8900, 4);
+  ihdr.writeUInt32BE(8900, 8);
+  ihdr[12] = 16; // bit depth
+  ihdr[13] = 6; // RGBA
+  const crc = Buffer.alloc(4);
+  crc.writeUInt32BE(crc32(ihdr));
+  const len = Buffer.from([0, 0, 0, 13]);
+  const iend = Buffer.from([0, 0, 0, 0, 0x49, 0x45, 0x4e, 0x44, 0xae, 0x42, 0x60, 0x82]);
+  return Buffer.concat([Buffer.from([0x89, 0x50, 0x4e, 0x47, 0x0d, 0x0a, 0x1a, 0x0a]), len, ihdr, crc, iend]);
+}
+
+test('the hostile photos and model files the command line refuses are refused in the page too, which keeps working', async ({ context, url }) => {
+  const { page, errors } = await openApp(context, `${url}?backend=cpu`);
+  await page.locator('[data-testid=model-meta][data-loaded=true]').waitFor({ timeout: 60_000 });
+  const { bytes } = await fixture('marker');
+  await upload(page, 'survey-photo.jpg', 'image/jpeg', bytes);
+  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+  const before = await scaleValue(page);
+  // A JPEG cut in half with its end marker added back: lenient decoders paint the missing rows grey.
+  const cut = Buffer.concat([bytes.subarray(0, bytes.length >> 1), Buffer.from([0xff, 0xd9])]);
+  const photos = [
+    ['cut-short.jpg', 'image/jpeg', cut, /cut short|truncated|damaged/],
+    ['deep.png', 'image/png', deepPngHeader(), /MB|damaged|decode/],
+  ];
+  const said = [];
+  for (const [name, type, buf, why] of photos) {
+    await upload(page, name, type, buf);
+    await page.waitForFunction((n) => document.querySelector('[data-testid="error-message"]')?.textContent.includes(n), name, { timeout: 60_000 });
+    const text = await page.getByTestId('error-message').textContent();
+    assert(why.test(text), `${name}: the error says why: "${text}"`);
+    assert(Math.abs((await scaleValue(page)) - before) < 1e-9, `${name}: the earlier scale is still shown`);
+    said.push(text.slice(0, 140));
+  }
+  const demo = await readFile(join(dist, 'models/demo.lise'));
+  const flipped = Buffer.from(demo);
+  for (let i = 0; i < 64; i++) flipped[flipped.length - 100_000 + i] ^= 0xa5;
+  const models = [
+    ['flipped.lise', flipped, /checksum/],
+    ['padded.lise', Buffer.concat([demo, Buffer.alloc(1 << 20)]), /header declares/],
+  ];
+  for (const [name, buf, why] of models) {
+    await upload(page, name, 'application/octet-stream', buf, 'model-import');
+    await page.waitForFunction((n) => document.querySelector('[data-testid="error-message"]')?.textContent.includes(n), name, { timeout: 60_000 });
+    const text = await page.getByTestId('error-message').textContent();
+    assert(why.test(text), `${name}: the error says why: "${text}"`);
+    assert((await page.getByTestId('model-name').textContent()) === 'Bundled demo model', `${name}: the bundled model kept`);
+    said.push(text.slice(0, 140));
+  }
+  // Still working: the texture estimate runs with the bundled model.
+  const got = await textureEstimate(page);
+  assert(Number.isFinite(got.value) && got.value > 0, `estimate after the refusals: ${got.value}`);
+  console.log(`   refused: ${said.join(' | ')}`);
+  const pageErrors = errors.filter((e) => !/lise: analysis|lise: model/.test(e));
+  assert(pageErrors.length === 0, `page errors: ${pageErrors.join(' | ')}`);
+  await page.close();
+});
+
 // ---------------------------------------------------------------- inspections
 
 /** Waits until the open inspection is saved with `rois` ROIs (the list shows it). */
@@ -1009,6 +1080,41 @@ test('Export annotated PNG gives a PNG of the photo\'s size with the ROI drawn',
   console.log(`   annotated PNG ${w}×${h}, ${(png.length / 1e6).toFixed(1)} MB`);
   assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
   await page.close();
+});
+
+test('nothing leaves the page: every request of a visit (open, measure, estimate, export, reload offline) stays on its origin', async ({ context, url }) => {
+  const origin = new URL(url).origin;
+  const requests = [];
+  const record = (r) => requests.push(r.url());
+  context.on('request', record);
+  try {
+    const { page, errors } = await openApp(context, `${url}?backend=cpu`);
+    const { bytes } = await fixture('marker');
+    await upload(page, 'visit.jpg', 'image/jpeg', bytes);
+    await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+    await settled(page);
+    await textureEstimate(page);
+    await drawPolyline(page, [[0.2, 0.3], [0.5, 0.4], [0.7, 0.6]]);
+    await downloaded(page, 'export-json');
+    await downloaded(page, 'export-png');
+    // Offline needs the service worker in charge of the page first.
+    await page.waitForFunction(() => navigator.serviceWorker.controller !== null, null, { timeout: 60_000 });
+    await context.setOffline(true);
+    try {
+      await page.reload();
+      await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+    } finally {
+      await context.setOffline(false);
+    }
+    const foreign = requests.filter((u) => !u.startsWith('data:') && !u.startsWith('blob:') && new URL(u).origin !== origin);
+    console.log(`   ${requests.length} requests, ${new Set(requests.map((u) => u.split('?')[0])).size} distinct, ${foreign.length} to another origin`);
+    assert(requests.length > 5, `the recorder saw the visit: ${requests.length} requests`);
+    assert(foreign.length === 0, `requests to another origin: ${foreign.join(', ')}`);
+    assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+    await page.close();
+  } finally {
+    context.off('request', record);
+  }
 });
 
 test('a full quota is shown and loses nothing; without IndexedDB the app says work is kept for this visit only', async ({ context, url }) => {
