@@ -302,6 +302,7 @@ pub const RANGES: &[(&str, f64, f64)] = &[
     ("images per scene", 1.0, 10_000.0),
     ("markers per image", 0.0, 16.0),
     ("decoys per image", 0.0, 64.0),
+    ("structures", 0.0, 10_000.0),
 ];
 
 /// Whether `lo..=hi` lies within the range [`RANGES`] gives `name`.
@@ -339,6 +340,7 @@ impl SurveyOptions {
         one("scenes", self.scenes as f64)?;
         one("images per scene", self.images_per_scene as f64)?;
         one("markers per image", self.markers as f64)?;
+        one("structures", self.structures as f64)?;
         span("decoys per image", self.decoys)
     }
 }

@@ -109,20 +109,26 @@ async fn run(scope: &DedicatedWorkerGlobalScope, id: u32, file: &Blob) {
 /// is read from where it is kept and only its metadata is read. Either way
 /// the bytes stay in the worker for the estimate that usually follows.
 async fn describe_model(url: &str, name: &str, imported: bool, bytes: Option<Vec<u8>>) -> Result<ModelInfo, String> {
-    let (meta, bytes) = match bytes {
+    let (meta, integrity, bytes) = match bytes {
         Some(bytes) => {
             let loaded =
                 model_file::from_bytes(&bytes, name, &burn::tensor::Device::flex()).map_err(|e| e.to_string())?;
             crate::app::model_cache::keep(url, &bytes).await?;
-            (loaded.meta, bytes)
+            (loaded.meta, loaded.integrity, bytes)
         }
         None => {
             let bytes = model_bytes(url).await?;
-            (model_file::read_meta(&bytes, name).map_err(|e| e.to_string())?, bytes)
+            let (meta, integrity) = model_file::verify(&bytes, name).map_err(|e| e.to_string())?;
+            (meta, integrity, bytes)
         }
     };
     TEXTURE.with(|t| t.keep_described(url, bytes));
-    Ok(ModelInfo::new(name, url, imported, &meta))
+    let mut info = ModelInfo::new(name, url, imported, &meta);
+    if integrity == model_file::Integrity::Unverified {
+        info.accuracy
+            .push_str(" Its weights carry no checksum (a file from before format 3): they cannot be verified.");
+    }
+    Ok(info)
 }
 
 async fn estimate(scope: &DedicatedWorkerGlobalScope, id: u32, photo: u32, model: &str, prefer: Prefer) {
