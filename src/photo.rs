@@ -350,6 +350,14 @@ mod tests {
         assert!(decode_gray(&trailing).is_ok());
     }
 
+    /// Why `bytes` are refused; fails the test if they decode.
+    fn refusal(bytes: &[u8]) -> PhotoError {
+        match decode_gray(bytes) {
+            Err(e) => e,
+            Ok(img) => panic!("a {}×{} image decoded", img.width(), img.height()),
+        }
+    }
+
     /// A photo-like JPEG: texture enough that its scan is long.
     fn textured_jpeg(width: u32, height: u32) -> Vec<u8> {
         jpeg_bytes(&GrayImage::from_fn(width, height, |x, y| Luma([((x * 7) ^ (y * 3) ^ (x * y / 5)) as u8])))
@@ -360,7 +368,7 @@ mod tests {
         let bytes = textured_jpeg(320, 240);
         let mut cut = bytes[..bytes.len() / 2].to_vec();
         cut.extend_from_slice(&[0xFF, 0xD9]);
-        let err = decode_gray(&cut).err().expect("refused");
+        let err = refusal(&cut);
         assert!(err.to_string().contains("cut short"), "{err}");
     }
 
@@ -369,7 +377,7 @@ mod tests {
         let mut bytes = textured_jpeg(800, 600);
         let sof = bytes.windows(2).position(|w| w == [0xFF, 0xC0]).unwrap();
         bytes[sof + 5..sof + 9].copy_from_slice(&[0x1F, 0x40, 0x1F, 0x40]); // 8000 × 8000
-        let err = decode_gray(&bytes).err().expect("refused");
+        let err = refusal(&bytes);
         assert!(err.to_string().contains("cut short"), "{err}");
     }
 
@@ -392,7 +400,7 @@ mod tests {
     #[test]
     fn a_deep_png_is_refused_before_its_pixels_are_decoded() {
         // 79 MP is within the pixel limit, but 16-bit RGBA needs 634 MB decoded.
-        let err = decode_gray(&png_claiming(8900, 8900)).err().expect("refused");
+        let err = refusal(&png_claiming(8900, 8900));
         assert!(err.to_string().contains("634 MB (Rgba16), more than the 320 MB allowed"), "{err}");
     }
 
@@ -403,7 +411,7 @@ mod tests {
         let mut chunk = (1u32 << 30).to_be_bytes().to_vec();
         chunk.extend_from_slice(b"iCCP");
         bytes.splice(33..33, chunk);
-        let err = decode_gray(&bytes).err().expect("refused");
+        let err = refusal(&bytes);
         assert!(err.to_string().contains("its iCCP chunk holds 1.1 GB"), "{err}");
     }
 

@@ -207,7 +207,8 @@ fn weights_stored_in_another_precision_than_the_metadata_says_are_refused() {
 fn tampered_text_and_absurd_numbers_in_the_metadata_are_refused() {
     let (net, meta) = tiny_model();
     let bytes = to_bytes(&net, &meta).unwrap();
-    let cases: [(&str, fn(&mut serde_json::Value)); 4] = [
+    type Edit = fn(&mut serde_json::Value);
+    let cases: [(&str, Edit); 4] = [
         ("control characters", |m| m["trained_on"] = "\u{1b}[2J\u{1b}[31mowned".into()),
         ("longer than", |m| m["note"] = "x".repeat(MAX_TEXT_CHARS + 1).into()),
         ("beyond any photo", |m| m["scale_range"] = serde_json::json!([1e300, 1e301])),

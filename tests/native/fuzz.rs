@@ -32,8 +32,11 @@ use std::time::{Duration, Instant};
 struct Target {
     name: &'static str,
     seeds: Vec<Vec<u8>>,
-    run: Box<dyn Fn(&[u8]) -> Option<String>>,
+    run: Reader,
 }
+
+/// A reader of bytes: the error's text, or `None` for success.
+type Reader = Box<dyn Fn(&[u8]) -> Option<String>>;
 
 /// An input that runs longer than this counts as a hang: the readers
 /// answer in milliseconds, and a reader stuck in a loop never does.
