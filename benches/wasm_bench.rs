@@ -29,7 +29,8 @@ const SHAPES: [(f64, usize, f64); 2] = [(0.35, 128, 310.0), (1.0, 299, 850.0)];
 fn model(width: f64, input_px: usize, patch_px: f64) -> LoadedModel {
     let network = ScaleNetConfig::new().with_width(width).with_input_px(input_px);
     let meta = ModelMeta::new(network.clone(), patch_px, [2.0, 10.0], "benchmark (random weights)");
-    LoadedModel { net: network.init(&Device::flex()).with_output_bias(4.0).valid().fold_for_inference(), meta }
+    let net = network.init(&Device::flex()).with_output_bias(4.0).valid().fold_for_inference();
+    LoadedModel { net, meta, integrity: lise::model_file::Integrity::Verified }
 }
 
 fn inputs(n: usize, px: usize) -> Vec<Vec<f32>> {

@@ -23,7 +23,8 @@ wasm_bindgen_test_configure!(run_in_browser);
 fn tiny_model() -> LoadedModel {
     let network = ScaleNetConfig::new().with_width(0.25).with_input_px(32).with_head_width(8);
     let meta = ModelMeta::new(network.clone(), 100.0, [2.0, 10.0], "wasm fallback test");
-    LoadedModel { net: network.init(&Device::flex()).with_output_bias(4.0).valid().fold_for_inference(), meta }
+    let net = network.init(&Device::flex()).with_output_bias(4.0).valid().fold_for_inference();
+    LoadedModel { net, meta, integrity: lise::model_file::Integrity::Verified }
 }
 
 fn navigator() -> JsValue {
