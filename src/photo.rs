@@ -14,8 +14,9 @@ pub const MAX_PIXELS: u64 = 80_000_000;
 /// The most memory the decoded image may take before it becomes one gray
 /// plane: an 80 MP photo in 8-bit RGBA. With the file's bytes and the gray
 /// plane (one byte a pixel, twice while it is turned upright) this bounds
-/// what decoding a photo needs: the file + 320 MB + 160 MB at most, about
-/// 10 + 60 + 40 MB for a 20 MP phone JPEG.
+/// what decoding a photo needs: the file (twice for a JPEG, which the strict
+/// decoder reads from a copy) + 320 MB + 160 MB at most, about 20 + 60 + 40
+/// MB for a 20 MP phone JPEG.
 pub const MAX_DECODED_BYTES: u64 = 320_000_000;
 /// The largest PNG chunk other than image data accepted (an ICC profile or
 /// text is a few kB to a few MB): a decoder holds such a chunk whole.
