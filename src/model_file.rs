@@ -293,11 +293,12 @@ fn to_bytes_with_meta_json(net: &ScaleNet, json: String, half_precision: bool) -
 fn rewrite(reader: Reader, mut metadata: BTreeMap<String, String>) -> Result<Vec<u8>, ModelFileError> {
     let tensors = reader.into_tensors().map_err(|e| ModelFileError::Write(e.to_string()))?;
     metadata.insert(CHECKSUM_KEY.into(), weights_checksum(&tensors).map_err(ModelFileError::Write)?);
-    let mut writer = Writer::new(tensors);
-    for (key, value) in &metadata {
-        writer = writer.with_metadata(key, value);
-    }
-    Ok(writer.into_bytes().map_err(|e| ModelFileError::Write(e.to_string()))?.to_vec())
+    Ok(writer_of(tensors, &metadata).into_bytes().map_err(|e| ModelFileError::Write(e.to_string()))?.to_vec())
+}
+
+/// A burnpack writer of `tensors` with `metadata`.
+fn writer_of(tensors: Vec<PackTensor>, metadata: &BTreeMap<String, String>) -> Writer {
+    metadata.iter().fold(Writer::new(tensors), |writer, (key, value)| writer.with_metadata(key, value))
 }
 
 /// The SHA-256, in hex, of the tensors' names, types, shapes and bytes, in
@@ -362,11 +363,7 @@ pub fn verify(bytes: &[u8], name: &str) -> Result<(ModelMeta, Integrity), ModelF
         }
         None => Integrity::Unverified,
     };
-    let mut writer = Writer::new(tensors);
-    for (key, value) in &metadata {
-        writer = writer.with_metadata(key, value);
-    }
-    let expected_len = writer.size().map_err(|e| damaged(e.to_string()))?;
+    let expected_len = writer_of(tensors, &metadata).size().map_err(|e| damaged(e.to_string()))?;
     if bytes.len() != expected_len {
         return Err(damaged(format!(
             "{} bytes long where its header declares {expected_len} (bytes added or cut)",
@@ -401,11 +398,11 @@ fn meta_of(reader: &Reader, name: &str) -> Result<ModelMeta, ModelFileError> {
 /// weights, and the head they were trained with, are kept as they are.
 pub fn replace_meta(bytes: &[u8], name: &str, meta: &ModelMeta) -> Result<Vec<u8>, ModelFileError> {
     // The file written carries the checksum, so it is of the current format.
-    let meta = &ModelMeta { head: read_meta(bytes, name)?.head, format_version: FORMAT_VERSION, ..meta.clone() };
+    let (old, _) = verify(bytes, name)?;
+    let meta = &ModelMeta { head: old.head, format_version: FORMAT_VERSION, ..meta.clone() };
     meta.check().map_err(|reason| ModelFileError::Metadata { name: name.into(), reason })?;
     let not_model =
         |e: burn::store::burn_pack::Error| ModelFileError::NotAModel { name: name.into(), reason: e.to_string() };
-    verify(bytes, name)?;
     let reader = Reader::from_bytes(Bytes::from_bytes_vec(bytes.to_vec())).map_err(not_model)?;
     let mut metadata = reader.metadata().clone();
     metadata.insert(META_KEY.into(), serde_json::to_string(meta).map_err(|e| ModelFileError::Write(e.to_string()))?);

@@ -109,22 +109,23 @@ async fn run(scope: &DedicatedWorkerGlobalScope, id: u32, file: &Blob) {
 /// is read from where it is kept and only its metadata is read. Either way
 /// the bytes stay in the worker for the estimate that usually follows.
 async fn describe_model(url: &str, name: &str, imported: bool, bytes: Option<Vec<u8>>) -> Result<ModelInfo, String> {
-    let (meta, integrity, bytes) = match bytes {
+    let (meta, bytes) = match bytes {
         Some(bytes) => {
             let loaded =
                 model_file::from_bytes(&bytes, name, &burn::tensor::Device::flex()).map_err(|e| e.to_string())?;
             crate::app::model_cache::keep(url, &bytes).await?;
-            (loaded.meta, loaded.integrity, bytes)
+            (loaded.meta, bytes)
         }
+        // Only the metadata: the estimate that uses the file verifies it whole.
         None => {
             let bytes = model_bytes(url).await?;
-            let (meta, integrity) = model_file::verify(&bytes, name).map_err(|e| e.to_string())?;
-            (meta, integrity, bytes)
+            (model_file::read_meta(&bytes, name).map_err(|e| e.to_string())?, bytes)
         }
     };
     TEXTURE.with(|t| t.keep_described(url, bytes));
     let mut info = ModelInfo::new(name, url, imported, &meta);
-    if integrity == model_file::Integrity::Unverified {
+    // A file that passes the checks carries a checksum from format 3 on.
+    if meta.format_version < model_file::CHECKSUM_FORMAT_VERSION {
         info.accuracy
             .push_str(" Its weights carry no checksum (a file from before format 3): they cannot be verified.");
     }

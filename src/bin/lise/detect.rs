@@ -117,14 +117,15 @@ pub fn run(args: Args) -> Result<()> {
 /// path that is not UTF-8 would be written wrong: it is refused, by name,
 /// before any work.
 pub fn refuse_names_that_are_not_utf8(paths: &[PathBuf]) -> Result<()> {
-    let bad: Vec<String> =
-        paths.iter().filter(|p| p.to_str().is_none()).map(|p| format!("  {}", p.display())).collect();
-    if !bad.is_empty() {
-        bail!(
-            "{} photo paths are not UTF-8 (the output names photos as UTF-8 text); rename them:\n{}",
-            bad.len(),
-            bad.join("\n")
-        );
+    let bad: Vec<PathBuf> = paths.iter().filter(|p| p.to_str().is_none()).cloned().collect();
+    refuse_names(&bad, "photo paths", "the output names photos as UTF-8 text")
+}
+
+/// Fails, listing `names`, unless there are none.
+pub fn refuse_names(names: &[PathBuf], what: &str, why: &str) -> Result<()> {
+    if names.is_empty() {
+        return Ok(());
     }
-    Ok(())
+    let list: Vec<String> = names.iter().map(|p| format!("  {}", p.display())).collect();
+    bail!("{} {what} are not UTF-8 ({why}); rename them and run again:\n{}", names.len(), list.join("\n"))
 }

@@ -33,15 +33,11 @@ pub fn run(args: Args) -> Result<()> {
     lise::fsutil::check_writable_file(&args.out).with_context(|| format!("cannot write {}", args.out.display()))?;
     let survey =
         list_survey(&args.root).with_context(|| format!("cannot read survey folder {}", args.root.display()))?;
-    if !survey.not_utf8.is_empty() {
-        let names: Vec<String> = survey.not_utf8.iter().map(|p| format!("  {}", p.display())).collect();
-        bail!(
-            "{} photo or scene names are not UTF-8 (labels.csv and the patch manifest store paths as UTF-8 text); \
-             rename them and run again:\n{}",
-            names.len(),
-            names.join("\n")
-        );
-    }
+    super::detect::refuse_names(
+        &survey.not_utf8,
+        "photo or scene names",
+        "labels.csv and the patch manifest store paths as UTF-8 text",
+    )?;
     for (entry, reason) in &survey.left_out {
         eprintln!("lise: left out {}: {reason}", entry.display());
     }
@@ -78,10 +74,13 @@ pub fn run(args: Args) -> Result<()> {
     }
     let s = LabelSummary::of(&labels);
     let scenes: std::collections::BTreeSet<&str> = labels.iter().map(|l| l.photo.scene.as_str()).collect();
-    let left_out = survey.left_out.len() + survey.outside_scenes.len() + survey.unreadable_scenes.len();
+    let left_out = match survey.left_out.len() + survey.outside_scenes.len() + survey.unreadable_scenes.len() {
+        0 => String::new(),
+        n => format!("; {n} entries left out (named above)"),
+    };
     println!(
-        "{} photos in {} scenes: {} labelled, {} no marker, {} several markers, {} implausible, {} unreadable; \
-         {left_out} entries left out (named above); written to {}",
+        "{} photos in {} scenes: {} labelled, {} no marker, {} several markers, {} implausible, {} unreadable{left_out}; \
+         written to {}",
         s.total(),
         scenes.len(),
         s.ok,
