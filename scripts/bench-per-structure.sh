@@ -1,0 +1,107 @@
+#!/usr/bin/env bash
+# The real-texture benchmark as the method is used: one model per structure.
+# Each of the 15 textures of scripts/bench-accuracy.sh is a structure; its
+# marker photos (train half) are cut into patches of their own and the model
+# trained on all textures (that script's run/best.lise) is fine-tuned on them
+# (`lise train --init`), calibrated on the texture's validation photos, and
+# scored on that texture's held-out marker-free photos (the unseen half).
+# MODE=scratch trains each structure's network from random weights instead,
+# on the same photos; MODE=quick does not train at all: a copy of the shared
+# model is only calibrated on the structure's validation photos (its output
+# scale and interval, `lise calibrate`), the quick correction.
+#
+# PHOTOS picks how many marker photos each structure has: 18 (default) are
+# the benchmark's own (labels.csv); any other multiple of 3 makes and labels
+# a new survey of the train halves with that many a texture (seed 11), whose
+# scenes the shared model has never seen.
+# Each structure's model is also scored on the texture's photos of new scenes
+# of the half it trained on (seen-survey/), as the method's authors tested.
+#
+# Resumable per texture: a texture whose estimates are there is skipped.
+#
+#   WORK=/path/to/bench-real scripts/bench-per-structure.sh
+#   MODE=fine-tune|scratch|quick FT_EPOCHS=12 FT_LR=1e-3 TRAIN_PER_BIN=100 scripts/bench-per-structure.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+REPO="$PWD"
+WORK="${WORK:-$PWD/.cache/data/bench-real}"
+FT_EPOCHS="${FT_EPOCHS:-12}"
+FT_LR="${FT_LR:-1e-3}"
+TRAIN_PER_BIN="${TRAIN_PER_BIN:-100}"
+MODE="${MODE:-fine-tune}"
+PHOTOS="${PHOTOS:-18}"
+if [ "$PHOTOS" = 18 ]; then
+  NAME="${NAME:-per-structure-$MODE}"
+else
+  NAME="${NAME:-per-structure-$MODE-$PHOTOS}"
+fi
+LISE="${CARGO_TARGET_DIR:-$PWD/target}/release/lise"
+[ -x "$LISE" ] || cargo build --release --bin lise
+cd "$WORK"
+[ -f run/best.lise ] || { echo "bench-per-structure.sh: $WORK/run/best.lise missing: run scripts/bench-accuracy.sh first" >&2; exit 1; }
+
+LABELS=labels.csv
+if [ "$PHOTOS" != 18 ]; then
+  (( PHOTOS % 3 == 0 && PHOTOS > 0 )) || { echo "bench-per-structure.sh: PHOTOS must be a multiple of 3, not $PHOTOS" >&2; exit 1; }
+  TEXTURES=$(cd "$REPO" && scripts/real-textures.sh)
+  photos=()
+  for f in "$TEXTURES"/*.png; do photos+=(--texture-image "$f"); done
+  [ -f "train-survey-$PHOTOS/survey.json" ] || "$LISE" synth "train-survey-$PHOTOS" "${photos[@]}" --texture-split 0.5 \
+    --texture-px-per-mm 3.1 --structures 15 --size 1600x1200 --px-per-mm 0.5:2.5 --tilt-deg 0:15 --texture-part train \
+    --scenes $((PHOTOS * 5)) --images-per-scene 3 --marker-mm 94 --dictionary 5X5_100 --seed 11
+  LABELS="labels-$PHOTOS.csv"
+  [ -f "$LABELS" ] || "$LISE" label "train-survey-$PHOTOS" --marker-mm 94 -d 5X5_100 --out "$LABELS"
+fi
+
+OUT="$NAME"
+mkdir -p "$OUT"
+[ -f "$OUT/split.done" ] || {
+  python3 "$REPO/bench/split_by_texture.py" labels "$LABELS" "$OUT"
+  python3 "$REPO/bench/split_by_texture.py" photos test-survey "$OUT"
+  python3 "$REPO/bench/split_by_texture.py" photos seen-survey "$OUT" --name seen-photos.txt
+  touch "$OUT/split.done"
+}
+
+# The same field of view as the model it starts from.
+PATCH_PX=$(python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["patch_size_px"])' patches/manifest.json)
+started=$SECONDS
+for folder in "$OUT"/*/; do
+  texture=$(basename "$folder")
+  [ -f "$folder/labels.csv" ] && [ -f "$folder/photos.txt" ] || continue
+  [ -s "$folder/estimates-seen.jsonl" ] && continue
+  echo "== $texture"
+  [ -f "$folder/patches/manifest.json" ] || "$LISE" patches --labels "$folder/labels.csv" --photos-from . \
+    --out "$folder/patches" --patch-px "$PATCH_PX" --out-px 128 --train-per-bin "$TRAIN_PER_BIN" \
+    --validation-per-bin $((TRAIN_PER_BIN / 2 > 0 ? TRAIN_PER_BIN / 2 : 1)) --test-per-photo 10
+  texture_started=$SECONDS
+  case "$MODE" in
+    quick)
+      mkdir -p "$folder/run"
+      cp run/best.lise "$folder/run/best.lise"
+      ;;
+    fine-tune | scratch)
+      if [ "$MODE" = scratch ]; then start=(--width 0.35); else start=(--init run/best.lise); fi
+      if [ -f "$folder/run/run.json" ]; then
+        [ -f "$folder/run/done" ] || "$LISE" train --resume --patches "$folder/patches" --out "$folder/run" --epochs "$FT_EPOCHS"
+      else
+        "$LISE" train "${start[@]}" --patches "$folder/patches" --out "$folder/run" --epochs "$FT_EPOCHS" --lr "$FT_LR" \
+          --trained-on "real-texture benchmark, structure $texture (train half)"
+      fi
+      touch "$folder/run/done"
+      ;;
+    *) echo "bench-per-structure.sh: MODE must be fine-tune, scratch or quick, not $MODE" >&2; exit 1 ;;
+  esac
+  echo "$texture: trained in $((SECONDS - texture_started)) s"
+  "$LISE" calibrate --model "$folder/run/best.lise" --patches "$folder/patches"
+  for part in "" -seen; do
+    mapfile -t photos < "$folder/${part#-}${part:+-}photos.txt"
+    "$LISE" estimate --json --model "$folder/run/best.lise" "${photos[@]}" > "$folder/estimates$part.jsonl.partial"
+    mv "$folder/estimates$part.jsonl.partial" "$folder/estimates$part.jsonl"
+  done
+done
+echo "== $NAME: $((SECONDS - started)) s in this run"
+cat "$OUT"/*/estimates.jsonl > "$NAME.jsonl"
+cat "$OUT"/*/estimates-seen.jsonl > "$NAME-seen.jsonl"
+python3 "$REPO/bench/photo_accuracy.py" "$NAME.jsonl" --by-texture --by-scale
+echo "== new scenes of the half each model trained on"
+python3 "$REPO/bench/photo_accuracy.py" "$NAME-seen.jsonl" --by-texture --by-scale
