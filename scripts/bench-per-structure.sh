@@ -20,7 +20,7 @@
 # Resumable per texture: a texture whose estimates are there is skipped.
 #
 #   WORK=/path/to/bench-real scripts/bench-per-structure.sh
-#   MODE=fine-tune|scratch|quick FT_EPOCHS=12 FT_LR=1e-3 TRAIN_PER_BIN=100 scripts/bench-per-structure.sh
+#   MODE=fine-tune|scratch|quick FT_EPOCHS=12 FT_LR=1e-3 TRAIN_PER_BIN=100 SEED=1 scripts/bench-per-structure.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 REPO="$PWD"
@@ -28,13 +28,13 @@ WORK="${WORK:-$PWD/.cache/data/bench-real}"
 FT_EPOCHS="${FT_EPOCHS:-12}"
 FT_LR="${FT_LR:-1e-3}"
 TRAIN_PER_BIN="${TRAIN_PER_BIN:-100}"
+SEED="${SEED:-1}" # of training (epoch order, augmentation; and initialisation from scratch)
 MODE="${MODE:-fine-tune}"
 PHOTOS="${PHOTOS:-18}"
-if [ "$PHOTOS" = 18 ]; then
-  NAME="${NAME:-per-structure-$MODE}"
-else
-  NAME="${NAME:-per-structure-$MODE-$PHOTOS}"
-fi
+suffix=""
+[ "$PHOTOS" = 18 ] || suffix+="-$PHOTOS"
+[ "$SEED" = 1 ] || suffix+="-seed$SEED"
+NAME="${NAME:-per-structure-$MODE$suffix}"
 LISE="${CARGO_TARGET_DIR:-$PWD/target}/release/lise"
 [ -x "$LISE" ] || cargo build --release --bin lise
 cd "$WORK"
@@ -84,7 +84,7 @@ for folder in "$OUT"/*/; do
       if [ -f "$folder/run/run.json" ]; then
         [ -f "$folder/run/done" ] || "$LISE" train --resume --patches "$folder/patches" --out "$folder/run" --epochs "$FT_EPOCHS"
       else
-        "$LISE" train "${start[@]}" --patches "$folder/patches" --out "$folder/run" --epochs "$FT_EPOCHS" --lr "$FT_LR" \
+        "$LISE" train "${start[@]}" --patches "$folder/patches" --out "$folder/run" --epochs "$FT_EPOCHS" --lr "$FT_LR" --seed "$SEED" \
           --trained-on "real-texture benchmark, structure $texture (train half)"
       fi
       touch "$folder/run/done"
