@@ -36,7 +36,7 @@ suffix=""
 [ "$SEED" = 1 ] || suffix+="-seed$SEED"
 NAME="${NAME:-per-structure-$MODE$suffix}"
 LISE="${CARGO_TARGET_DIR:-$PWD/target}/release/lise"
-[ -x "$LISE" ] || cargo build --release --bin lise
+cargo build --release --bin lise
 cd "$WORK"
 [ -f run/best.lise ] || { echo "bench-per-structure.sh: $WORK/run/best.lise missing: run scripts/bench-accuracy.sh first" >&2; exit 1; }
 
