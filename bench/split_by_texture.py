@@ -5,25 +5,22 @@ training and scoring one model per structure (scripts/bench-per-structure.sh).
     python3 bench/split_by_texture.py labels labels.csv OUT   # OUT/<texture>/labels.csv
     python3 bench/split_by_texture.py photos DIR OUT [--name F]   # OUT/<texture>/photos.txt (or F)
 
-The texture of a photo is the stem of `photo.file` in the <image>.json that
-`lise synth` writes beside it. Label rows keep their paths (relative to where
+The texture of a photo is the one bench/photo_accuracy.py scores it under
+(from the <image>.json that `lise synth` writes beside it). Label rows keep their paths (relative to where
 `lise label` ran, so `lise patches --photos-from` that folder reads them);
 photo lists hold absolute paths, one per line. Standard library only.
 """
 import argparse
 import csv
-import json
 import sys
 from collections import defaultdict
 from pathlib import Path
 
+from photo_accuracy import truth_of
+
 
 def texture_of(image):
-    meta = json.loads(Path(image).with_suffix(".json").read_text())
-    texture = meta.get("photo", {}).get("file") or meta.get("texture")
-    if not texture:
-        sys.exit(f"{image}: its .json names no texture photo")
-    return Path(str(texture)).stem
+    return truth_of(image)[1]
 
 
 def split_labels(labels, out):

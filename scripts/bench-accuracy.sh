@@ -24,20 +24,17 @@ WORK="${WORK:-$PWD/.cache/data/bench-real}"
 EPOCHS="${EPOCHS:-32}"
 cargo build --release --bin lise
 LISE="${CARGO_TARGET_DIR:-$PWD/target}/release/lise"
-TEXTURES=$(scripts/real-textures.sh)
+. scripts/real-benchmark.sh
 mkdir -p "$WORK"
 cd "$WORK"
-photos=()
-for f in "$TEXTURES"/*.png; do photos+=(--texture-image "$f"); done
-SCENE=(--texture-split 0.5 --texture-px-per-mm 3.1 --structures 15 --size 1600x1200 --px-per-mm 0.5:2.5 --tilt-deg 0:15)
 
 [ -f train-survey/survey.json ] || "$LISE" synth train-survey "${photos[@]}" "${SCENE[@]}" --texture-part train \
-  --scenes 90 --images-per-scene 3 --marker-mm 94 --dictionary 5X5_100 --seed 1
+  --scenes 90 --images-per-scene 3 "${MARKER[@]}" --seed 1
 [ -f test-survey/survey.json ] || "$LISE" synth test-survey "${photos[@]}" "${SCENE[@]}" --texture-part test \
   --structure-seed 1 --scenes 45 --images-per-scene 3 --markers 0 --seed 2
 [ -f seen-survey/survey.json ] || "$LISE" synth seen-survey "${photos[@]}" "${SCENE[@]}" --texture-part train \
   --structure-seed 1 --scenes 45 --images-per-scene 3 --markers 0 --seed 3
-[ -f labels.csv ] || "$LISE" label train-survey --marker-mm 94 -d 5X5_100 --out labels.csv
+[ -f labels.csv ] || "$LISE" label train-survey "${MARKER[@]}" --out labels.csv
 [ -f patches/manifest.json ] || "$LISE" patches --labels labels.csv --out patches --out-px 128 \
   --train-per-bin 600 --validation-per-bin 150 --test-per-photo 10
 

@@ -37,20 +37,17 @@ suffix=""
 NAME="${NAME:-per-structure-$MODE$suffix}"
 LISE="${CARGO_TARGET_DIR:-$PWD/target}/release/lise"
 cargo build --release --bin lise
+. scripts/real-benchmark.sh
 cd "$WORK"
 [ -f run/best.lise ] || { echo "bench-per-structure.sh: $WORK/run/best.lise missing: run scripts/bench-accuracy.sh first" >&2; exit 1; }
 
 LABELS=labels.csv
 if [ "$PHOTOS" != 18 ]; then
   (( PHOTOS % 3 == 0 && PHOTOS > 0 )) || { echo "bench-per-structure.sh: PHOTOS must be a multiple of 3, not $PHOTOS" >&2; exit 1; }
-  TEXTURES=$(cd "$REPO" && scripts/real-textures.sh)
-  photos=()
-  for f in "$TEXTURES"/*.png; do photos+=(--texture-image "$f"); done
-  [ -f "train-survey-$PHOTOS/survey.json" ] || "$LISE" synth "train-survey-$PHOTOS" "${photos[@]}" --texture-split 0.5 \
-    --texture-px-per-mm 3.1 --structures 15 --size 1600x1200 --px-per-mm 0.5:2.5 --tilt-deg 0:15 --texture-part train \
-    --scenes $((PHOTOS * 5)) --images-per-scene 3 --marker-mm 94 --dictionary 5X5_100 --seed 11
+  [ -f "train-survey-$PHOTOS/survey.json" ] || "$LISE" synth "train-survey-$PHOTOS" "${photos[@]}" "${SCENE[@]}" \
+    --texture-part train --scenes $((PHOTOS * 5)) --images-per-scene 3 "${MARKER[@]}" --seed 11
   LABELS="labels-$PHOTOS.csv"
-  [ -f "$LABELS" ] || "$LISE" label "train-survey-$PHOTOS" --marker-mm 94 -d 5X5_100 --out "$LABELS"
+  [ -f "$LABELS" ] || "$LISE" label "train-survey-$PHOTOS" "${MARKER[@]}" --out "$LABELS"
 fi
 
 OUT="$NAME"
@@ -88,10 +85,10 @@ for folder in "$OUT"/*/; do
           --trained-on "real-texture benchmark, structure $texture (train half)"
       fi
       touch "$folder/run/done"
+      echo "$texture: trained in $((SECONDS - texture_started)) s"
       ;;
     *) echo "bench-per-structure.sh: MODE must be fine-tune, scratch or quick, not $MODE" >&2; exit 1 ;;
   esac
-  echo "$texture: trained in $((SECONDS - texture_started)) s"
   "$LISE" calibrate --model "$folder/run/best.lise" --patches "$folder/patches"
   for part in "" -seen; do
     mapfile -t photos < "$folder/${part#-}${part:+-}photos.txt"
