@@ -344,3 +344,83 @@ fn the_default_recipe_learns_and_does_not_care_about_units() {
     let best = near.0.iter().map(|m| m[1]).fold(f64::MAX, f64::min);
     assert!(best < near.1, "best validation MAPE {best:.1} %, a constant's {:.1} %", near.1);
 }
+
+/// A structure's marker photos straight to a model for it, in one command:
+/// `lise train --init M --labels labels.csv` cuts the patches itself, at the
+/// starting model's patch size and input, keeps no test split (the
+/// structure's marker-free photos are its test), fine-tunes and calibrates.
+#[test]
+fn train_from_a_labels_file_cuts_patches_like_the_init_model_and_calibrates() {
+    let dir = tempfile::tempdir().unwrap();
+    let survey = dir.path().join("structure");
+    let s = survey.to_str().unwrap();
+    ok(
+        lise(&[
+            "synth",
+            s,
+            "--scenes",
+            "3",
+            "--images-per-scene",
+            "2",
+            "--size",
+            "1000x750",
+            "--px-per-mm",
+            "3:5",
+            "--marker-mm",
+            "30",
+            "--texture",
+            "asphalt",
+            "--structures",
+            "1",
+            "--seed",
+            "31",
+        ]),
+        "synth",
+    );
+    let labels = dir.path().join("labels.csv");
+    ok(lise(&["label", s, "--marker-mm", "30", "-d", "ARUCO_ORIGINAL", "--out", labels.to_str().unwrap()]), "label");
+    let demo = concat!(env!("CARGO_MANIFEST_DIR"), "/static/models/demo.lise");
+    let run = dir.path().join("run");
+    let args = [
+        "train",
+        "--init",
+        demo,
+        "--labels",
+        labels.to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+        "--epochs",
+        "1",
+        "--train-per-bin",
+        "6",
+        // Either head of the bundled model (the method's softplus one fine-tunes with its loss), kept
+        // near its weights: this test is about the plumbing; docs/accuracy.md measures what tuning gains.
+        "--loss",
+        "mape",
+        "--lr",
+        "1e-5",
+        "--validation-per-bin",
+        "3",
+    ];
+    let out = ok(lise(&args), "train --labels");
+    assert!(out.contains("output scale"), "calibrated after training: {out}");
+
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(run.join("patches/manifest.json")).unwrap()).unwrap();
+    let init = lise::model_file::read_meta(&std::fs::read(demo).unwrap(), demo).unwrap();
+    assert_eq!(manifest["patch_size_px"].as_f64().unwrap(), init.patch_px);
+    assert_eq!(manifest["out_px"].as_u64().unwrap(), init.network.input_px as u64);
+    let splits: Vec<&str> =
+        manifest["photos"].as_array().unwrap().iter().map(|p| p["split"].as_str().unwrap()).collect();
+    assert!(splits.contains(&"train") && splits.contains(&"validation") && !splits.contains(&"test"), "{splits:?}");
+
+    let tuned = std::fs::read(run.join("best.lise")).unwrap();
+    let meta = lise::model_file::read_meta(&tuned, "best.lise").unwrap();
+    assert_ne!(meta.output_scale, 1.0, "the output scale was fitted");
+    assert_eq!((meta.patch_px, meta.network.width), (init.patch_px, init.network.width));
+
+    // A dataset and a labels file at once is a mistake, not a choice.
+    let both = lise(&["train", "--labels", "labels.csv", "--patches", "p", "--out", "r"]);
+    assert!(!both.status.success());
+    assert!(String::from_utf8_lossy(&both.stderr).contains("--patches"), "{}", String::from_utf8_lossy(&both.stderr));
+}

@@ -60,6 +60,14 @@ pub struct EstimateFlags {
     pub mirror: bool,
 }
 
+impl Default for EstimateFlags {
+    /// The flags' defaults.
+    fn default() -> Self {
+        let views = Views::default();
+        EstimateFlags { seed: 1, zooms: views.zooms, zoom_span: views.zoom_span, mirror: views.mirror }
+    }
+}
+
 impl EstimateFlags {
     /// The estimator's options for `patches` patches per photo with a
     /// model with `meta`: the patch size is the model's.

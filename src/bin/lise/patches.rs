@@ -6,8 +6,8 @@ use crate::ranges::within;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use lise::dataset::cut::write_patch_images;
-use lise::dataset::{BinSpacing, DatasetConfig, PatchLabel, PatchSizeRule, plan_dataset, read_labels};
-use std::path::PathBuf;
+use lise::dataset::{BinSpacing, DatasetConfig, Manifest, PatchLabel, PatchSizeRule, plan_dataset, read_labels};
+use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -59,7 +59,6 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let labels = read_labels(&args.labels)?;
     let defaults = DatasetConfig::default();
     let cfg = DatasetConfig {
         seed: args.seed,
@@ -76,14 +75,25 @@ pub fn run(args: Args) -> Result<()> {
         patch_label: if args.photo_labels { PatchLabel::Photo } else { PatchLabel::Local },
         ..defaults
     };
+    let manifest = plan(&args.labels, &cfg, &args.out)?;
+    if args.manifest_only {
+        return Ok(());
+    }
+    cut(&manifest, args.photos_from.as_deref(), &args.out)
+}
+
+/// Plans the dataset of the photos in `labels` and writes its manifest into
+/// `out`, saying how the patch size was chosen and how the bins filled.
+pub fn plan(labels: &Path, cfg: &DatasetConfig, out: &Path) -> Result<Manifest> {
+    let rows = read_labels(labels)?;
     let mut manifest =
-        plan_dataset(&labels, &cfg).with_context(|| format!("planning patches from {}", args.labels.display()))?;
-    manifest.labels_file = Some(args.labels.display().to_string());
+        plan_dataset(&rows, cfg).with_context(|| format!("planning patches from {}", labels.display()))?;
+    manifest.labels_file = Some(labels.display().to_string());
     for skipped in &manifest.skipped {
         eprintln!("lise: {} not used ({}): {}", skipped.path, skipped.status, skipped.reason);
     }
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
-    let manifest_path = args.out.join("manifest.json");
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let manifest_path = out.join("manifest.json");
     manifest.write(&manifest_path)?;
     println!("{}", manifest.patch_size_note);
     println!("{}", manifest.balance);
@@ -93,17 +103,19 @@ pub fn run(args: Args) -> Result<()> {
         manifest.photos.len(),
         manifest_path.display()
     );
-    if args.manifest_only {
-        return Ok(());
-    }
+    Ok(manifest)
+}
+
+/// Cuts the manifest's patches into `out`, with a progress bar.
+pub fn cut(manifest: &Manifest, photos_from: Option<&Path>, out: &Path) -> Result<()> {
     if manifest.patches.is_empty() {
         bail!("no patches to cut");
     }
     let bar = ProgressBar::new(manifest.patches.len() as u64).with_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} patches  {elapsed} (eta {eta})").expect("valid template"),
     );
-    let summary = write_patch_images(&manifest, args.photos_from.as_deref(), &args.out, &|n| bar.inc(n as u64))?;
+    let summary = write_patch_images(manifest, photos_from, out, &|n| bar.inc(n as u64))?;
     bar.finish_and_clear();
-    println!("{} patches cut from {} photos into {}", summary.patches, summary.photos, args.out.display());
+    println!("{} patches cut from {} photos into {}", summary.patches, summary.photos, out.display());
     Ok(())
 }

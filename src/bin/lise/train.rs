@@ -4,10 +4,12 @@
 use crate::ranges::within;
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
+use lise::dataset::{DatasetConfig, PatchSizeRule};
 use lise::evaluate::EpochMetrics;
 use lise::model::{Backend, ScaleHead, ScaleNetConfig};
+use lise::model_file::ModelMeta;
 use lise::train::{Start, TrainConfig, TrainObserver, train};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -17,6 +19,22 @@ pub struct Args {
     /// The dataset folder written by `lise patches` (its `manifest.json` and patches).
     #[arg(long, default_value = "patches")]
     pub patches: PathBuf,
+    /// Train on the photos of this labels CSV (written by `lise label`) directly: they are cut into patches in
+    /// `<out>/patches` first, as `lise patches` would with the --init model's patch size and input (else its
+    /// defaults), their scenes split into training and validation only; the best epoch is then calibrated on
+    /// the validation photos, as `lise calibrate` does. A small folder of one structure's marker photos and
+    /// --init with a model trained on many surfaces is a model for that structure in one command.
+    #[arg(long, value_name = "CSV", conflicts_with = "patches")]
+    pub labels: Option<PathBuf>,
+    /// With --labels: the folder its relative photo paths start from (default: the current folder).
+    #[arg(long, value_name = "DIR", requires = "labels")]
+    pub photos_from: Option<PathBuf>,
+    /// With --labels: training patches per scale bin (1–20000).
+    #[arg(long, default_value_t = 100, value_name = "N", value_parser = within(1usize, 20_000))]
+    pub train_per_bin: usize,
+    /// With --labels: validation patches per scale bin (1–20000).
+    #[arg(long, default_value_t = 50, value_name = "N", value_parser = within(1usize, 20_000))]
+    pub validation_per_bin: usize,
     /// Continue the interrupted run in `--out` with its saved settings (only
     /// `--epochs` may change).
     #[arg(long)]
@@ -26,7 +44,7 @@ pub struct Args {
     /// shape is taken from it, so --width and --head-width are not needed.
     #[arg(long, value_name = "MODEL", conflicts_with = "resume")]
     pub init: Option<PathBuf>,
-    /// Epochs to train in all (1–10000).
+    /// Epochs to train in all: by default 30, and 12 with --init (1–10000).
     #[arg(long, value_parser = within(1usize, 10_000))]
     pub epochs: Option<usize>,
     /// MobileNetV2 width multiplier (0.1–2).
@@ -38,10 +56,11 @@ pub struct Args {
     /// Patches per optimiser step (1–1024).
     #[arg(long, default_value_t = 32, value_parser = within(1usize, 1024))]
     pub batch_size: usize,
-    /// Peak learning rate (reached after the warm-up; the starting one with --schedule time-decay). The default
-    /// suits adamw; the method's sgd used 1e-3…1e-4 (1e-7–1).
-    #[arg(long, default_value_t = 3e-3, value_parser = within(1e-7, 1.0))]
-    pub lr: f64,
+    /// Peak learning rate (reached after the warm-up; the starting one with --schedule time-decay): by default
+    /// 3e-3, which suits adamw from random weights, and 1e-3 with --init, at which fine-tuning was measured
+    /// (docs/accuracy.md); the method's sgd used 1e-3…1e-4 (1e-7–1).
+    #[arg(long, value_parser = within(1e-7, 1.0))]
+    pub lr: Option<f64>,
     /// How the learning rate moves: cosine (a linear warm-up, then half a cosine down to 1 % of the peak at the
     /// last epoch) or time-decay (the method's lr / (1 + decay · step)).
     #[arg(long, value_enum, ignore_case = true, hide_possible_values = true, default_value = "cosine")]
@@ -96,20 +115,20 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<()> {
     let device = args.backend.device().map_err(anyhow::Error::msg)?;
-    let (network, log_output) = match &args.init {
-        Some(model) => {
-            let bytes = lise::fsutil::read_file(model, lise::fsutil::MAX_MODEL_FILE_BYTES)
-                .with_context(|| format!("cannot read {}", model.display()))?;
-            let meta = lise::model_file::read_meta(&bytes, &model.display().to_string())?;
-            (meta.network, meta.head != ScaleHead::Softplus)
-        }
+    let init = args.init.as_deref().map(read_init_meta).transpose()?;
+    let (network, log_output) = match &init {
+        Some(meta) => (meta.network.clone(), meta.head != ScaleHead::Softplus),
         None => (ScaleNetConfig::new().with_width(args.width).with_head_width(args.head_width), !args.softplus_output),
+    };
+    let patches = match &args.labels {
+        Some(labels) => cut_patches_of(labels, &args, init.as_ref())?,
+        None => args.patches.clone(),
     };
     // A resumed run keeps its saved settings, its dataset's place included.
     let cfg = if args.resume {
         lise::train::checkpoint::read_run_config(&args.out.join("run.json"))?
     } else {
-        let mut cfg = config(&args, network)?;
+        let mut cfg = config(&args, &patches, network)?;
         cfg.log_output = log_output;
         cfg
     };
@@ -124,18 +143,60 @@ pub fn run(args: Args) -> Result<()> {
         summary.best_validation_mape,
         summary.best_model.display()
     );
+    if args.labels.is_some() {
+        let how = super::calibrate::Calibration { photos_from: args.photos_from.clone(), ..Default::default() };
+        super::calibrate::calibrate(&summary.best_model, &patches, &how, device)?;
+    }
     Ok(())
 }
 
+fn read_init_meta(model: &Path) -> Result<ModelMeta> {
+    let bytes = lise::fsutil::read_file(model, lise::fsutil::MAX_MODEL_FILE_BYTES)
+        .with_context(|| format!("cannot read {}", model.display()))?;
+    Ok(lise::model_file::read_meta(&bytes, &model.display().to_string())?)
+}
+
+/// The patches of `--labels`, in `<out>/patches`: cut now, or, on `--resume`,
+/// those cut when the run began.
+fn cut_patches_of(labels: &Path, args: &Args, init: Option<&ModelMeta>) -> Result<PathBuf> {
+    let dir = args.out.join("patches");
+    if args.resume && dir.join("manifest.json").is_file() {
+        return Ok(dir);
+    }
+    let defaults = DatasetConfig::default();
+    let cfg = DatasetConfig {
+        seed: args.seed,
+        // A fine-tuned network reads the field of view it learnt.
+        patch_size: init.map_or(defaults.patch_size, |m| PatchSizeRule::Fixed { px: m.patch_px }),
+        out_px: init.map_or(defaults.out_px, |m| m.network.input_px as u32),
+        train_patches_per_bin: args.train_per_bin,
+        validation_patches_per_bin: args.validation_per_bin,
+        // The structure's marker-free photos are its test.
+        test_fraction: 0.0,
+        ..defaults
+    };
+    let manifest = super::patches::plan(labels, &cfg, &dir)?;
+    super::patches::cut(&manifest, args.photos_from.as_deref(), &dir)?;
+    Ok(dir)
+}
+
+/// The recipe of a model fine-tuned from another on one structure's photos,
+/// as measured on the real-texture benchmark (docs/accuracy.md, "One model
+/// per structure"): a few hundred patches start from weights that already
+/// read texture, so a gentler rate and fewer epochs than from random weights.
+const FINE_TUNING_LR: f64 = 1e-3;
+const FINE_TUNING_EPOCHS: usize = 12;
+
 /// The run's settings; the input size comes from the dataset's manifest.
-fn config(args: &Args, network: ScaleNetConfig) -> Result<TrainConfig> {
-    let manifest_path = args.patches.join("manifest.json");
+fn config(args: &Args, patches: &Path, network: ScaleNetConfig) -> Result<TrainConfig> {
+    let manifest_path = patches.join("manifest.json");
     let manifest = lise::dataset::Manifest::read(&manifest_path)?;
     let network = network.with_input_px(manifest.out_px as usize);
-    let mut cfg = TrainConfig::new(manifest_path, args.patches.clone(), network);
-    cfg.epochs = args.epochs.unwrap_or(cfg.epochs);
+    let mut cfg = TrainConfig::new(manifest_path, patches.to_path_buf(), network);
+    let fine_tuning = args.init.is_some();
+    cfg.epochs = args.epochs.unwrap_or(if fine_tuning { FINE_TUNING_EPOCHS } else { cfg.epochs });
     cfg.batch_size = args.batch_size;
-    cfg.learning_rate = args.lr;
+    cfg.learning_rate = args.lr.unwrap_or(if fine_tuning { FINE_TUNING_LR } else { cfg.learning_rate });
     cfg.schedule = args.schedule;
     cfg.warmup_epochs = args.warmup_epochs;
     cfg.loss = args.loss;
