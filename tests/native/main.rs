@@ -9,6 +9,7 @@ mod cli_doc;
 mod demo_model;
 mod detect_synth;
 mod errors;
+mod estimate_cli;
 mod estimate_fixture;
 mod fuzz;
 #[cfg(target_os = "linux")]

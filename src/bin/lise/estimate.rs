@@ -6,6 +6,7 @@
 
 use crate::ranges::within;
 use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
 use lise::estimate::{Confidence, Estimate, EstimateOptions, Views, estimate, judge};
 use lise::geometry::Point;
 use lise::marker::{DetectorConfig, detect};
@@ -38,6 +39,10 @@ pub struct Args {
     /// Do not look for markers to keep patches off them.
     #[arg(long)]
     pub no_marker_search: bool,
+    /// Read and search each photo only once the previous one is estimated, instead of while the network runs on
+    /// it: one photo in memory at a time instead of two, and slower.
+    #[arg(long)]
+    pub one_at_a_time: bool,
     /// Backend: cpu, or wgpu / vulkan / cuda in builds with that feature.
     #[arg(long, default_value = "cpu")]
     pub backend: Backend,
@@ -104,41 +109,82 @@ pub fn run(args: Args) -> Result<()> {
             "photo", "px/mm", "interval", "mean", "p25", "p75", "patches"
         );
     }
+    let search_markers = !args.no_marker_search;
+    let bar = photos_bar(args.photos.len());
     let mut failures = 0;
-    for path in &args.photos {
-        let result = estimate_photo(path, &rois, &options, &detector, !args.no_marker_search, &mut predictor);
-        let judged = result.map(|(e, size)| {
-            let confidence = judge(&e, model.meta.limits(), options.patches);
-            (e, size, confidence)
-        });
-        match judged {
-            Ok((e, _, c)) if args.json => println!("{}", json_line(path, &e, &c)),
-            Ok((e, size, c)) => {
-                println!(
-                    "{:<40} {:>9.4} {:>19} {:>9.4} {:>9.4} {:>9.4} {:>7}  {}",
-                    path.display(),
-                    e.px_per_mm,
-                    interval_text(&c),
-                    e.mean,
-                    e.p25,
-                    e.p75,
-                    e.patches,
-                    across(&e, size)
-                );
+    let mut report = |path: &Path, prepared: Result<Prepared>| {
+        let result = prepared.and_then(|p| estimate_prepared(path, p, &rois, &options, &mut predictor));
+        bar.inc(1);
+        match result.map(|(e, size)| (judge(&e, model.meta.limits(), options.patches), e, size)) {
+            Ok((c, e, _)) if args.json => bar.suspend(|| println!("{}", json_line(path, &e, &c))),
+            Ok((c, e, size)) => {
+                bar.suspend(|| println!("{}", table_line(path, &e, &c, size)));
                 for warning in &c.warnings {
-                    eprintln!("lise: {}: warning: {warning}", path.display());
+                    bar.suspend(|| eprintln!("lise: {}: warning: {warning}", path.display()));
                 }
             }
             Err(e) => {
-                eprintln!("lise: {}", crate::report::once(e.as_ref()));
+                bar.suspend(|| eprintln!("lise: {}", crate::report::once(e.as_ref())));
                 failures += 1;
             }
         }
+    };
+    if args.one_at_a_time {
+        for path in &args.photos {
+            report(path, prepare(path, &detector, search_markers));
+        }
+    } else {
+        // The next photo is read, decoded and searched for markers on a
+        // thread of its own while the network reads this one's patches:
+        // decoding is serial, and the network's kernels would leave the
+        // other core idle for it.
+        std::thread::scope(|scope| {
+            let (next, prepared) = std::sync::mpsc::sync_channel(1);
+            let photos = &args.photos;
+            let detector = &detector;
+            scope.spawn(move || {
+                for path in photos {
+                    if next.send(prepare(path, detector, search_markers)).is_err() {
+                        break;
+                    }
+                }
+            });
+            for (path, photo) in args.photos.iter().zip(prepared) {
+                report(path, photo);
+            }
+        });
     }
+    bar.finish_and_clear();
     if failures > 0 {
         bail!("{failures} of {} photos could not be estimated", args.photos.len());
     }
     Ok(())
+}
+
+/// A progress bar over several photos on a terminal's stderr; hidden for one
+/// photo, and by indicatif wherever stderr is not a terminal.
+fn photos_bar(photos: usize) -> ProgressBar {
+    if photos < 2 {
+        return ProgressBar::hidden();
+    }
+    ProgressBar::new(photos as u64).with_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} photos  {per_sec}  {elapsed} (eta {eta})")
+            .expect("valid template"),
+    )
+}
+
+fn table_line(path: &Path, e: &Estimate, c: &Confidence, size: (u32, u32)) -> String {
+    format!(
+        "{:<40} {:>9.4} {:>19} {:>9.4} {:>9.4} {:>9.4} {:>7}  {}",
+        path.display(),
+        e.px_per_mm,
+        interval_text(c),
+        e.mean,
+        e.p25,
+        e.p75,
+        e.patches,
+        across(e, size)
+    )
 }
 
 /// "3.812–4.207 (80 %)", or "(quartiles)" when uncalibrated.
@@ -150,6 +196,33 @@ fn interval_text(c: &Confidence) -> String {
     }
 }
 
+/// A photo read, decoded and searched for markers: what the network's part
+/// of an estimate starts from.
+pub struct Prepared {
+    photo: image::GrayImage,
+    markers: Vec<lise::marker::Detection>,
+}
+
+pub fn prepare(path: &Path, detector: &DetectorConfig, search_markers: bool) -> Result<Prepared> {
+    let bytes = lise::fsutil::read_file(path, lise::fsutil::MAX_PHOTO_FILE_BYTES)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    let photo = lise::photo::decode_gray(&bytes).with_context(|| path.display().to_string())?;
+    let markers = if search_markers { detect(&photo, detector) } else { Vec::new() };
+    Ok(Prepared { photo, markers })
+}
+
+fn estimate_prepared(
+    path: &Path,
+    prepared: Prepared,
+    rois: &[Roi],
+    options: &EstimateOptions,
+    predictor: &mut NetPredictor,
+) -> Result<(Estimate, (u32, u32))> {
+    let Prepared { photo, markers } = prepared;
+    let e = estimate(&photo, rois, &markers, options, predictor).with_context(|| path.display().to_string())?;
+    Ok((e, photo.dimensions()))
+}
+
 pub fn estimate_photo(
     path: &Path,
     rois: &[Roi],
@@ -158,12 +231,7 @@ pub fn estimate_photo(
     search_markers: bool,
     predictor: &mut NetPredictor,
 ) -> Result<(Estimate, (u32, u32))> {
-    let bytes = lise::fsutil::read_file(path, lise::fsutil::MAX_PHOTO_FILE_BYTES)
-        .with_context(|| format!("cannot read {}", path.display()))?;
-    let photo = lise::photo::decode_gray(&bytes).with_context(|| path.display().to_string())?;
-    let markers = if search_markers { detect(&photo, detector) } else { Vec::new() };
-    let e = estimate(&photo, rois, &markers, options, predictor).with_context(|| path.display().to_string())?;
-    Ok((e, photo.dimensions()))
+    estimate_prepared(path, prepare(path, detector, search_markers)?, rois, options, predictor)
 }
 
 /// The scale at the photo's corners by the field its patches fit, when
