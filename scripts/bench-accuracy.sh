@@ -14,6 +14,10 @@
 #
 #   WORK=/path/to/scratch EPOCHS=32 scripts/bench-accuracy.sh
 #
+# NO_ZOOM=1 cuts the training patches without the zoom augmentation (an
+# ablation: give it a WORK of its own, where the surveys and labels of
+# another may be linked to save their time).
+#
 # With ABLATE=1 it then estimates the test photos again under other
 # settings of the estimator (views per patch, patches per photo) and scores
 # each (median and trimmed mean), for docs/accuracy.md.
@@ -35,8 +39,13 @@ cd "$WORK"
 [ -f seen-survey/survey.json ] || "$LISE" synth seen-survey "${photos[@]}" "${SCENE[@]}" --texture-part train \
   --structure-seed 1 --scenes 45 --images-per-scene 3 --markers 0 --seed 3
 [ -f labels.csv ] || "$LISE" label train-survey "${MARKER[@]}" --out labels.csv
+ZOOM_FLAGS=()
+# Without zoom the method's rule would give larger patches (it leaves room
+# for the largest zoom): keep the side the zoomed run's rule gave, so that
+# only the augmentation differs.
+[ "${NO_ZOOM:-0}" = 1 ] && ZOOM_FLAGS=(--no-zoom --patch-px 299)
 [ -f patches/manifest.json ] || "$LISE" patches --labels labels.csv --out patches --out-px 128 \
-  --train-per-bin 600 --validation-per-bin 150 --test-per-photo 10
+  --train-per-bin 600 --validation-per-bin 150 --test-per-photo 10 "${ZOOM_FLAGS[@]}"
 
 TRAINED_ON="real-texture benchmark: 15 photographed surfaces (bench/real-textures.tsv), train halves, 0.5-2.5 px/mm"
 if [ -f run/run.json ]; then
