@@ -1,80 +1,89 @@
 #!/usr/bin/env bash
 # Makes the bundled demo model, static/models/demo.lise, and its evaluation
-# report (docs/demo-model/), from a synthetic survey of three structures (one
-# concrete, one asphalt, one masonry, each with one mix that its 20 scenes
-# share, as an engineer's survey of a structure has), a 5× range of scales
-# (2–10 px/mm), the camera effects of `lise synth`.
+# report (docs/demo-model/), with the default recipe of `lise train`, from two
+# marker surveys labelled by `lise label`:
 #
-# Three stages: a run from random weights on patches labelled with their
-# photo's scale (the method's labels; this is how the model was first
-# trained), then a fine-tuning run from its best epoch on the same patches
-# labelled with the surface's scale where each lies (see `lise patches
-# --help`), then a last one from that run's best epoch at a lower learning
-# rate, whose best epoch ships, calibrated on the validation patches.
+# - the real-texture benchmark's training survey (scripts/real-benchmark.sh:
+#   15 photographed surfaces, the train half of each photo, 0.5–2.5 px/mm,
+#   the highest scale their photos' resolution allows);
+# - a synthetic survey in which every scene has a mix of its own (concrete,
+#   asphalt and masonry in turn, `--structures 0`), over 0.5–10 px/mm.
 #
-# Resumable: rerun it after an interruption and training continues from its
-# last checkpoint (the survey and patches are kept in $WORK).
+# So the model has seen many surfaces over a 20× range of distances, not one
+# structure: its first estimate on a user's photo is meant to be in the right
+# region, and a model per structure (README, "One model per structure") is
+# what makes it accurate. The photos it is scored on (docs/demo-model) are
+# the benchmark's marker-free photos of the other half of every texture, and
+# synthetic photos of mixes it never saw.
 #
-#   WORK=/path/to/scratch scripts/make-demo-model.sh
+# Resumable: rerun it after an interruption; every stage whose output is
+# there is skipped, and training continues from its last checkpoint.
+#
+#   WORK=/path/to/scratch OLD_MODEL=/path/to/previous/demo.lise scripts/make-demo-model.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 REPO="$PWD"
-WORK="${WORK:-$PWD/.cache/data/demo2}"
-EPOCHS="${EPOCHS:-45}"
-FINE_EPOCHS="${FINE_EPOCHS:-15}"
-LOW_LR_EPOCHS="${LOW_LR_EPOCHS:-24}"
-TRAINED_ON="three synthetic structures: concrete, asphalt and masonry, one mix each (lise synth --structures 3, seed 2027), 2-10 px/mm"
-mkdir -p "$WORK"
+WORK="${WORK:-$PWD/.cache/data/demo3}"
+EPOCHS="${EPOCHS:-32}"
 cargo build --release --bin lise
 LISE="${CARGO_TARGET_DIR:-$PWD/target}/release/lise"
+. scripts/real-benchmark.sh
+mkdir -p "$WORK"
 cd "$WORK"
 
-if [ ! -f survey/survey.json ]; then
-  "$LISE" synth survey --seed 2027 --scenes 60 --images-per-scene 6 --size 2000x1500 \
-    --px-per-mm 2:10 --marker-mm 50 --texture mixed --structures 3
-fi
-if [ ! -f labels.csv ]; then
-  "$LISE" label survey --marker-mm 50 -d ARUCO_ORIGINAL --out labels.csv
-fi
-PATCHES=(--labels labels.csv --out-px 128 --train-per-bin 400 --validation-per-bin 100 --test-per-photo 50)
-if [ ! -f patches/manifest.json ]; then
-  "$LISE" patches "${PATCHES[@]}" --out patches --photo-labels
-fi
-if [ ! -f patches-local/manifest.json ]; then
-  "$LISE" patches "${PATCHES[@]}" --out patches-local
-fi
+TRAINED_ON="the real-texture benchmark's train halves (15 photographed surfaces, bench/real-textures.tsv, 0.5-2.5 px/mm) and synthetic concrete, asphalt and masonry with a mix per scene (lise synth --structures 0, seeds 2028 and 2029, 0.5-10 px/mm)"
+# The same survey as scripts/bench-accuracy.sh's train-survey (same seed).
+[ -f train-survey/survey.json ] || "$LISE" synth train-survey "${photos[@]}" "${SCENE[@]}" --texture-part train \
+  --scenes 90 --images-per-scene 3 "${MARKER[@]}" --seed 1
+# Synthetic surfaces far and near: a marker small enough in the near photos
+# to leave room beside it for patches of the same side as in the far ones.
+[ -f synth-far/survey.json ] || "$LISE" synth synth-far --texture mixed --structures 0 --seed 2028 \
+  --scenes 72 --images-per-scene 3 --size 2000x1500 --px-per-mm 0.5:3 "${MARKER[@]}"
+NEAR_MARKER=(--marker-mm 40 --dictionary 5X5_100)
+[ -f synth-near/survey.json ] || "$LISE" synth synth-near --texture mixed --structures 0 --seed 2029 \
+  --scenes 80 --images-per-scene 3 --size 2000x1500 --px-per-mm 3:10 "${NEAR_MARKER[@]}"
+[ -f labels-real.csv ] || "$LISE" label train-survey "${MARKER[@]}" --out labels-real.csv
+[ -f labels-far.csv ] || "$LISE" label synth-far "${MARKER[@]}" --out labels-far.csv
+[ -f labels-near.csv ] || "$LISE" label synth-near "${NEAR_MARKER[@]}" --out labels-near.csv
+[ -f labels.csv ] || { cat labels-real.csv && tail -n +2 labels-far.csv && tail -n +2 labels-near.csv; } > labels.csv
+# About the side of the real-texture benchmark's patches (299 px, the largest
+# beside its marker by the method's rule), for every photo.
+[ -f patches/manifest.json ] || "$LISE" patches --labels labels.csv --out patches --patch-px 300 --out-px 128 \
+  --train-per-bin 600 --validation-per-bin 150 --test-per-photo 10
 
-# Stage 1: from random weights, photo labels.
-TRAIN=(--patches patches --out run --epochs "$EPOCHS")
 if [ -f run/run.json ]; then
-  "$LISE" train --resume "${TRAIN[@]}"
+  [ -f run/done ] || "$LISE" train --resume --patches patches --out run --epochs "$EPOCHS"
 else
-  "$LISE" train "${TRAIN[@]}" --width 0.35 --lr 1e-3 --lr-decay 2e-4 --half --trained-on "$TRAINED_ON"
+  "$LISE" train --patches patches --out run --epochs "$EPOCHS" --width 0.35 --half --trained-on "$TRAINED_ON"
 fi
-
-# Stage 2: fine-tuned from stage 1's best epoch, local labels.
-FINE=(--patches patches-local --out run-local --epochs "$FINE_EPOCHS")
-if [ -f run-local/run.json ]; then
-  "$LISE" train --resume "${FINE[@]}"
-else
-  "$LISE" train "${FINE[@]}" --init run/best.lise --lr 5e-4 --lr-decay 2e-4 --half \
-    --trained-on "$TRAINED_ON; patches labelled at their local scale"
-fi
-
-# Stage 3: from stage 2's best epoch at a fifth of its learning rate.
-LOW=(--patches patches-local --out run-local2 --epochs "$LOW_LR_EPOCHS")
-if [ -f run-local2/run.json ]; then
-  "$LISE" train --resume "${LOW[@]}"
-else
-  "$LISE" train "${LOW[@]}" --init run-local/best.lise --lr 1e-4 --lr-decay 2e-4 --half \
-    --trained-on "$TRAINED_ON; patches labelled at their local scale"
-fi
-
-"$LISE" calibrate --model run-local2/best.lise --patches patches-local
-"$LISE" evaluate --model run-local2/best.lise --patches patches-local --out "$REPO/docs/demo-model" --record
+touch run/done
+[ -f run/calibrated ] || { "$LISE" calibrate --model run/best.lise --patches patches && touch run/calibrated; }
+"$LISE" evaluate --model run/best.lise --patches patches --out "$REPO/docs/demo-model" --record
 mkdir -p "$REPO/static/models"
-cp run-local2/best.lise "$REPO/static/models/demo.lise"
-cp run/metrics.csv "$REPO/docs/demo-model/metrics-stage1.csv"
-cp run-local/metrics.csv "$REPO/docs/demo-model/metrics-stage2.csv"
-cp run-local2/metrics.csv "$REPO/docs/demo-model/metrics.csv"
+cp run/best.lise "$REPO/static/models/demo.lise"
+cp run/metrics.csv "$REPO/docs/demo-model/metrics.csv"
+rm -f "$REPO/docs/demo-model/metrics-stage1.csv" "$REPO/docs/demo-model/metrics-stage2.csv"
+
+# Scored per photo on surfaces it never saw, beside the model it replaces
+# (OLD_MODEL, when given): the benchmark's marker-free photos of the other
+# half of every texture (scripts/bench-accuracy.sh's test-survey), new
+# synthetic mixes over its whole range, and the three structures of the
+# previous demo model (its test, tests/native/demo_model.rs).
+[ -f real-test/survey.json ] || "$LISE" synth real-test "${photos[@]}" "${SCENE[@]}" --texture-part test \
+  --structure-seed 1 --scenes 45 --images-per-scene 3 --markers 0 --seed 2
+[ -f synth-test/survey.json ] || "$LISE" synth synth-test --texture mixed --structures 0 --seed 4040 \
+  --scenes 60 --images-per-scene 1 --size 2000x1500 --px-per-mm 0.5:10 --markers 0
+[ -f structures-2027/survey.json ] || "$LISE" synth structures-2027 --texture mixed --structures 3 \
+  --structure-seed 2027 --seed 777 --scenes 20 --images-per-scene 3 --size 2000x1500 --px-per-mm 2:10 --markers 0
+score() { # model, label
+  for set in real-test synth-test structures-2027; do
+    "$LISE" estimate --json --model "$1" "$set"/*/*.jpg > "estimates-$2-$set.jsonl"
+    echo "== $2 on $set"
+    python3 "$REPO/bench/photo_accuracy.py" "estimates-$2-$set.jsonl" --by-texture --by-scale
+  done
+}
+{
+  score run/best.lise new
+  [ -z "${OLD_MODEL:-}" ] || score "$OLD_MODEL" old
+} > "$REPO/docs/demo-model/photo-accuracy.txt"
 ls -l "$REPO/static/models/demo.lise"

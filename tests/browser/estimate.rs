@@ -99,7 +99,7 @@ async fn a_damaged_model_file_is_refused_by_name() {
 #[wasm_bindgen_test]
 async fn a_photo_with_no_room_for_patches_is_refused_plainly() {
     let mut engine = engine(Prefer::Cpu).await;
-    // Smaller than one of the demo model's 310 px patches.
+    // Smaller than one of the demo model's 300 px patches.
     let photo = image::GrayImage::from_pixel(300, 200, image::Luma([128]));
     let err = estimate(&photo, &[], &[], &mut engine, &EstimateOptions::default(), |_| ControlFlow::Continue(()))
         .await

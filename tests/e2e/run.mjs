@@ -315,7 +315,7 @@ test('the texture estimate of a 20 MP photo runs on WebGPU in the worker: value,
   assert(Number.isFinite(got.value) && got.value > 0, `texture value ${got.value}`);
   assert(got.range[0] <= got.value && got.value <= got.range[1], `range ${got.range} around ${got.value}`);
   assert(got.backend === 'WebGPU', `backend ${got.backend} (${got.fallback})`);
-  // The demo model knows synthetic textures of this kind: it must land in the right region.
+  // The demo model was trained on synthetic textures of this kind: it must land in the right region.
   assert(got.value / truth.px_per_mm > 0.5 && got.value / truth.px_per_mm < 2, `${got.value} against ${truth.px_per_mm}`);
   assert(await page.getByTestId('texture-vs-marker').isVisible(), 'the difference from the marker is shown');
   assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);

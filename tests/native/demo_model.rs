@@ -1,9 +1,9 @@
-//! The bundled demo model on photos it has never seen: a fresh synthetic
-//! survey of the three structures it was trained on (their structure seed,
-//! another survey seed: new locations, cameras and effects), estimated
-//! through the same path as `lise estimate` (decode, markers excluded, ~50
-//! patches, median). It must beat a constant guess by a clear margin (a
-//! quarter of its error).
+//! The bundled demo model on photos it has never seen: a synthetic survey
+//! of three structures whose mixes it never saw (those the previous demo
+//! model was made for; it was trained on a mix per scene of other seeds),
+//! estimated through the same path as `lise estimate` (decode, markers
+//! excluded, ~50 patches, median). It must beat a constant guess by a clear
+//! margin (a quarter of its error).
 
 use lise::estimate::{EstimateOptions, estimate};
 use lise::marker::{DetectorConfig, detect};
@@ -14,7 +14,7 @@ use std::path::Path;
 use std::process::Command;
 
 const DEMO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/static/models/demo.lise");
-/// The seed of the survey the demo model was trained on (`scripts/make-demo-model.sh`).
+/// Structures the demo model never saw (`scripts/make-demo-model.sh` scores it on them too).
 const DEMO_STRUCTURES: &str = "2027";
 
 #[test]

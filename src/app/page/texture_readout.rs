@@ -25,7 +25,7 @@ pub fn TextureReadout(props: &TextureReadoutProps) -> Html {
     let start = props.on_estimate.reform(|_: MouseEvent| ());
     let body = match &props.texture {
         Texture::NotRun => html! {
-            <p class="detail">{"Reads the scale from the surface itself, with the bundled demo model (trained on three synthetic structures, one concrete, one asphalt and one masonry, not on yours)."}</p>
+            <p class="detail">{"Reads the scale from the surface itself, with the bundled demo model (trained on 15 photographed and many synthetic surfaces, not on yours: on surfaces it has not seen it is off by about 20–35 %; a model trained on your structure does far better)."}</p>
         },
         Texture::Running { id, done, total } => {
             let id = *id;
