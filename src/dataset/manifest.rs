@@ -5,7 +5,7 @@
 //! see [`super::cut`]) and auditable: each patch names its photo, scene,
 //! split, square, zoom, label and the seed that placed it.
 
-use super::balance::BalanceReport;
+use super::balance::{BalanceReport, SplitBalance};
 use super::split::{SceneSplit, Split};
 use super::{DatasetConfig, DatasetError};
 use crate::geometry::Point;
@@ -111,6 +111,33 @@ impl Manifest {
     /// The patches of one split, in manifest order.
     pub fn patches_of(&self, split: Split) -> impl Iterator<Item = (usize, &PatchEntry)> {
         self.patches.iter().enumerate().filter(move |(_, p)| p.split == split)
+    }
+
+    /// The same patches, every one of them held out for validation: a set
+    /// to calibrate a trained model on (`lise calibrate --photos`), where
+    /// nothing is trained and the split's balance across bins is what counts.
+    /// Patches planned for training keep their zoom; plan them without it.
+    pub fn into_validation_only(mut self) -> Manifest {
+        let scenes = std::mem::take(&mut self.scenes);
+        self.scenes.validation = [scenes.train, scenes.validation, scenes.test].concat();
+        self.scenes.validation.sort();
+        for photo in &mut self.photos {
+            photo.split = Split::Validation;
+        }
+        for patch in &mut self.patches {
+            patch.split = Split::Validation;
+        }
+        let bins = self.balance.bins.count();
+        let mut all =
+            SplitBalance { split: Split::Validation, photos_per_bin: vec![0; bins], patches_per_bin: vec![0; bins] };
+        for s in &self.balance.splits {
+            for b in 0..bins {
+                all.photos_per_bin[b] += s.photos_per_bin.get(b).copied().unwrap_or(0);
+                all.patches_per_bin[b] += s.patches_per_bin.get(b).copied().unwrap_or(0);
+            }
+        }
+        self.balance.splits = vec![all];
+        self
     }
 
     /// Writes the manifest as pretty JSON, atomically (an interrupted write

@@ -558,6 +558,23 @@ mod tests {
     }
 
     #[test]
+    fn a_calibration_set_holds_every_patch_and_scene_for_validation() {
+        let m = plan_dataset(&survey(5, 3), &small_config()).unwrap();
+        let (patches, scenes) = (m.patches.clone(), m.photos.len());
+        let all = m.into_validation_only();
+        assert!(all.photos.iter().all(|p| p.split == Split::Validation));
+        assert_eq!(all.patches_of(Split::Validation).count(), patches.len());
+        assert!(all.scenes.train.is_empty() && all.scenes.test.is_empty());
+        assert_eq!(all.scenes.validation.len(), 5, "{:?} of {scenes} photos", all.scenes);
+        let [only] = all.balance.splits.as_slice() else { panic!("{:?}", all.balance.splits) };
+        assert_eq!(only.patches_per_bin.iter().sum::<usize>(), patches.len());
+        assert_eq!(only.photos_per_bin.iter().sum::<usize>(), scenes);
+        for (a, b) in all.patches.iter().zip(&patches) {
+            assert_eq!((a.label_px_per_mm, a.patch()), (b.label_px_per_mm, b.patch()), "the patches themselves stay");
+        }
+    }
+
+    #[test]
     fn a_full_photo_passes_its_share_to_the_others_in_its_bin() {
         // Two photos at the same scale: one roomy, one whose grown marker
         // leaves no room at all.

@@ -5,6 +5,7 @@
 
 mod common;
 
+mod calibrate_cli;
 mod cli_doc;
 mod demo_model;
 mod detect_synth;

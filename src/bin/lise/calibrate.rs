@@ -8,12 +8,13 @@ use super::estimate::{EstimateFlags, estimate_photo};
 use crate::ranges::within;
 use anyhow::{Context, Result, bail};
 use lise::dataset::cut::photo_path;
-use lise::dataset::{Manifest, Split};
+use lise::dataset::{DatasetConfig, Manifest, PatchSizeRule, Split};
 use lise::estimate::Reliability;
 use lise::estimate::confidence::{COVERAGE, Outcome};
 use lise::marker::DetectorConfig;
 use lise::model::{Backend, NetPredictor};
 use lise::model_file::{self, calibration_factor};
+use lise::survey::{LabelStatus, SurveyPhoto, list_survey};
 use lise::train::{PatchSet, predict};
 use std::path::{Path, PathBuf};
 
@@ -23,11 +24,28 @@ pub struct Args {
     #[arg(long)]
     pub model: PathBuf,
     /// The dataset folder written by `lise patches`; its validation split is used (never the test split).
-    #[arg(long, default_value = "patches")]
+    #[arg(long, default_value = "patches", conflicts_with = "photos")]
     pub patches: PathBuf,
     /// Folder the manifest's relative photo paths start from (default: the current folder).
-    #[arg(long, value_name = "DIR")]
+    #[arg(long, value_name = "DIR", conflicts_with = "photos")]
     pub photos_from: Option<PathBuf>,
+    /// Calibrate on a structure's marker photos instead of a dataset: the photos in this folder (directly inside
+    /// or in scene folders) are labelled by their markers and cut into patches at the model's patch size, all of
+    /// them to calibrate on.
+    #[arg(long, value_name = "DIR", requires = "marker_mm")]
+    pub photos: Option<PathBuf>,
+    /// With --photos: printed side of the marker's black square, in millimetres (1–10000).
+    #[arg(long, value_name = "MM", value_parser = within(1.0, 10_000.0), requires = "photos")]
+    pub marker_mm: Option<f64>,
+    /// With --photos: dictionary of the marker (default: search the common ones).
+    #[arg(long = "dictionary", short = 'd', value_name = "D", requires = "photos")]
+    pub dictionaries: Vec<String>,
+    /// With --photos: patches per scale bin (1–20000).
+    #[arg(long, default_value_t = 50, value_name = "N", value_parser = within(1usize, 20_000))]
+    pub per_bin: usize,
+    /// With --photos: keep the labels and patches in this folder (default: a temporary folder, removed after).
+    #[arg(long, value_name = "DIR", requires = "photos")]
+    pub keep: Option<PathBuf>,
     /// Patches per validation photo, as `lise estimate --patches` will take (1–1000).
     #[arg(long, default_value_t = 50, value_name = "N", value_parser = within(1usize, 1000))]
     pub photo_patches: usize,
@@ -41,8 +59,118 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<()> {
     let device = args.backend.device().map_err(anyhow::Error::msg)?;
-    let how = Calibration { photos_from: args.photos_from, photo_patches: args.photo_patches, estimate: args.estimate };
-    calibrate(&args.model, &args.patches, &how, device)
+    let Some(photos) = &args.photos else {
+        let how =
+            Calibration { photos_from: args.photos_from, photo_patches: args.photo_patches, estimate: args.estimate };
+        return calibrate(&args.model, &args.patches, &how, device);
+    };
+    let work = WorkDir::new(args.keep.clone())?;
+    let patches = patches_of_photos(photos, &args, work.path())?;
+    let how = Calibration { photos_from: None, photo_patches: args.photo_patches, estimate: args.estimate };
+    calibrate(&args.model, &patches, &how, device)
+}
+
+/// Labels the marker photos in `dir` and cuts them into `<work>/patches`,
+/// every patch for validation, at the model's patch size and input, without
+/// zoom: the structure's own scales, read as `lise estimate` will read them.
+fn patches_of_photos(dir: &Path, args: &Args, work: &Path) -> Result<PathBuf> {
+    let meta = super::train::read_model_meta(&args.model)?;
+    let photos = structure_photos(dir)?;
+    let detector = super::detect::detector_config(&args.dictionaries, 16.0, true)?;
+    let marker_mm = args.marker_mm.context("--photos needs --marker-mm")?;
+    let labels = super::label::label_photos(&photos, marker_mm, &detector);
+    for l in labels.iter().filter(|l| l.status != LabelStatus::Ok) {
+        eprintln!("lise: {} left out ({}): {}", l.photo.path.display(), l.status, l.reason);
+    }
+    let labelled = labels.iter().filter(|l| l.status == LabelStatus::Ok).count();
+    if labelled == 0 {
+        bail!(
+            "none of the {} photos in {} shows a {marker_mm} mm marker that could be read (each is named above): \
+             there is nothing to calibrate on",
+            labels.len(),
+            dir.display()
+        );
+    }
+    println!("{labelled} of {} photos in {} labelled by their markers", labels.len(), dir.display());
+    let csv = work.join("labels.csv");
+    super::label::write_csv(&csv, &labels)?;
+    let defaults = DatasetConfig::default();
+    let cfg = DatasetConfig {
+        // The placement seed of the photos' estimates places their patches too.
+        seed: args.estimate.seed,
+        patch_size: PatchSizeRule::Fixed { px: meta.patch_px },
+        out_px: meta.network.input_px as u32,
+        train_patches_per_bin: args.per_bin,
+        test_fraction: 0.0,
+        validation_fraction: 0.0,
+        // The model is read, not trained: each patch at the photo's own scale.
+        zoom: None,
+        ..defaults
+    };
+    let manifest = super::patches::plan_from(&csv, &cfg)?.into_validation_only();
+    let out = work.join("patches");
+    super::patches::write_manifest(&manifest, &out)?;
+    super::patches::cut(&manifest, None, &out)?;
+    Ok(out)
+}
+
+/// The photos in `dir`: those in scene folders, as `lise label` lists them,
+/// and those directly inside, each a scene of its own.
+fn structure_photos(dir: &Path) -> Result<Vec<SurveyPhoto>> {
+    let survey = list_survey(dir).with_context(|| format!("cannot read the photo folder {}", dir.display()))?;
+    super::detect::refuse_names(
+        &survey.not_utf8,
+        "photo or scene names",
+        "the patch manifest stores paths as UTF-8 text",
+    )?;
+    for (entry, reason) in &survey.left_out {
+        eprintln!("lise: left out {}: {reason}", entry.display());
+    }
+    for (scene, reason) in &survey.unreadable_scenes {
+        eprintln!("lise: skipped scene folder {}: cannot be read ({reason})", scene.display());
+    }
+    let mut photos = survey.photos;
+    photos.extend(survey.outside_scenes.into_iter().map(|path| {
+        let scene = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        SurveyPhoto { path, scene }
+    }));
+    if photos.is_empty() {
+        bail!("no photos (jpg, jpeg, png) in {} or its scene folders", dir.display());
+    }
+    Ok(photos)
+}
+
+/// Where `--photos` puts its labels and patches: the folder asked for, kept
+/// after, or a new one in the system's temporary folder, removed when the
+/// calibration ends, also on an error.
+struct WorkDir {
+    path: PathBuf,
+    remove: bool,
+}
+
+impl WorkDir {
+    fn new(keep: Option<PathBuf>) -> Result<WorkDir> {
+        if let Some(path) = keep {
+            std::fs::create_dir_all(&path).with_context(|| format!("cannot create {}", path.display()))?;
+            return Ok(WorkDir { path, remove: false });
+        }
+        let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
+        let path = std::env::temp_dir().join(format!("lise-calibrate-{}-{nanos}", std::process::id()));
+        std::fs::create_dir(&path).with_context(|| format!("cannot create {}", path.display()))?;
+        Ok(WorkDir { path, remove: true })
+    }
+
+    fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl Drop for WorkDir {
+    fn drop(&mut self) {
+        if self.remove {
+            let _ = std::fs::remove_dir_all(&self.path);
+        }
+    }
 }
 
 /// How the validation photos are estimated when a model is calibrated.

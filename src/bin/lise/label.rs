@@ -3,7 +3,8 @@
 use crate::ranges::within;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use lise::survey::{CSV_HEADER, Label, LabelStatus, LabelSummary, label_photo, list_survey};
+use lise::marker::DetectorConfig;
+use lise::survey::{CSV_HEADER, Label, LabelStatus, LabelSummary, SurveyPhoto, label_photo, list_survey};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -50,24 +51,7 @@ pub fn run(args: Args) -> Result<()> {
     if survey.photos.is_empty() {
         bail!("no photos (jpg, jpeg, png) in scene folders under {}", args.root.display());
     }
-    let bar = ProgressBar::new(survey.photos.len() as u64).with_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} photos  {elapsed} (eta {eta})  {msg}")
-            .expect("valid template"),
-    );
-    // Each photo being labelled holds its decoded copy and pyramid (~150 MB
-    // at 20 MP): at most PHOTOS_AT_ONCE at a time, each detected in parallel.
-    let photos_at_once = rayon::current_num_threads().min(PHOTOS_AT_ONCE);
-    let labels: Vec<Label> = survey
-        .photos
-        .par_iter()
-        .with_min_len(survey.photos.len().div_ceil(photos_at_once).max(1))
-        .map(|p| {
-            let label = label_photo(p, args.marker_mm, &cfg);
-            bar.inc(1);
-            label
-        })
-        .collect();
-    bar.finish_and_clear();
+    let labels = label_photos(&survey.photos, args.marker_mm, &cfg);
     write_csv(&args.out, &labels)?;
     for l in labels.iter().filter(|l| l.status != LabelStatus::Ok) {
         eprintln!("lise: {} not labelled ({}): {}", l.photo.path.display(), l.status, l.reason);
@@ -93,9 +77,31 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
+/// Labels each photo from its marker, with a progress bar. Each photo
+/// being labelled holds its decoded copy and pyramid (~150 MB at 20 MP): at
+/// most PHOTOS_AT_ONCE at a time, each detected in parallel.
+pub fn label_photos(photos: &[SurveyPhoto], marker_mm: f64, cfg: &DetectorConfig) -> Vec<Label> {
+    let bar = ProgressBar::new(photos.len() as u64).with_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} photos  {elapsed} (eta {eta})  {msg}")
+            .expect("valid template"),
+    );
+    let photos_at_once = rayon::current_num_threads().min(PHOTOS_AT_ONCE);
+    let labels = photos
+        .par_iter()
+        .with_min_len(photos.len().div_ceil(photos_at_once).max(1))
+        .map(|p| {
+            let label = label_photo(p, marker_mm, cfg);
+            bar.inc(1);
+            label
+        })
+        .collect();
+    bar.finish_and_clear();
+    labels
+}
+
 /// Writes the CSV atomically, so an interrupted run never leaves a
 /// half-written `labels.csv`.
-fn write_csv(out: &Path, labels: &[Label]) -> Result<()> {
+pub fn write_csv(out: &Path, labels: &[Label]) -> Result<()> {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(CSV_HEADER)?;
     for l in labels {

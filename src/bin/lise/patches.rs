@@ -85,6 +85,13 @@ pub fn run(args: Args) -> Result<()> {
 /// Plans the dataset of the photos in `labels` and writes its manifest into
 /// `out`, saying how the patch size was chosen and how the bins filled.
 pub fn plan(labels: &Path, cfg: &DatasetConfig, out: &Path) -> Result<Manifest> {
+    let manifest = plan_from(labels, cfg)?;
+    write_manifest(&manifest, out)?;
+    Ok(manifest)
+}
+
+/// Plans the dataset of the photos in `labels`, naming those left out.
+pub fn plan_from(labels: &Path, cfg: &DatasetConfig) -> Result<Manifest> {
     let rows = read_labels(labels)?;
     let mut manifest =
         plan_dataset(&rows, cfg).with_context(|| format!("planning patches from {}", labels.display()))?;
@@ -92,6 +99,12 @@ pub fn plan(labels: &Path, cfg: &DatasetConfig, out: &Path) -> Result<Manifest> 
     for skipped in &manifest.skipped {
         eprintln!("lise: {} not used ({}): {}", skipped.path, skipped.status, skipped.reason);
     }
+    Ok(manifest)
+}
+
+/// Writes `manifest` into `out`, saying how the patch size was chosen and
+/// how the bins filled.
+pub fn write_manifest(manifest: &Manifest, out: &Path) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let manifest_path = out.join("manifest.json");
     manifest.write(&manifest_path)?;
@@ -103,7 +116,7 @@ pub fn plan(labels: &Path, cfg: &DatasetConfig, out: &Path) -> Result<Manifest> 
         manifest.photos.len(),
         manifest_path.display()
     );
-    Ok(manifest)
+    Ok(())
 }
 
 /// Cuts the manifest's patches into `out`, with a progress bar.
