@@ -8,7 +8,8 @@
 //! ([`format_length`], [`format_area`]), the results table with its CSV
 //! export ([`ResultRow`], [`results_csv`]), and the scale across a photo
 //! taken at a tilt ([`ScaleField`], fitted to a texture estimate's patches),
-//! which a ROI is measured at where it lies.
+//! which a ROI is measured at where it lies; and the objects of known size
+//! a reference line may span ([`REFERENCE_OBJECTS`]).
 //!
 //! Every size carries the range its scale allows. A scale of `p` px/mm known
 //! to lie in `[low, high]` turns `L` px into `L / p` mm, somewhere in
@@ -23,6 +24,7 @@
 pub mod field;
 mod format;
 mod grade;
+mod reference;
 mod roi;
 mod scale;
 mod table;
@@ -32,6 +34,7 @@ use serde::{Deserialize, Serialize};
 pub use field::ScaleField;
 pub use format::{format_area, format_length, format_sig};
 pub use grade::{CrackGrade, format_grade};
+pub use reference::{REFERENCE_OBJECTS, ReferenceObject, parse_mm, reference_object, reference_object_of};
 pub use roi::{Roi, RoiKind};
 pub use scale::{Perspective, Scale, ScaleError, ScaleSource};
 pub use table::{RESULTS_HEADER, ResultRow, results_csv};

@@ -804,6 +804,17 @@ test('a reference line over a known length gives the scale, named as such', asyn
   assert(near(mm, 50, 0.005), `half the reference line: ${mm} mm of 100`);
   assert(/reference line of 100 mm/.test(await page.getByTestId('measure-scale-source').textContent()), 'named');
   console.log(`   reference line ${px.toFixed(0)} px = 100 mm; a line half as long: ${mm.toFixed(2)} mm`);
+  // An object of known size instead of a typed length: its standard size is typed for the user.
+  const preset = page.getByTestId('reference-preset');
+  assert((await preset.inputValue()) === '', 'a typed length is no preset');
+  await preset.selectOption('card-long');
+  assert((await page.getByTestId('reference-mm-input').inputValue()) === '85.60', 'the card\'s long side typed');
+  const onCard = parseFloat(await page.getByTestId('roi-size').first().getAttribute('data-value'));
+  assert(near(onCard, 42.8, 0.005), `half a bank card's 85.60 mm: ${onCard} mm`);
+  assert(/reference line of 85\.6 mm/.test(await page.getByTestId('measure-scale-source').textContent()), 'named');
+  await page.getByTestId('reference-mm-input').fill('297');
+  assert((await preset.inputValue()) === 'a4-long', 'a typed 297 mm reads as the A4 sheet');
+  console.log(`   bank card preset: the same line ${onCard.toFixed(2)} mm`);
   assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
   await page.close();
 });

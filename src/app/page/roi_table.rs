@@ -6,7 +6,7 @@
 
 use crate::app::inspections::record::ScaleChoice;
 use crate::app::state::{Action, AppState};
-use crate::measure::format_sig;
+use crate::measure::{REFERENCE_OBJECTS, format_sig, reference_object, reference_object_of};
 use crate::measure::{ResultRow, results_csv};
 use wasm_bindgen::JsCast;
 use yew::prelude::*;
@@ -52,6 +52,17 @@ pub fn RoiTable(props: &RoiTableProps) -> Html {
     let on_reference_mm = props.on_reference_mm.reform(|e: InputEvent| {
         e.target_dyn_into::<web_sys::HtmlInputElement>().map(|i| i.value()).unwrap_or_default()
     });
+    // Picking an object types its length; "typed length" leaves the field as it is.
+    let on_reference_preset = {
+        let on_reference_mm = props.on_reference_mm.clone();
+        Callback::from(move |e: Event| {
+            let key = e.target_dyn_into::<web_sys::HtmlSelectElement>().map(|s| s.value()).unwrap_or_default();
+            if let Some(object) = reference_object(&key) {
+                on_reference_mm.emit(object.mm_text.to_string());
+            }
+        })
+    };
+    let preset = reference_object_of(&s.reference_mm_text);
     let rows: Vec<Result<ResultRow, String>> = s.measurements();
     let measured: Vec<ResultRow> = rows.iter().filter_map(|r| r.as_ref().ok().cloned()).collect();
     let export = {
@@ -66,6 +77,17 @@ pub fn RoiTable(props: &RoiTableProps) -> Html {
                 <legend>{"Scale used"}</legend>
                 { for radios }
                 if s.drawing.reference.is_some() {
+                    <label class="field">
+                        {"Reference object"}
+                        <select data-testid="reference-preset" onchange={on_reference_preset}>
+                            <option value="" selected={preset.is_none()}>{"Typed length (ruler, tape, …)"}</option>
+                            { for REFERENCE_OBJECTS.iter().map(|o| html! {
+                                <option value={o.key} selected={preset.is_some_and(|p| p.key == o.key)}>
+                                    {format!("{}: {} mm ({})", o.label, o.mm_text, o.source)}
+                                </option>
+                            }) }
+                        </select>
+                    </label>
                     <label class="field">
                         {"Reference length, mm"}
                         <input type="text" inputmode="decimal" data-testid="reference-mm-input"

@@ -418,7 +418,7 @@ impl AppState {
     /// The reference line's scale, once it is drawn and its length typed.
     pub fn reference_scale(&self) -> Option<Scale> {
         let (a, b) = self.drawing.reference?;
-        let mm = self.reference_mm_text.trim().replace(',', ".").parse::<f64>().ok()?;
+        let mm = crate::measure::parse_mm(&self.reference_mm_text)?;
         Scale::from_reference(a, b, mm).ok()
     }
 
