@@ -74,7 +74,7 @@ pub fn run(args: Args) -> Result<()> {
 /// every patch for validation, at the model's patch size and input, without
 /// zoom: the structure's own scales, read as `lise estimate` will read them.
 fn patches_of_photos(dir: &Path, args: &Args, work: &Path) -> Result<PathBuf> {
-    let meta = super::train::read_model_meta(&args.model)?;
+    let meta = read_model_meta(&args.model)?;
     let photos = structure_photos(dir)?;
     let detector = super::detect::detector_config(&args.dictionaries, 16.0, true)?;
     let marker_mm = args.marker_mm.context("--photos needs --marker-mm")?;
@@ -112,6 +112,13 @@ fn patches_of_photos(dir: &Path, args: &Args, work: &Path) -> Result<PathBuf> {
     super::patches::write_manifest(&manifest, &out)?;
     super::patches::cut(&manifest, None, &out)?;
     Ok(out)
+}
+
+/// The metadata of the model file at `model`, read and checked.
+pub fn read_model_meta(model: &Path) -> Result<model_file::ModelMeta> {
+    let bytes = lise::fsutil::read_file(model, lise::fsutil::MAX_MODEL_FILE_BYTES)
+        .with_context(|| format!("cannot read {}", model.display()))?;
+    Ok(lise::model_file::read_meta(&bytes, &model.display().to_string())?)
 }
 
 /// The photos in `dir`: those in scene folders, as `lise label` lists them,

@@ -115,7 +115,7 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<()> {
     let device = args.backend.device().map_err(anyhow::Error::msg)?;
-    let init = args.init.as_deref().map(read_model_meta).transpose()?;
+    let init = args.init.as_deref().map(super::calibrate::read_model_meta).transpose()?;
     let (network, log_output) = match &init {
         Some(meta) => (meta.network.clone(), meta.head != ScaleHead::Softplus),
         None => (ScaleNetConfig::new().with_width(args.width).with_head_width(args.head_width), !args.softplus_output),
@@ -148,12 +148,6 @@ pub fn run(args: Args) -> Result<()> {
         super::calibrate::calibrate(&summary.best_model, &patches, &how, device)?;
     }
     Ok(())
-}
-
-pub fn read_model_meta(model: &Path) -> Result<ModelMeta> {
-    let bytes = lise::fsutil::read_file(model, lise::fsutil::MAX_MODEL_FILE_BYTES)
-        .with_context(|| format!("cannot read {}", model.display()))?;
-    Ok(lise::model_file::read_meta(&bytes, &model.display().to_string())?)
 }
 
 /// The patches of `--labels`, in `<out>/patches`: cut now, or, on `--resume`,
