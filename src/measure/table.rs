@@ -31,6 +31,12 @@ pub struct ResultRow {
     pub px_per_mm: f64,
     /// The size as the app shows it, e.g. "142 mm (128–156 mm)".
     pub shown: String,
+    /// What the ROI is, as a defect type's key ("crack", "spall", …); may be empty.
+    #[serde(default)]
+    pub defect: String,
+    /// The inspector's note on it; may be empty.
+    #[serde(default)]
+    pub note: String,
 }
 
 impl ResultRow {
@@ -49,6 +55,8 @@ impl ResultRow {
             grade: m.grade_text(),
             px_per_mm: m.px_per_mm,
             shown: m.value_text(),
+            defect: String::new(),
+            note: String::new(),
         }
     }
 
@@ -58,6 +66,7 @@ impl ResultRow {
         [
             self.index.to_string(),
             self.name.clone(),
+            self.defect.clone(),
             self.kind.key().to_string(),
             self.value.to_string(),
             self.low.to_string(),
@@ -69,14 +78,16 @@ impl ResultRow {
             self.grade.clone().unwrap_or_default(),
             if self.px_per_mm > 0.0 { self.px_per_mm.to_string() } else { String::new() },
             self.shown.clone(),
+            self.note.clone(),
         ]
     }
 }
 
 /// The CSV header, in the order of [`ResultRow`]'s fields.
-pub const RESULTS_HEADER: [&str; 13] = [
+pub const RESULTS_HEADER: [&str; 15] = [
     "index",
     "name",
+    "defect",
     "kind",
     "value",
     "low",
@@ -88,6 +99,7 @@ pub const RESULTS_HEADER: [&str; 13] = [
     "grade",
     "px_per_mm",
     "shown",
+    "note",
 ];
 
 /// The table as CSV text: a header line, then one record per row, each
@@ -165,14 +177,22 @@ mod tests {
             ],
         };
         let area = measure(&square, &scale()).unwrap();
-        let rows = [ResultRow::new(1, "crack, \"north\"", &width), ResultRow::new(2, "", &area)];
+        let crack = ResultRow {
+            defect: "crack".into(),
+            note: "along the joint, 2 m".into(),
+            ..ResultRow::new(1, "crack, \"north\"", &width)
+        };
+        let rows = [crack, ResultRow::new(2, "", &area)];
         let csv = results_csv(&rows);
         let lines: Vec<&str> = csv.split("\r\n").collect();
         assert_eq!(lines.len(), 4, "{csv:?}");
         assert_eq!(lines[0], RESULTS_HEADER.join(","));
         assert_eq!(lines[3], "", "every record ends with CRLF");
-        assert_eq!(lines[1], "1,\"crack, \"\"north\"\"\",width,0.2,0.16,0.25,mm,,,,I (I–II),10,0.20 mm (0.16–0.25 mm)");
-        assert_eq!(lines[2], "2,,polygon,100,64,156.25,mm²,40,32,50,,10,100 mm² (60–160 mm²)");
+        assert_eq!(
+            lines[1],
+            "1,\"crack, \"\"north\"\"\",crack,width,0.2,0.16,0.25,mm,,,,I (I–II),10,0.20 mm (0.16–0.25 mm),\"along the joint, 2 m\""
+        );
+        assert_eq!(lines[2], "2,,,polygon,100,64,156.25,mm²,40,32,50,,10,100 mm² (60–160 mm²),");
     }
 
     #[test]

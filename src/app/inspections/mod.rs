@@ -7,6 +7,7 @@
 //! in localStorage ([`crate::app::storage`]), so the app reopens it on the
 //! next visit.
 
+pub mod defect;
 pub mod record;
 
 #[cfg(all(target_arch = "wasm32", feature = "ui"))]

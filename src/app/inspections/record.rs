@@ -24,16 +24,18 @@
 //! | `marker_mm` | number | the printed marker's side the scale used, mm |
 //! | `analysis` | object | the marker search: `width`, `height`, `markers` (each `id`, `dictionary`, `corners` as four `{x, y}` TL, TR, BR, BL in photo px, `quality`, `corrected_bits`), `decode_ms`, `detect_ms`, `ran_in` |
 //! | `rois` | array | the ROIs in photo px: `{ kind: "line" \| "rect" \| "width", a: {x, y}, b: {x, y} }` or `{ kind: "polyline" \| "polygon", points: [{x, y}…] }` |
+//! | `defects` | array | what each ROI is, one per ROI in the same order: `{ kind, name, note }`, `kind` one of `"crack"`, `"spall"`, `"delamination"`, `"efflorescence"`, `"corrosion_stain"`, `"exposed_rebar"`, `"other"` or `null`; absent in records written before it (read as empty descriptions) |
 //! | `reference` | `null` or `[{x, y}, {x, y}]` | the reference line's ends, photo px |
 //! | `reference_mm_text` | string | its length as typed, mm |
 //! | `scale_choice` | `null` or `"marker"` \| `"texture"` \| `"reference"` | the scale the user picked; `null`: the best available |
 //! | `texture` | `null` or object | the texture estimate: `px_per_mm` (median), `mean`, `p25`, `p75`, `patches`, `per_patch` (`[x, y, side_px, px_per_mm]`), `backend`, `fallback`, `ms` |
 //! | `scale` | `null` or object | the scale the sizes came from: `choice`, and `px_per_mm`, `low`, `high`, `source` (`{kind: "marker", dictionary, id}`, `{kind: "texture", patches, backend}` or `{kind: "reference", length_mm}`), and, on a tilted photo, `perspective` (`{kind: "marker", corners, side_mm}` or `{kind: "texture", field}`: how the scale changes across the photo) |
-//! | `results` | array | the results table, one row per measured ROI: `index`, `name`, `kind`, `value`, `low`, `high`, `unit` (`"millimetre"` or `"square_millimetre"`), `perimeter_mm`, `perimeter_low_mm`, `perimeter_high_mm`, `grade`, `px_per_mm` (the scale the ROI was measured at; on a tilted photo, where it lies), `shown` (as on screen) |
+//! | `results` | array | the results table, one row per measured ROI: `index`, `name`, `kind`, `value`, `low`, `high`, `unit` (`"millimetre"` or `"square_millimetre"`), `perimeter_mm`, `perimeter_low_mm`, `perimeter_high_mm`, `grade`, `px_per_mm` (the scale the ROI was measured at; on a tilted photo, where it lies), `shown` (as on screen), `defect` (the kind's key or `""`), `note` |
 //!
 //! `scale` and `results` are derived from the rest; they are written so that
 //! a reader needs no LISE code to use the numbers.
 
+use crate::app::inspections::defect::Defect;
 use crate::app::protocol::{Analysis, TextureEstimate};
 use crate::geometry::Point;
 use crate::measure::{ResultRow, Roi, Scale};
@@ -89,6 +91,9 @@ pub struct Inspection {
     pub marker_mm: f64,
     pub analysis: Analysis,
     pub rois: Vec<Roi>,
+    /// One per ROI; records written before there were descriptions have none.
+    #[serde(default)]
+    pub defects: Vec<Defect>,
     pub reference: Option<[Point; 2]>,
     pub reference_mm_text: String,
     pub scale_choice: Option<ScaleChoice>,

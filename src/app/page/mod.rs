@@ -5,6 +5,7 @@
 //! annotated PNG export ([`annotate`]).
 
 pub mod annotate;
+pub mod defect_editor;
 pub mod error_banner;
 pub mod marker_size;
 pub mod model_panel;

@@ -1,9 +1,12 @@
 //! The measurements: which scale they use (marker, texture or reference
 //! line, always named), each ROI's physical size with the range the scale
 //! allows and, for widths, the crack grade; a results table as ImageJ's,
-//! exported as CSV; the whole inspection exported as JSON and as an
+//! exported as CSV; what each ROI is (its defect type, name and note, see
+//! `defect_editor`); the whole inspection exported as JSON and as an
 //! annotated PNG.
 
+use super::defect_editor::DefectEditor;
+use crate::app::inspections::defect::Defect;
 use crate::app::inspections::record::ScaleChoice;
 use crate::app::state::{Action, AppState};
 use crate::measure::{REFERENCE_OBJECTS, format_sig, reference_object, reference_object_of};
@@ -111,7 +114,7 @@ pub fn RoiTable(props: &RoiTableProps) -> Html {
             } else {
                 <table class="rois" data-testid="roi-table">
                     <thead><tr>
-                        <th scope="col">{"#"}</th><th scope="col">{"Shape"}</th><th scope="col">{"Size"}</th>
+                        <th scope="col">{"#"}</th><th scope="col">{"Shape"}</th><th scope="col">{"Defect"}</th><th scope="col">{"Size"}</th>
                         <th scope="col">{"Perimeter / grade"}</th><th scope="col">{"At px/mm"}</th>
                         <th scope="col"><span class="visually-hidden">{"Delete"}</span></th>
                     </tr></thead>
@@ -150,6 +153,7 @@ pub fn RoiTable(props: &RoiTableProps) -> Html {
                                 <tr data-testid="roi-row" class={classes!(selected.then_some("selected"))}
                                     data-selected={selected.to_string()} tabindex="0" onclick={select} onkeydown={select_by_key}>
                                     <td>{i + 1}</td><td>{roi.kind().name()}</td>
+                                    <td data-testid="roi-defect">{defect_text(s.drawing.defects.get(i))}</td>
                                     <td data-testid="roi-size" data-value={value}>{size}</td><td>{extra}</td>
                                     <td data-testid="roi-scale" data-value={at_scale}>{at_text}</td>
                                     <td><button type="button" class="button small" aria-label={format!("Delete ROI {}", i + 1)}
@@ -159,6 +163,11 @@ pub fn RoiTable(props: &RoiTableProps) -> Html {
                         }) }
                     </tbody>
                 </table>
+                if let Some(crate::view::Target::Roi(i)) = s.drawing.selected {
+                    <DefectEditor state={props.state.clone()} index={i} />
+                } else {
+                    <p class="detail">{"Select a row or a shape to say what it is: its defect type, a name and a note."}</p>
+                }
                 <button type="button" class="button" data-testid="export-csv" disabled={measured.is_empty()} onclick={export}>
                     {"Export CSV"}
                 </button>
@@ -166,6 +175,14 @@ pub fn RoiTable(props: &RoiTableProps) -> Html {
             <ExportButtons state={props.state.clone()} photo_file={props.photo_file.clone()} preview={props.preview.clone()} />
         </section>
     }
+}
+
+/// A ROI's type and name as the table shows them: "Crack · C-7"; "" when neither is set.
+fn defect_text(defect: Option<&Defect>) -> String {
+    let Some(d) = defect else { return String::new() };
+    let kind = d.kind.map(|k| k.label());
+    let name = Some(d.name.trim()).filter(|n| !n.is_empty());
+    [kind, name].into_iter().flatten().collect::<Vec<_>>().join(" · ")
 }
 
 /// The inspection as JSON, and the photo with its ROIs and sizes as PNG.

@@ -2,6 +2,7 @@
 //! undo and redo history, the shape being drawn and the one selected. Plain
 //! Rust, changed only through the reducer ([`super::AppState::apply`]).
 
+use crate::app::inspections::defect::{Defect, DefectEdit, DefectKind};
 use crate::geometry::Point;
 use crate::measure::Roi;
 use crate::view::{Target, hit};
@@ -64,8 +65,8 @@ impl Tool {
     }
 }
 
-/// The shapes as undo and redo keep them.
-type Snapshot = (Vec<Roi>, Option<(Point, Point)>);
+/// The shapes, their descriptions and the reference line, as undo and redo keep them.
+type Snapshot = (Vec<Roi>, Vec<Defect>, Option<(Point, Point)>);
 
 /// What the user is told in select mode, the mode with no drawing tool.
 pub const SELECT_HINT: &str = "Click a shape to select it, drag its points to move them, Delete removes it. \
@@ -78,6 +79,8 @@ pub const NAVIGATE_HINT: &str = "Wheel or pinch to zoom; drag with the middle bu
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Drawing {
     pub rois: Vec<Roi>,
+    /// What each ROI is (type, name, note): one per ROI, in the same order.
+    pub defects: Vec<Defect>,
     pub reference: Option<(Point, Point)>,
     /// The drawing tool in use; `None`: select mode.
     pub tool: Option<Tool>,
@@ -90,6 +93,8 @@ pub struct Drawing {
     /// The shapes as they were when the vertex being dragged was grabbed:
     /// the whole drag becomes one undo step when it ends.
     drag_from: Option<Snapshot>,
+    /// The description field last typed in: more typing there joins its undo step.
+    last_edit: Option<(usize, DefectEdit)>,
 }
 
 impl Drawing {
@@ -102,12 +107,39 @@ impl Drawing {
     }
 
     fn snapshot(&self) -> Snapshot {
-        (self.rois.clone(), self.reference)
+        (self.rois.clone(), self.defects.clone(), self.reference)
     }
 
     pub(super) fn remember(&mut self) {
         self.undo.push(self.snapshot());
         self.redo.clear();
+        self.last_edit = None;
+    }
+
+    /// Removes ROI `i` with its description, as one undo step.
+    pub(super) fn remove_roi(&mut self, i: usize) {
+        if i < self.rois.len() {
+            self.remember();
+            self.rois.remove(i);
+            if i < self.defects.len() {
+                self.defects.remove(i);
+            }
+        }
+    }
+
+    /// Changes ROI `i`'s description; typing on in the same field is the
+    /// same undo step.
+    pub(super) fn edit_defect(&mut self, i: usize, edit: DefectEdit) {
+        if i >= self.rois.len() {
+            return;
+        }
+        let same_step = self.last_edit.as_ref().is_some_and(|(j, last)| *j == i && last.same_field(&edit));
+        if !same_step {
+            self.remember();
+        }
+        self.last_edit = Some((i, edit.clone()));
+        self.defects = Defect::one_per_shape(std::mem::take(&mut self.defects), self.rois.len());
+        self.defects[i].apply(edit);
     }
 
     /// Whether `target` names a shape that is there.
@@ -145,16 +177,14 @@ impl Drawing {
         {
             self.undo.push(before);
             self.redo.clear();
+            self.last_edit = None;
         }
     }
 
     /// Removes the selected shape (an ROI or the reference line).
     pub(super) fn delete_selected(&mut self) {
         match self.selected.take() {
-            Some(Target::Roi(i)) if i < self.rois.len() => {
-                self.remember();
-                self.rois.remove(i);
-            }
+            Some(Target::Roi(i)) if i < self.rois.len() => self.remove_roi(i),
             Some(Target::Reference) if self.reference.is_some() => {
                 self.remember();
                 self.reference = None;
@@ -182,21 +212,34 @@ impl Drawing {
         }
         self.remember();
         let (a, b) = (points[0], points[points.len() - 1]);
-        match tool {
-            Tool::Line => self.rois.push(Roi::Line { a, b }),
-            Tool::Rect => self.rois.push(Roi::Rect { a, b }),
-            Tool::Width => self.rois.push(Roi::Width { a, b }),
-            Tool::Polyline => self.rois.push(Roi::Polyline { points }),
-            Tool::Polygon => self.rois.push(Roi::Polygon { points }),
-            Tool::Reference => self.reference = Some((a, b)),
-        }
+        let roi = match tool {
+            Tool::Line => Roi::Line { a, b },
+            Tool::Rect => Roi::Rect { a, b },
+            Tool::Width => Roi::Width { a, b },
+            Tool::Polyline => Roi::Polyline { points },
+            Tool::Polygon => Roi::Polygon { points },
+            Tool::Reference => {
+                self.reference = Some((a, b));
+                return;
+            }
+        };
+        // The crack tools draw cracks; what the other shapes are, the inspector says.
+        let kind = matches!(tool, Tool::Width | Tool::Polyline).then_some(DefectKind::Crack);
+        self.defects = Defect::one_per_shape(std::mem::take(&mut self.defects), self.rois.len());
+        self.rois.push(roi);
+        self.defects.push(Defect { kind, ..Defect::default() });
     }
 
     pub(super) fn step(&mut self, back: bool) {
         let (from, to) = if back { (&mut self.undo, &mut self.redo) } else { (&mut self.redo, &mut self.undo) };
-        if let Some((rois, reference)) = from.pop() {
-            to.push((std::mem::replace(&mut self.rois, rois), std::mem::replace(&mut self.reference, reference)));
+        if let Some((rois, defects, reference)) = from.pop() {
+            to.push((
+                std::mem::replace(&mut self.rois, rois),
+                std::mem::replace(&mut self.defects, defects),
+                std::mem::replace(&mut self.reference, reference),
+            ));
         }
+        self.last_edit = None;
         self.draft.clear();
         self.drag_from = None;
         self.selected = self.selected.filter(|&t| self.exists(t));

@@ -11,6 +11,7 @@ mod tests;
 
 pub use drawing::{Drawing, NAVIGATE_HINT, SELECT_HINT, Tool};
 
+use super::inspections::defect::{Defect, DefectEdit};
 use super::inspections::record::{
     Current, FORMAT, Inspection, PendingPhoto, PhotoInfo, Reopening, ScaleChoice, UsedScale, VERSION, default_name,
     new_id,
@@ -169,6 +170,11 @@ pub enum Action {
     Undo,
     Redo,
     DeleteRoi(usize),
+    /// A change to what ROI `index` is: its type, name or note.
+    EditDefect {
+        index: usize,
+        edit: DefectEdit,
+    },
     /// Selects a shape (`None`: nothing); only in select mode.
     Select(Option<Target>),
     /// A vertex of a shape dragged to a photo point; the drag's moves make
@@ -292,11 +298,12 @@ impl AppState {
             Action::Undo => s.drawing.step(true),
             Action::Redo => s.drawing.step(false),
             Action::DeleteRoi(i) if i < s.drawing.rois.len() => {
-                s.drawing.remember();
-                s.drawing.rois.remove(i);
+                s.drawing.remove_roi(i);
                 s.drawing.selected = None;
             }
             Action::DeleteRoi(_) => return self,
+            Action::EditDefect { index, edit } if index < s.drawing.rois.len() => s.drawing.edit_defect(index, edit),
+            Action::EditDefect { .. } => return self,
             Action::Select(target) => {
                 if s.drawing.tool.is_some() || target.is_some_and(|t| !s.drawing.exists(t)) {
                     return self;
@@ -359,7 +366,7 @@ pub fn valid_marker_mm(mm: f64) -> bool {
 /// A marker side typed by the user, if it is a sensible one. Accepts a comma
 /// as the decimal separator.
 pub fn parse_mm(text: &str) -> Option<f64> {
-    text.trim().replace(',', ".").parse::<f64>().ok().filter(|v| valid_marker_mm(*v))
+    crate::measure::parse_mm(text).filter(|v| valid_marker_mm(*v))
 }
 
 pub fn format_mm(mm: f64) -> String {
@@ -458,7 +465,12 @@ impl AppState {
             .iter()
             .enumerate()
             .map(|(i, roi)| match &scale {
-                Some((_, sc)) => measure(roi, sc).map(|m| ResultRow::new(i + 1, "", &m)).map_err(|e| e.to_string()),
+                Some((_, sc)) => {
+                    let defect = self.drawing.defects.get(i).cloned().unwrap_or_default();
+                    let row = measure(roi, sc).map(|m| ResultRow::new(i + 1, defect.name.as_str(), &m));
+                    row.map(|row| ResultRow { defect: defect.kind_key().into(), note: defect.note, ..row })
+                        .map_err(|e| e.to_string())
+                }
                 None => Err("no scale yet".into()),
             })
             .collect()
@@ -487,6 +499,7 @@ impl AppState {
             marker_mm: self.marker_mm,
             analysis: a.clone(),
             rois: self.drawing.rois.clone(),
+            defects: Defect::one_per_shape(self.drawing.defects.clone(), self.drawing.rois.len()),
             reference: self.drawing.reference.map(|(a, b)| [a, b]),
             reference_mm_text: self.reference_mm_text.clone(),
             scale_choice: self.scale_choice,
@@ -580,6 +593,7 @@ fn on_photo_shown(s: &mut AppState, job: u32, started_ms: f64) {
 fn restore(s: &mut AppState, r: &Inspection) {
     s.drawing = Drawing::default();
     s.drawing.rois = r.rois.clone();
+    s.drawing.defects = Defect::one_per_shape(r.defects.clone(), r.rois.len());
     s.drawing.reference = r.reference.map(|[a, b]| (a, b));
     s.reference_mm_text = r.reference_mm_text.clone();
     s.scale_choice = r.scale_choice;

@@ -307,6 +307,56 @@ fn measured_inspection() -> Rc<AppState> {
 }
 
 #[test]
+fn each_shape_keeps_its_description_through_undo_delete_and_reopening() {
+    use crate::app::inspections::defect::{Defect, DefectEdit, DefectKind};
+    use crate::app::state::Tool;
+    let p = Point::new;
+    let edit = |index, edit| Action::EditDefect { index, edit };
+    let s = measured_inspection().apply(Action::Tool(Some(Tool::Width)));
+    let s = s.apply(Action::Point(p(50.0, 50.0))).apply(Action::Point(p(54.0, 50.0))).apply(Action::Tool(None));
+    let kinds: Vec<_> = s.drawing.defects.iter().map(|d| d.kind).collect();
+    assert_eq!(kinds, vec![None, Some(DefectKind::Crack)], "a width gauge measures a crack; a line, whatever it is");
+
+    // Typing a name is one undo step, whatever its length; the type another.
+    let typed = ["S", "Sp", "Spall 1"].into_iter().fold(s.clone(), |s, t| s.apply(edit(0, DefectEdit::Name(t.into()))));
+    let typed = typed.apply(edit(0, DefectEdit::Kind(Some(DefectKind::Spall))));
+    let typed = typed.apply(edit(0, DefectEdit::Note("under the drain, wet".into())));
+    let spall = Defect { kind: Some(DefectKind::Spall), name: "Spall 1".into(), note: "under the drain, wet".into() };
+    assert_eq!(typed.drawing.defects[0], spall);
+    let row = typed.measurements().remove(0).unwrap();
+    assert_eq!(
+        (row.name.as_str(), row.defect.as_str(), row.note.as_str()),
+        ("Spall 1", "spall", "under the drain, wet")
+    );
+    let back = typed.clone().apply(Action::Undo);
+    assert_eq!(back.drawing.defects[0].note, "", "the note undone alone");
+    let back = back.apply(Action::Undo).apply(Action::Undo);
+    assert_eq!(back.drawing.defects[0], Defect::default(), "then the type, then the whole name");
+    assert_eq!(back.drawing.rois.len(), 2, "the shapes stay");
+    assert_eq!(typed.clone().apply(edit(7, DefectEdit::Name("x".into()))).drawing, typed.drawing, "no such ROI");
+
+    // Deleting a shape takes its description along; undo brings both back.
+    let deleted = typed.clone().apply(Action::DeleteRoi(0));
+    assert_eq!(deleted.drawing.defects.len(), 1);
+    assert_eq!(deleted.drawing.defects[0].kind, Some(DefectKind::Crack));
+    assert_eq!(deleted.apply(Action::Undo).drawing.defects[0], spall);
+
+    // Kept in the record, and restored from it.
+    let record = Rc::new(typed.inspection_record(42.0).unwrap());
+    assert_eq!(record.defects.len(), 2);
+    assert_eq!(record.results[0].defect, "spall");
+    let fresh = after(vec![Action::Reopen { job: 9, record: record.clone(), at_ms: 0.0 }]);
+    let reopened = fresh.apply(Action::Done { id: 9, analysis: analysis(vec![marker(7, 94.0, 1.0)]) });
+    assert_eq!(reopened.drawing.defects, record.defects);
+    // A record from before descriptions: each shape gets an empty one.
+    let mut old = (*record).clone();
+    old.defects.clear();
+    let fresh = after(vec![Action::Reopen { job: 9, record: Rc::new(old), at_ms: 0.0 }]);
+    let reopened = fresh.apply(Action::Done { id: 9, analysis: analysis(vec![]) });
+    assert_eq!(reopened.drawing.defects, vec![Defect::default(); 2]);
+}
+
+#[test]
 fn a_new_photo_becomes_an_inspection_named_after_it() {
     let s = measured_inspection();
     let current = s.inspection.as_ref().expect("an inspection");
@@ -342,6 +392,7 @@ fn an_inspection_round_trips_through_its_json_with_the_documented_fields() {
         "marker_mm",
         "analysis",
         "rois",
+        "defects",
         "reference",
         "reference_mm_text",
         "scale_choice",
