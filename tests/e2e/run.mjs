@@ -797,8 +797,11 @@ test('a reference line over a known length gives the scale, named as such', asyn
   await page.getByTestId('reference-mm-input').fill('100');
   const px = 0.4 * truth.width;
   await page.getByTestId('tool-line').click();
-  await page.mouse.click(box.x + 0.2 * box.width, box.y + 0.7 * box.height);
-  await page.mouse.click(box.x + 0.4 * box.width, box.y + 0.7 * box.height);
+  // Typing the length may have scrolled the page: the photo is found again.
+  await page.getByTestId('photo-canvas').scrollIntoViewIfNeeded();
+  const again = await page.getByTestId('photo-canvas').boundingBox();
+  await page.mouse.click(again.x + 0.2 * again.width, again.y + 0.7 * again.height);
+  await page.mouse.click(again.x + 0.4 * again.width, again.y + 0.7 * again.height);
   await page.getByTestId('roi-row').first().waitFor({ timeout: 5_000 });
   const mm = parseFloat(await page.getByTestId('roi-size').first().getAttribute('data-value'));
   assert(near(mm, 50, 0.005), `half the reference line: ${mm} mm of 100`);
