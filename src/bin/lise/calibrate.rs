@@ -130,12 +130,7 @@ fn structure_photos(dir: &Path) -> Result<Vec<SurveyPhoto>> {
         "photo or scene names",
         "the patch manifest stores paths as UTF-8 text",
     )?;
-    for (entry, reason) in &survey.left_out {
-        eprintln!("lise: left out {}: {reason}", entry.display());
-    }
-    for (scene, reason) in &survey.unreadable_scenes {
-        eprintln!("lise: skipped scene folder {}: cannot be read ({reason})", scene.display());
-    }
+    super::label::say_left_out(&survey);
     let mut photos = survey.photos;
     photos.extend(survey.outside_scenes.into_iter().map(|path| {
         let scene = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();

@@ -4,7 +4,7 @@ use crate::ranges::within;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use lise::marker::DetectorConfig;
-use lise::survey::{CSV_HEADER, Label, LabelStatus, LabelSummary, SurveyPhoto, label_photo, list_survey};
+use lise::survey::{CSV_HEADER, Label, LabelStatus, LabelSummary, Survey, SurveyPhoto, label_photo, list_survey};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -39,14 +39,9 @@ pub fn run(args: Args) -> Result<()> {
         "photo or scene names",
         "labels.csv and the patch manifest store paths as UTF-8 text",
     )?;
-    for (entry, reason) in &survey.left_out {
-        eprintln!("lise: left out {}: {reason}", entry.display());
-    }
+    say_left_out(&survey);
     for stray in &survey.outside_scenes {
         eprintln!("lise: skipped {}: photos must sit in a scene folder (<root>/<scene>/<photo>)", stray.display());
-    }
-    for (scene, reason) in &survey.unreadable_scenes {
-        eprintln!("lise: skipped scene folder {}: cannot be read ({reason})", scene.display());
     }
     if survey.photos.is_empty() {
         bail!("no photos (jpg, jpeg, png) in scene folders under {}", args.root.display());
@@ -75,6 +70,17 @@ pub fn run(args: Args) -> Result<()> {
         args.out.display()
     );
     Ok(())
+}
+
+/// Names on stderr the entries of `survey` that cannot be labelled and the
+/// scene folders that cannot be read, each with its reason.
+pub fn say_left_out(survey: &Survey) {
+    for (entry, reason) in &survey.left_out {
+        eprintln!("lise: left out {}: {reason}", entry.display());
+    }
+    for (scene, reason) in &survey.unreadable_scenes {
+        eprintln!("lise: skipped scene folder {}: cannot be read ({reason})", scene.display());
+    }
 }
 
 /// Labels each photo from its marker, with a progress bar. Each photo
