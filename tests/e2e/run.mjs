@@ -985,6 +985,8 @@ test('a shape is described as a defect (type, name, note), kept through a reload
   await drawPolyline(page, [[0.1, 0.8], [0.4, 0.6]]);
   await saved(page, 1);
   assert((await page.getByTestId('defect-editor').count()) === 0, 'no editor before a shape is selected');
+  // With a drawing tool in hand, a row still selects its shape (and puts the tool down).
+  await page.getByTestId('tool-width').click();
   await page.getByTestId('roi-row').first().click();
   const kind = page.getByTestId('defect-type');
   assert((await kind.inputValue()) === 'crack', 'a crack-length polyline starts as a crack');

@@ -20,7 +20,6 @@ use crate::app::photo_objects::{PhotoObjects, SharedPhotoObjects};
 use crate::app::state::{Action, AppState, Texture, Tool, parse_mm};
 use crate::app::storage;
 use crate::app::worker_client::{Analyser, Reply};
-use crate::view::Target;
 use wasm_bindgen::JsCast;
 use web_sys::File;
 use yew::prelude::*;
@@ -174,7 +173,7 @@ pub fn App() -> Html {
     let on_choose = Callback::from(state.dispatcher()).reform(Action::ChooseScale);
     let on_reference_mm = Callback::from(state.dispatcher()).reform(Action::ReferenceMm);
     let on_delete = Callback::from(state.dispatcher()).reform(Action::DeleteRoi);
-    let on_select = Callback::from(state.dispatcher()).reform(|i| Action::Select(Some(Target::Roi(i))));
+    let on_select = Callback::from(state.dispatcher()).reform(Action::SelectRow);
     let texture_done = match &state.texture {
         Texture::Done { estimate, .. } => Some(estimate.clone()),
         _ => None,

@@ -177,6 +177,10 @@ pub enum Action {
     },
     /// Selects a shape (`None`: nothing); only in select mode.
     Select(Option<Target>),
+    /// A row of the results table picked: its ROI selected, in select mode
+    /// (the drawing tool is put down), unless a shape is being drawn, which
+    /// the click must not lose.
+    SelectRow(usize),
     /// A vertex of a shape dragged to a photo point; the drag's moves make
     /// one undo step when [`Action::EndMove`] comes.
     MoveVertex {
@@ -309,6 +313,13 @@ impl AppState {
                     return self;
                 }
                 s.drawing.selected = target;
+            }
+            Action::SelectRow(i) => {
+                if !s.drawing.draft.is_empty() || !s.drawing.exists(Target::Roi(i)) {
+                    return self;
+                }
+                s.drawing.tool = None;
+                s.drawing.selected = Some(Target::Roi(i));
             }
             Action::MoveVertex { target, vertex, to } => s.drawing.move_vertex(target, vertex, to),
             Action::EndMove => s.drawing.end_move(),

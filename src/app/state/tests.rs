@@ -202,6 +202,22 @@ fn shapes_are_selected_only_in_select_mode_and_only_if_they_exist() {
 }
 
 #[test]
+fn a_table_row_selects_its_shape_even_while_a_tool_is_in_hand_but_not_mid_shape() {
+    use crate::app::state::Tool;
+    use crate::view::Target;
+    let mut actions = with_a_line();
+    actions.pop(); // the line tool stays in hand
+    let s = after(actions);
+    assert_eq!(s.drawing.tool, Some(Tool::Line));
+    let picked = s.clone().apply(Action::SelectRow(0));
+    assert_eq!((picked.drawing.tool, picked.drawing.selected), (None, Some(Target::Roi(0))));
+    assert_eq!(s.clone().apply(Action::SelectRow(1)).drawing, s.drawing, "no such row");
+    let drawing = s.apply(Action::Point(Point::new(300.0, 300.0)));
+    let kept = drawing.clone().apply(Action::SelectRow(0));
+    assert_eq!(kept.drawing, drawing.drawing, "the half-drawn line is not lost");
+}
+
+#[test]
 fn a_vertex_drag_is_one_undo_step() {
     use crate::measure::Roi;
     use crate::view::Target;
