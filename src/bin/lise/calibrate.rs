@@ -145,32 +145,31 @@ fn structure_photos(dir: &Path) -> Result<Vec<SurveyPhoto>> {
 /// Where `--photos` puts its labels and patches: the folder asked for, kept
 /// after, or a new one in the system's temporary folder, removed when the
 /// calibration ends, also on an error.
-struct WorkDir {
-    path: PathBuf,
-    remove: bool,
+enum WorkDir {
+    Kept(PathBuf),
+    Temporary(tempfile::TempDir),
 }
 
 impl WorkDir {
     fn new(keep: Option<PathBuf>) -> Result<WorkDir> {
-        if let Some(path) = keep {
-            std::fs::create_dir_all(&path).with_context(|| format!("cannot create {}", path.display()))?;
-            return Ok(WorkDir { path, remove: false });
+        match keep {
+            Some(path) => {
+                std::fs::create_dir_all(&path).with_context(|| format!("cannot create {}", path.display()))?;
+                Ok(WorkDir::Kept(path))
+            }
+            None => Ok(WorkDir::Temporary(
+                tempfile::Builder::new()
+                    .prefix("lise-calibrate-")
+                    .tempdir()
+                    .context("cannot create a temporary folder")?,
+            )),
         }
-        let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
-        let path = std::env::temp_dir().join(format!("lise-calibrate-{}-{nanos}", std::process::id()));
-        std::fs::create_dir(&path).with_context(|| format!("cannot create {}", path.display()))?;
-        Ok(WorkDir { path, remove: true })
     }
 
     fn path(&self) -> &Path {
-        &self.path
-    }
-}
-
-impl Drop for WorkDir {
-    fn drop(&mut self) {
-        if self.remove {
-            let _ = std::fs::remove_dir_all(&self.path);
+        match self {
+            WorkDir::Kept(path) => path,
+            WorkDir::Temporary(dir) => dir.path(),
         }
     }
 }
