@@ -31,6 +31,8 @@ pub mod photo_analysis;
 pub mod worker;
 
 #[cfg(all(target_arch = "wasm32", feature = "ui"))]
+pub mod download;
+#[cfg(all(target_arch = "wasm32", feature = "ui"))]
 pub mod model_store;
 #[cfg(all(target_arch = "wasm32", feature = "ui"))]
 pub mod page;

@@ -492,6 +492,69 @@ test('controls are labelled and reachable with the keyboard', async ({ context, 
   await page.close();
 });
 
+/** Where the photo, the toolbar and the scale lie in the first screen, and whether the page scrolls sideways. */
+async function firstScreen(page) {
+  return page.evaluate(() => {
+    const box = (id) => document.querySelector(`[data-testid="${id}"]`)?.getBoundingClientRect();
+    const photo = box('photo-canvas');
+    const bar = document.querySelector('.toolbar').getBoundingClientRect();
+    const scale = box('scale-value');
+    const h = window.innerHeight;
+    // The photo's height that shows: inside the window and not under the bar.
+    const visible = Math.max(0, Math.min(photo.bottom, h, bar.top > photo.top ? bar.top : h) - Math.max(photo.top, 0));
+    return {
+      h, w: window.innerWidth, visible, photoTop: photo.top, photoBottom: photo.bottom,
+      barTop: bar.top, barBottom: bar.bottom, scaleTop: scale?.top, scrollWidth: document.documentElement.scrollWidth,
+    };
+  });
+}
+
+test('on a phone (390×844, portrait and landscape) the photo takes most of the first screen, the tools one bar at the foot, nothing scrolls sideways', async ({ browser, url }) => {
+  const context = await browser.newContext({ viewport: { width: 390, height: 844 }, deviceScaleFactor: 2, isMobile: true, hasTouch: true });
+  try {
+    const { page, errors } = await openApp(context, url);
+    const { bytes } = await fixture('marker');
+    // As a phone held upright takes it: a portrait photo.
+    await upload(page, 'pier-3.jpg', 'image/jpeg', withExifOrientation6(bytes));
+    await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+    await settled(page);
+    let s = await firstScreen(page);
+    assert(s.visible >= 0.55 * s.h, `the photo shows ${s.visible.toFixed(0)} px of ${s.h} (${(100 * s.visible / s.h).toFixed(0)} %)`);
+    assert(s.barTop >= 0.7 * s.h && s.barBottom <= s.h + 0.5, `the toolbar at ${s.barTop.toFixed(0)}–${s.barBottom.toFixed(0)} of ${s.h}`);
+    assert(s.scrollWidth <= s.w, `sideways scroll: ${s.scrollWidth} px wide in ${s.w}`);
+    assert(s.photoTop < 0.2 * s.h, `the photo starts at ${s.photoTop.toFixed(0)} px`);
+    const portrait = s;
+    // Every tool stays reachable in the bar, by its name.
+    for (const id of ['tool-select', 'tool-line', 'tool-polyline', 'tool-width', 'undo', 'redo', 'zoom-in']) {
+      const b = page.getByTestId(id);
+      await b.scrollIntoViewIfNeeded();
+      assert(await b.isVisible(), `${id} reachable`);
+    }
+    // A shape drawn: its size shows right under the photo once the page is scrolled to it.
+    await page.getByTestId('tool-line').click();
+    const box = await page.getByTestId('photo-canvas').boundingBox();
+    await page.touchscreen.tap(box.x + 0.3 * box.width, box.y + 0.3 * box.height);
+    await page.touchscreen.tap(box.x + 0.7 * box.width, box.y + 0.6 * box.height);
+    await page.getByTestId('roi-row').first().waitFor({ timeout: 5_000 });
+    s = await firstScreen(page);
+    assert(s.scaleTop > s.photoBottom && s.scaleTop < s.photoBottom + 200, `the scale ${s.scaleTop?.toFixed(0)} px, under the photo at ${s.photoBottom.toFixed(0)}`);
+    assert(s.scrollWidth <= s.w, `sideways scroll with a table: ${s.scrollWidth} px in ${s.w}`);
+    // On its side.
+    await page.setViewportSize({ width: 844, height: 390 });
+    await page.waitForTimeout(300);
+    await page.getByTestId('photo-canvas').scrollIntoViewIfNeeded();
+    s = await firstScreen(page);
+    assert(s.scrollWidth <= s.w, `landscape sideways scroll: ${s.scrollWidth} in ${s.w}`);
+    assert(s.barBottom <= s.h + 0.5 && s.barTop >= 0.7 * s.h, `landscape toolbar ${s.barTop.toFixed(0)}–${s.barBottom.toFixed(0)} of ${s.h}`);
+    assert(s.visible >= 0.55 * s.h, `landscape: the photo shows ${s.visible.toFixed(0)} of ${s.h}`);
+    console.log(`   portrait: photo ${(100 * portrait.visible / portrait.h).toFixed(0)} % of the height, bar ${portrait.barTop.toFixed(0)}–${portrait.barBottom.toFixed(0)} px; landscape: photo ${(100 * s.visible / s.h).toFixed(0)} %`);
+    report.phoneLayout = { portraitPhotoShare: portrait.visible / portrait.h, landscapePhotoShare: s.visible / s.h };
+    assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  } finally {
+    await context.close();
+  }
+});
+
 if (shots) test('screenshots with a detected marker (phone 390×844, desktop 1280×800)', async ({ browser, url }) => {
   await mkdir(shots, { recursive: true });
   const { bytes } = await fixture('marker');
@@ -1016,6 +1079,63 @@ test('a shape is described as a defect (type, name, note), kept through a reload
   await page.close();
 });
 
+test('an inspection records its structure, location and, on request, the position; the list groups by structure', async ({ context, url }) => {
+  const origin = new URL(url).origin;
+  await context.grantPermissions(['geolocation'], { origin });
+  await context.setGeolocation({ latitude: 46.5191, longitude: 6.5668, accuracy: 12 });
+  const { page, errors } = await openApp(context, url);
+  const marker = await fixture('marker');
+  const blank = await fixture('blank');
+  await upload(page, 'pier-3.jpg', 'image/jpeg', marker.bytes);
+  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+  await saved(page, 0);
+  assert(/^Made \d{4}-\d\d-\d\d \d\d:\d\d$/.test(await page.getByTestId('inspection-date').textContent()), 'its date and time');
+  assert((await page.getByTestId('site-position').count()) === 0, 'no position unless asked for');
+  await page.getByTestId('site-structure').fill('Bridge A12');
+  await page.getByTestId('site-location').fill('Pier 3, north face');
+  await page.getByTestId('site-position-add').click();
+  await page.waitForFunction(() => document.querySelector('[data-testid="site-position"]')?.textContent.includes('46.51910, 6.56680 ± 12 m'));
+  await page.waitForFunction(() => document.querySelector('[data-testid="inspection-item"].open')?.textContent.includes('Pier 3, north face'));
+  // The next photo is of the same structure, not of the same element or place.
+  const opened = (stem) => page.waitForFunction((s) =>
+    document.querySelector('[data-testid="inspection-item"].open [data-testid="inspection-item-name"]')?.textContent.startsWith(s), stem, { timeout: 60_000 });
+  await upload(page, 'deck.jpg', 'image/jpeg', blank.bytes);
+  await opened('deck');
+  assert((await page.getByTestId('site-structure').inputValue()) === 'Bridge A12', 'the structure carries over');
+  assert((await page.getByTestId('site-location').inputValue()) === '', 'the location does not');
+  assert((await page.getByTestId('site-position-add').count()) === 1, 'nor the position');
+  await upload(page, 'wall.jpg', 'image/jpeg', blank.bytes);
+  await opened('wall');
+  await page.getByTestId('site-structure').fill('');
+  await page.waitForFunction(() => document.querySelectorAll('[data-testid="structure-group"]').length === 2);
+  const groups = async () => page.getByTestId('structure-group').evaluateAll((gs) =>
+    gs.map((g) => `${g.dataset.structure}: ${[...g.querySelectorAll('[data-testid="inspection-item-name"]')].map((n) => n.textContent.split(' ')[0]).join(',')}`));
+  let seen = await groups();
+  assert(seen.join(' | ') === 'Bridge A12: deck,pier-3 | No structure given: wall', `grouped: ${seen.join(' | ')}`);
+  // After a reload, the first is reopened with all of it.
+  await page.reload();
+  await page.getByTestId('structure-group').first().waitFor({ timeout: 30_000 });
+  seen = await groups();
+  assert(seen.join(' | ') === 'Bridge A12: deck,pier-3 | No structure given: wall', `after a reload: ${seen.join(' | ')}`);
+  await page.locator('[data-testid="inspection-item"]', { hasText: 'pier-3' }).getByTestId('inspection-open').click();
+  await page.waitForFunction(() => document.querySelector('[data-testid="site-location"]')?.value === 'Pier 3, north face', null, { timeout: 60_000 });
+  assert((await page.getByTestId('site-structure').inputValue()) === 'Bridge A12', 'structure back');
+  assert((await page.getByTestId('site-position').textContent()).includes('46.51910, 6.56680 ± 12 m'), 'position back');
+  const record = JSON.parse((await downloaded(page, 'export-json')).bytes.toString());
+  assert(record.site.structure === 'Bridge A12' && record.site.position.latitude === 46.5191 && record.site.position.accuracy_m === 12,
+    `exported site: ${JSON.stringify(record.site)}`);
+  // Removed, it is gone from the record; refused, the page says why.
+  await page.getByTestId('site-position-remove').click();
+  await context.clearPermissions();
+  await page.getByTestId('site-position-add').click();
+  const why = page.getByTestId('site-position-error');
+  await why.waitFor({ timeout: 40_000 });
+  assert(/not allowed/.test(await why.textContent()), `refused: ${await why.textContent()}`);
+  console.log(`   grouped: ${seen.join(' | ')}; refused position: ${await why.textContent()}`);
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await page.close();
+});
+
 test('each change is kept at once: the page crashing 150 ms after a line is drawn loses nothing', async ({ context, url }) => {
   const { page } = await openApp(context, url);
   const { bytes } = await fixture('marker');
@@ -1085,6 +1205,125 @@ test('the list shows kept inspections newest first, reopens one, and deletes aft
   await page.getByTestId('photo-input').waitFor({ state: 'attached' });
   await page.waitForTimeout(1500);
   assert((await page.getByTestId('photo-canvas').count()) === 0 && (await items.count()) === 0, 'empty after a reload');
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await page.close();
+});
+
+/** The files of a tar archive, by path (ustar: name, prefix and an octal size). */
+function untar(buf) {
+  const files = {};
+  const field = (h, from, len) => h.subarray(from, from + len).toString('latin1').replace(/\0[\s\S]*$/, '');
+  for (let at = 0; at + 512 <= buf.length;) {
+    const h = buf.subarray(at, at + 512);
+    if (h.every((b) => b === 0)) break;
+    const prefix = field(h, 345, 155);
+    const path = (prefix ? `${prefix}/` : '') + field(h, 0, 100);
+    const size = parseInt(field(h, 124, 12).trim(), 8);
+    files[path] = buf.subarray(at + 512, at + 512 + size);
+    at += 512 + Math.ceil(size / 512) * 512;
+  }
+  return files;
+}
+
+/** The record JSONs of a backup, by path, as text. */
+function backupRecords(tar) {
+  const files = untar(tar);
+  return Object.fromEntries(Object.entries(files).filter(([p]) => p.startsWith('inspections/')).map(([p, b]) => [p, b.toString('utf8')]));
+}
+
+async function restoreBackup(page, name, buffer) {
+  const before = await page.getByTestId('backup-status').textContent();
+  await page.getByTestId('backup-input').setInputFiles({ name, mimeType: 'application/x-tar', buffer });
+  await page.waitForFunction((b) => {
+    const t = document.querySelector('[data-testid="backup-status"]')?.textContent ?? '';
+    return t !== b && !t.startsWith('Reading');
+  }, before, { timeout: 60_000 });
+  return (await page.getByTestId('backup-status').textContent()).trim();
+}
+
+test('a backup of every inspection restores on another browser byte for byte, merges without duplicates, and a corrupt one changes nothing', async ({ browser, context, url }) => {
+  const { page, errors } = await openApp(context, url);
+  const marker = await fixture('marker');
+  const blank = await fixture('blank');
+  await upload(page, 'pier-3.jpg', 'image/jpeg', marker.bytes);
+  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+  const mm = await drawPolyline(page, [[0.1, 0.8], [0.35, 0.55], [0.7, 0.65]]);
+  await page.getByTestId('site-structure').fill('Bridge A12');
+  await page.waitForFunction(() => document.querySelector('[data-testid="structure-group"]')?.dataset.structure === 'Bridge A12');
+  await saved(page, 1);
+  await upload(page, 'deck.png', 'image/png', blank.bytes);
+  await page.getByTestId('no-marker').waitFor({ timeout: 60_000 });
+  await saved(page, 0);
+  await page.waitForTimeout(500);
+  const storage = (await page.getByTestId('storage-status').textContent()).trim();
+  assert(/On this device: [\d.]+ [kMG]B of [\d.]+ [kMG]B used; /.test(storage), `storage: ${storage}`);
+  const { name, bytes: tar } = await downloaded(page, 'backup-export');
+  assert(/^lise-backup-\d{4}-\d\d-\d\d-\d\d-\d\d\.tar$/.test(name), `backup name ${name}`);
+  assert(tar.subarray(257, 262).toString('latin1') === 'ustar', 'a ustar archive');
+  const files = untar(tar);
+  const manifest = JSON.parse(files['lise-backup.json'].toString());
+  assert(manifest.format === 'lise-backup' && manifest.inspections.length === 2, `manifest: ${JSON.stringify(manifest).slice(0, 200)}`);
+  const pier = manifest.inspections.find((e) => e.structure === 'Bridge A12');
+  assert(Buffer.compare(files[pier.photo], marker.bytes) === 0, 'the photo is the file chosen, unchanged');
+  // The system's tar reads it too.
+  const { execFileSync } = await import('node:child_process');
+  const { tmpdir } = await import('node:os');
+  const tarPath = join(tmpdir(), name);
+  await writeFile(tarPath, tar);
+  const listed = execFileSync('tar', ['-tf', tarPath]).toString().trim().split('\n');
+  assert(listed.length === 5 && listed[0] === 'lise-backup.json', `tar -tf: ${listed}`);
+  const records = backupRecords(tar);
+
+  // Another browser: nothing kept, then the backup restored.
+  const other = await browser.newContext({ viewport: { width: 1280, height: 800 } });
+  try {
+    const { page: there, errors: thereErrors } = await openApp(other, url);
+    await there.getByTestId('backup-panel').waitFor({ timeout: 10_000 });
+    let said = await restoreBackup(there, name, tar);
+    assert(said === `Restored from “${name}”: 2 added.`, `restore: ${said}`);
+    await there.waitForFunction(() => document.querySelectorAll('[data-testid="inspection-item"]').length === 2);
+    const again = backupRecords((await downloaded(there, 'backup-export')).bytes);
+    assert(JSON.stringify(Object.keys(again).sort()) === JSON.stringify(Object.keys(records).sort()), 'the same inspections');
+    for (const [p, text] of Object.entries(records)) assert(again[p] === text, `${p} differs after the restore`);
+    // Reopened, it measures as it did.
+    await there.locator('[data-testid="inspection-item"]', { hasText: 'pier-3' }).getByTestId('inspection-open').click();
+    await there.getByTestId('roi-row').first().waitFor({ timeout: 60_000 });
+    const back = parseFloat(await there.getByTestId('roi-size').first().getAttribute('data-value'));
+    assert(Math.abs(back - mm) < 1e-9 * mm, `${back} mm restored, ${mm} before`);
+    // Twice: nothing duplicated.
+    said = await restoreBackup(there, name, tar);
+    assert(said === `Restored from “${name}”: 0 added, 2 already here.`, `again: ${said}`);
+    assert((await there.getByTestId('inspection-item').count()) === 2, 'no duplicates');
+    // Changed here, then the older backup restored: both versions kept, the newer keeps its place.
+    await settled(there);
+    await there.getByTestId('inspection-name').fill('Pier 3 after repair');
+    await there.waitForFunction(() => document.querySelector('[data-testid="inspection-item"].open')?.textContent.includes('Pier 3 after repair'));
+    await there.waitForTimeout(500);
+    said = await restoreBackup(there, name, tar);
+    assert(said === `Restored from “${name}”: 0 added, 1 already here, 1 changed on both sides: both versions kept.`, `conflict: ${said}`);
+    await there.waitForFunction(() => document.querySelectorAll('[data-testid="inspection-item"]').length === 3);
+    const names = await there.getByTestId('inspection-item-name').allTextContents();
+    assert(names.includes('Pier 3 after repair') && names.some((n) => /^pier-3 .* \(version of .*\)$/.test(n)), `names: ${names}`);
+    // A damaged backup and a photo are refused by name and reason; nothing changes.
+    const damaged = Buffer.from(tar);
+    damaged[512 + 40] ^= 0x01;
+    said = await restoreBackup(there, 'damaged.tar', damaged);
+    assert(/^“damaged\.tar” is not a LISE backup that can be read: .+\. Nothing was changed\.$/.test(said), `damaged: ${said}`);
+    said = await restoreBackup(there, 'photo.tar', marker.bytes);
+    assert(/^“photo\.tar” is not a LISE backup that can be read: the header at byte 0 is damaged/.test(said), `photo: ${said}`);
+    const cut = tar.subarray(0, tar.length - 4096);
+    said = await restoreBackup(there, 'cut.tar', cut);
+    assert(/cut short|ends inside a header/.test(said), `cut: ${said}`);
+    assert((await there.getByTestId('inspection-item').count()) === 3, 'nothing changed by refused files');
+    const unchanged = backupRecords((await downloaded(there, 'backup-export')).bytes);
+    assert(Object.keys(unchanged).length === 3, 'still three');
+    await there.getByTestId('storage-persist').click();
+    await there.waitForFunction(() => /for good|did not grant/.test(document.querySelector('[data-testid="backup-status"]')?.textContent ?? ''));
+    console.log(`   ${tar.length} byte backup of 2 restored elsewhere byte for byte; ${said.slice(0, 80)}…; persist: ${(await there.getByTestId('backup-status').textContent()).trim()}`);
+    assert(thereErrors.length === 0, `page errors there: ${thereErrors.join(' | ')}`);
+  } finally {
+    await other.close();
+  }
   assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
   await page.close();
 });

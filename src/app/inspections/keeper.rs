@@ -22,11 +22,15 @@ use yew::prelude::*;
 
 /// What the page needs to show and work the list.
 pub struct Kept {
+    /// The store, once open.
+    pub store: Option<Rc<Store>>,
     pub items: Vec<Summary>,
     pub memory_only: Option<AttrValue>,
     pub on_open: Callback<String>,
     pub on_delete: Callback<String>,
     pub on_rename: Callback<String>,
+    /// A backup was restored: the ids whose device version it replaced.
+    pub on_restored: Callback<Vec<String>>,
 }
 
 /// Keeps the open inspection on the device, and the list up to date.
@@ -42,7 +46,7 @@ pub fn use_kept_inspections(
     objects: SharedPhotoObjects,
 ) -> Kept {
     let store = use_state(|| None::<Rc<Store>>);
-    // The [`content`] of the record as the store holds it: set when one is
+    // The [`Inspection::content`] of the record as the store holds it: set when one is
     // written or reopened, so a reopened inspection nobody changed is not
     // written again with a new "updated" time.
     let written = use_mut_ref(|| None::<Inspection>);
@@ -52,7 +56,7 @@ pub fn use_kept_inspections(
         let (dispatcher, analyser, next_id, written, objects) =
             (state.dispatcher(), analyser, next_id, written.clone(), objects.clone());
         Rc::new(move |record: Inspection, photo: Blob| {
-            *written.borrow_mut() = Some(content(&record));
+            *written.borrow_mut() = Some(record.content());
             let job = {
                 let mut n = next_id.borrow_mut();
                 *n += 1;
@@ -96,7 +100,8 @@ pub fn use_kept_inspections(
 
     let open_id = state.inspection.as_ref().map(|c| c.id.clone());
     let on_open = {
-        let (store, dispatcher, open_id) = (store.clone(), state.dispatcher(), open_id.clone());
+        let (store, dispatcher, open_id, open_job) =
+            (store.clone(), state.dispatcher(), open_id.clone(), open_job.clone());
         Callback::from(move |id: String| {
             let Some(store) = (*store).clone() else { return };
             if open_id.as_deref() == Some(id.as_str()) {
@@ -112,6 +117,27 @@ pub fn use_kept_inspections(
                     Err(e) => {
                         dispatcher.dispatch(Action::ShowError(format!("The inspection could not be opened: {e}.")))
                     }
+                }
+            });
+        })
+    };
+    let on_restored = {
+        let (store, items, dispatcher, open_job, open_id) =
+            (store.clone(), items.clone(), state.dispatcher(), open_job.clone(), open_id.clone());
+        Callback::from(move |replaced: Vec<String>| {
+            let Some(store) = (*store).clone() else { return };
+            let (items, dispatcher, open_job) = (items.clone(), dispatcher.clone(), open_job.clone());
+            // The open inspection, replaced by a newer version, is opened
+            // again: otherwise its next save would put the older one back.
+            let reopen = open_id.clone().filter(|id| replaced.contains(id));
+            wasm_bindgen_futures::spawn_local(async move {
+                refresh(&store, &items, &dispatcher).await;
+                let Some(id) = reopen else { return };
+                match store.load(&id).await {
+                    Ok(Some((record, photo))) => open_job(record, photo),
+                    Ok(None) => {}
+                    Err(e) => dispatcher
+                        .dispatch(Action::ShowError(format!("The restored inspection could not be reopened: {e}."))),
                 }
             });
         })
@@ -134,11 +160,13 @@ pub fn use_kept_inspections(
         })
     };
     Kept {
+        store: (*store).clone(),
         items: (*items).clone(),
         memory_only: store.as_ref().and_then(|s| s.memory_only.clone()).map(AttrValue::from),
         on_open,
         on_delete,
         on_rename: Callback::from(state.dispatcher()).reform(Action::RenameInspection),
+        on_restored,
     }
 }
 
@@ -166,7 +194,7 @@ fn use_autosave(
         .map(Blob::from);
     let writer = Writer { queue, store, items, dispatcher: state.dispatcher(), written };
     use_effect_with((record, writer.store.is_some()), move |(record, _ready)| {
-        if let Some(record) = record.clone().filter(|r| Some(content(r)) != *writer.written.borrow()) {
+        if let Some(record) = record.clone().filter(|r| Some(r.content()) != *writer.written.borrow()) {
             writer.queue.borrow_mut().wait(record, photo);
         }
         writer.write_next();
@@ -219,7 +247,7 @@ impl Writer {
         };
         let this = self.clone();
         wasm_bindgen_futures::spawn_local(async move {
-            let unstamped = content(&record);
+            let unstamped = record.content();
             record.updated_ms = now_ms();
             let result = store.save(&record, photo.as_ref()).await;
             let more = {
@@ -246,16 +274,6 @@ impl Writer {
             this.write_next();
         });
     }
-}
-
-/// What a save would change: the record less its time stamp and the times
-/// the photo's analysis took (they differ each time it is analysed again).
-fn content(record: &Inspection) -> Inspection {
-    let mut r = record.clone();
-    r.updated_ms = 0.0;
-    r.analysis.decode_ms = 0.0;
-    r.analysis.detect_ms = 0.0;
-    r
 }
 
 /// Reads the list again; a failure is shown, the old list stays.

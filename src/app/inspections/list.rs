@@ -1,20 +1,21 @@
-//! The inspections kept on this device, newest first: each with its name,
-//! date, number of ROIs and scale, to reopen or delete. Deleting asks first,
-//! in the page, so that one slip of a finger loses nothing. The open one can
-//! be renamed here. On a first visit, with nothing kept, it shows nothing.
+//! The inspections kept on this device, grouped by structure, newest first:
+//! each with its name, location, date, number of ROIs and scale, to reopen
+//! or delete. Deleting asks first, in the page, so that one slip of a
+//! finger loses nothing. On a first visit, with nothing kept, it shows
+//! nothing.
 
 use super::record::Summary;
+use super::site::by_structure;
 use crate::app::photo_analysis::local_date_time;
 use yew::prelude::*;
 
 #[derive(Properties, PartialEq)]
 pub struct InspectionListProps {
     pub items: Vec<Summary>,
-    /// The inspection shown now, if any, and its name.
-    pub open: Option<(String, String)>,
+    /// The id of the inspection shown now, if any.
+    pub open: Option<String>,
     pub on_open: Callback<String>,
     pub on_delete: Callback<String>,
-    pub on_rename: Callback<String>,
     /// Why inspections are not kept after this visit, if they are not.
     pub memory_only: Option<AttrValue>,
 }
@@ -23,8 +24,8 @@ pub struct InspectionListProps {
 pub fn InspectionList(props: &InspectionListProps) -> Html {
     // The inspection whose delete button was pressed: it asks to confirm.
     let confirming = use_state(|| None::<String>);
-    let open_id = props.open.as_ref().map(|(id, _)| id.clone());
-    let items = props.items.iter().map(|item| {
+    let open_id = props.open.clone();
+    let item = |item: &Summary| {
         let id = item.id.clone();
         let is_open = open_id.as_deref() == Some(id.as_str());
         let asking = confirming.as_deref() == Some(id.as_str());
@@ -52,6 +53,9 @@ pub fn InspectionList(props: &InspectionListProps) -> Html {
                 data-updated={item.updated_ms.to_string()}>
                 <div class="inspection-text">
                     <strong data-testid="inspection-item-name">{&item.name}</strong>
+                    if !item.location.trim().is_empty() {
+                        <span class="detail" data-testid="inspection-item-location">{item.location.trim()}</span>
+                    }
                     <span class="detail">
                         {format!("{} · {} ROI{} · {}", local_date_time(item.created_ms), item.roi_count,
                             if item.roi_count == 1 { "" } else { "s" },
@@ -76,24 +80,27 @@ pub fn InspectionList(props: &InspectionListProps) -> Html {
                 }
             </li>
         }
+    };
+    let groups = by_structure(&props.items).into_iter().map(|group| {
+        let heading = if group.structure.is_empty() { "No structure given".to_string() } else { group.structure };
+        html! {
+            <li class="structure" data-testid="structure-group" data-structure={heading.clone()}>
+                <h3 data-testid="structure-name">
+                    {heading}
+                    <span class="detail">{format!(" · {}", group.items.len())}</span>
+                </h3>
+                <ul class="inspection-list">{ for group.items.into_iter().map(item) }</ul>
+            </li>
+        }
     });
     if props.items.is_empty() && props.open.is_none() && props.memory_only.is_none() {
         // Nothing kept and nothing open (a first visit): no card, so that
         // none appears and then moves while the page starts.
         return html! {};
     }
-    let rename = props.on_rename.reform(|e: InputEvent| {
-        e.target_dyn_into::<web_sys::HtmlInputElement>().map(|i| i.value()).unwrap_or_default()
-    });
     html! {
         <section class="card inspections" aria-labelledby="inspections-heading">
             <h2 id="inspections-heading">{"Inspections on this device"}</h2>
-            if let Some((_, name)) = &props.open {
-                <label class="field">
-                    {"Name of this inspection"}
-                    <input type="text" data-testid="inspection-name" value={name.clone()} oninput={rename} />
-                </label>
-            }
             if let Some(why) = &props.memory_only {
                 <p class="detail" data-testid="inspections-memory-only">
                     {format!("Inspections are kept for this visit only: {why}. Export what you need.")}
@@ -102,7 +109,7 @@ pub fn InspectionList(props: &InspectionListProps) -> Html {
             if props.items.is_empty() {
                 <p class="detail">{"Each photo you measure is kept here, with what you drew on it."}</p>
             }
-            <ul class="inspection-list" data-testid="inspection-list">{ for items }</ul>
+            <ul class="structure-list" data-testid="inspection-list">{ for groups }</ul>
         </section>
     }
 }

@@ -19,7 +19,8 @@
 //! | `version` | `1` | this schema; readers refuse a newer one |
 //! | `id` | string | the inspection's id on the device |
 //! | `name` | string | the inspector's name for it (default: photo stem and date) |
-//! | `created_ms`, `updated_ms` | number | ms since 1970-01-01 UTC |
+//! | `created_ms`, `updated_ms` | number | ms since 1970-01-01 UTC; `created_ms` is the inspection's date and time |
+//! | `site` | object | where it was made: `structure`, `location` (the element or place on it; both strings, may be empty) and `position` (`null`, or `{latitude, longitude, accuracy_m, at_ms}`: the device's position, WGS 84 degrees and its 95 % radius in m, taken only when the inspector asked for it); absent in records written before it (read as empty) |
 //! | `photo` | `{ name, width, height, bytes, type }` | the photo file (name, MIME type, size in bytes) and its size in px, display orientation |
 //! | `marker_mm` | number | the printed marker's side the scale used, mm |
 //! | `analysis` | object | the marker search: `width`, `height`, `markers` (each `id`, `dictionary`, `corners` as four `{x, y}` TL, TR, BR, BL in photo px, `quality`, `corrected_bits`), `decode_ms`, `detect_ms`, `ran_in` |
@@ -36,6 +37,7 @@
 //! a reader needs no LISE code to use the numbers.
 
 use crate::app::inspections::defect::Defect;
+use crate::app::inspections::site::Site;
 use crate::app::protocol::{Analysis, TextureEstimate};
 use crate::geometry::Point;
 use crate::measure::{ResultRow, Roi, Scale};
@@ -87,6 +89,9 @@ pub struct Inspection {
     pub name: String,
     pub created_ms: f64,
     pub updated_ms: f64,
+    /// Records written before there were sites have none.
+    #[serde(default)]
+    pub site: Site,
     pub photo: PhotoInfo,
     pub marker_mm: f64,
     pub analysis: Analysis,
@@ -124,11 +129,24 @@ impl Inspection {
         Ok(record)
     }
 
+    /// What a save would change: the record less its save time and the
+    /// times its photo's analysis took (they differ each time it is
+    /// analysed again).
+    pub fn content(&self) -> Inspection {
+        let mut r = self.clone();
+        r.updated_ms = 0.0;
+        r.analysis.decode_ms = 0.0;
+        r.analysis.detect_ms = 0.0;
+        r
+    }
+
     /// What the list shows of it.
     pub fn summary(&self) -> Summary {
         Summary {
             id: self.id.clone(),
             name: self.name.clone(),
+            structure: self.site.structure.clone(),
+            location: self.site.location.clone(),
             created_ms: self.created_ms,
             updated_ms: self.updated_ms,
             roi_count: self.rois.len(),
@@ -145,6 +163,8 @@ impl Inspection {
 pub struct Summary {
     pub id: String,
     pub name: String,
+    pub structure: String,
+    pub location: String,
     pub created_ms: f64,
     pub updated_ms: f64,
     pub roi_count: usize,
@@ -159,6 +179,7 @@ pub struct Current {
     pub id: String,
     pub name: String,
     pub created_ms: f64,
+    pub site: Site,
     /// The size and MIME type of the photo's file (the page keeps the file
     /// under the shown photo's analysis id).
     pub photo_bytes: u64,

@@ -6,6 +6,7 @@
 //! annotated PNG.
 
 use super::defect_editor::DefectEditor;
+use crate::app::download::{download, download_blob, file_name};
 use crate::app::inspections::defect::Defect;
 use crate::app::inspections::record::ScaleChoice;
 use crate::app::state::{Action, AppState};
@@ -110,9 +111,9 @@ pub fn RoiTable(props: &RoiTableProps) -> Html {
                 }}
             </p>
             if s.drawing.rois.is_empty() {
-                <p class="detail">{"Draw on the photo with the tools above it: a line, a crack's length, an area, a rectangle or a crack's width."}</p>
+                <p class="detail">{"Draw on the photo with the drawing tools: a line, a crack's length, an area, a rectangle or a crack's width."}</p>
             } else {
-                <table class="rois" data-testid="roi-table">
+                <div class="rois-wrap"><table class="rois" data-testid="roi-table">
                     <thead><tr>
                         <th scope="col">{"#"}</th><th scope="col">{"Shape"}</th><th scope="col">{"Defect"}</th><th scope="col">{"Size"}</th>
                         <th scope="col">{"Perimeter / grade"}</th><th scope="col">{"At px/mm"}</th>
@@ -162,7 +163,7 @@ pub fn RoiTable(props: &RoiTableProps) -> Html {
                             }
                         }) }
                     </tbody>
-                </table>
+                </table></div>
                 if let Some(crate::view::Target::Roi(i)) = s.drawing.selected {
                     <DefectEditor state={props.state.clone()} index={i} />
                 } else {
@@ -231,42 +232,7 @@ struct ExportButtonsProps {
     preview: Option<web_sys::ImageBitmap>,
 }
 
-/// A name safe as a file name on every system: no path or reserved signs.
-fn file_name(name: &str) -> String {
-    let cleaned: String =
-        name.chars().map(|c| if c.is_alphanumeric() || matches!(c, '-' | '_' | '.') { c } else { '-' }).collect();
-    let trimmed = cleaned.trim_matches(|c| c == '-' || c == '.');
-    if trimmed.is_empty() { "inspection".into() } else { trimmed.into() }
-}
-
+/// The name less its extension.
 fn stem(name: &str) -> &str {
     name.rsplit_once('.').map_or(name, |(s, _)| s)
-}
-
-/// Saves `text` as a file through the browser's download.
-fn download(name: &str, text: &str, mime: &str) {
-    let parts = js_sys::Array::of1(&text.into());
-    let options = web_sys::BlobPropertyBag::new();
-    options.set_type(mime);
-    let Ok(blob) = web_sys::Blob::new_with_str_sequence_and_options(&parts, &options) else { return };
-    download_blob(name, &blob);
-}
-
-/// Saves `blob` as a file named `name`, through a Blob URL.
-fn download_blob(name: &str, blob: &web_sys::Blob) {
-    let Ok(url) = web_sys::Url::create_object_url_with_blob(blob) else { return };
-    if let Some(a) = web_sys::window()
-        .and_then(|w| w.document())
-        .and_then(|d| d.create_element("a").ok())
-        .and_then(|e| e.dyn_into::<web_sys::HtmlElement>().ok())
-    {
-        let _ = a.set_attribute("href", &url);
-        let _ = a.set_attribute("download", name);
-        a.click();
-    }
-    // Revoked later: the download reads the blob after this returns.
-    gloo_timers::callback::Timeout::new(30_000, move || {
-        let _ = web_sys::Url::revoke_object_url(&url);
-    })
-    .forget();
 }

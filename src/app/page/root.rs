@@ -11,9 +11,12 @@ use super::roi_table::RoiTable;
 use super::scale_readout::ScaleReadout;
 use super::texture_readout::TextureReadout;
 use super::toolbar::{Toolbar, ZOOM_STEP};
+use crate::app::inspections::backup_panel::BackupPanel;
+use crate::app::inspections::details::InspectionDetails;
 use crate::app::inspections::keeper::use_kept_inspections;
 use crate::app::inspections::list::InspectionList;
 use crate::app::inspections::record::PendingPhoto;
+use crate::app::inspections::site::known_structures;
 use crate::app::model_store::{self, BUNDLED_MODEL, BUNDLED_NAME};
 use crate::app::photo_analysis::{local_date_time, now_ms};
 use crate::app::photo_objects::{PhotoObjects, SharedPhotoObjects};
@@ -174,6 +177,7 @@ pub fn App() -> Html {
     let on_reference_mm = Callback::from(state.dispatcher()).reform(Action::ReferenceMm);
     let on_delete = Callback::from(state.dispatcher()).reform(Action::DeleteRoi);
     let on_select = Callback::from(state.dispatcher()).reform(Action::SelectRow);
+    let on_site = Callback::from(state.dispatcher()).reform(Action::EditSite);
     let texture_done = match &state.texture {
         Texture::Done { estimate, .. } => Some(estimate.clone()),
         _ => None,
@@ -231,6 +235,11 @@ pub fn App() -> Html {
                             <TextureReadout texture={state.texture.clone()} {marker_px_per_mm} {tilt} {on_estimate} {on_cancel} />
                             <RoiTable state={state.clone()} photo_file={source} {preview} {on_choose} {on_reference_mm}
                                 {on_delete} {on_select} />
+                            if let Some(current) = &state.inspection {
+                                <InspectionDetails name={AttrValue::from(current.name.clone())} site={current.site.clone()}
+                                    created_ms={current.created_ms} known_structures={known_structures(&kept.items)}
+                                    on_rename={kept.on_rename.clone()} on_site={on_site} />
+                            }
                         </div>
                     </div>
                 } else {
@@ -244,8 +253,11 @@ pub fn App() -> Html {
                 <ModelPanel model={state.model.clone()} {on_import} {on_bundled} />
                 // At the very foot, after the model card: the list arriving late
                 // moves nothing, neither the photo nor the page's first view.
-                <InspectionList items={kept.items} open={state.inspection.as_ref().map(|c| (c.id.clone(), c.name.clone()))}
-                    on_open={kept.on_open} on_delete={kept.on_delete} on_rename={kept.on_rename} memory_only={kept.memory_only} />
+                <InspectionList items={kept.items.clone()} open={state.inspection.as_ref().map(|c| c.id.clone())}
+                    on_open={kept.on_open} on_delete={kept.on_delete} memory_only={kept.memory_only} />
+                if let Some(store) = kept.store.clone() {
+                    <BackupPanel {store} count={kept.items.len()} on_restored={kept.on_restored.clone()} />
+                }
             </main>
         </>
     }

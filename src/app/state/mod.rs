@@ -16,6 +16,7 @@ use super::inspections::record::{
     Current, FORMAT, Inspection, PendingPhoto, PhotoInfo, Reopening, ScaleChoice, UsedScale, VERSION, default_name,
     new_id,
 };
+use super::inspections::site::{Site, SiteEdit};
 use super::protocol::{Analysis, ModelInfo, Stage, TextureEstimate};
 use crate::geometry::Point;
 use crate::marker::MarkerScale;
@@ -219,6 +220,8 @@ pub enum Action {
         at_ms: f64,
     },
     RenameInspection(String),
+    /// The open inspection's structure, location or position changes.
+    EditSite(SiteEdit),
     /// Leaves the inspection shown (it was deleted): an empty app.
     CloseInspection,
     /// A problem to show that loses nothing (storage, export).
@@ -356,6 +359,7 @@ impl AppState {
             a @ (Action::PhotoFile { .. }
             | Action::Reopen { .. }
             | Action::RenameInspection(_)
+            | Action::EditSite(_)
             | Action::CloseInspection
             | Action::ShowError(_)) => reduce_inspection(&mut s, a),
             Action::ModelUnavailable(message) => {
@@ -500,6 +504,7 @@ impl AppState {
             name: current.name.clone(),
             created_ms: current.created_ms,
             updated_ms,
+            site: current.site.clone(),
             photo: PhotoInfo {
                 name: photo.name.clone(),
                 width: a.width,
@@ -544,6 +549,9 @@ impl AppState {
         if let Some(p) = &self.photo {
             let name = self.inspection.as_ref().map_or(p.name.as_str(), |c| c.name.as_str());
             lines.push(format!("{name} · {} × {} px · LISE", p.analysis.width, p.analysis.height));
+            if let Some(site) = self.inspection.as_ref().map(|c| c.site.describe()).filter(|d| !d.is_empty()) {
+                lines.push(site);
+            }
         }
         if k < 1.0 {
             lines.push(format!("Drawn at {:.0} % of the photo's size: the browser's canvas limit", k * 100.0));
@@ -566,6 +574,11 @@ fn reduce_inspection(s: &mut AppState, action: Action) {
                 c.name = name;
             }
         }
+        Action::EditSite(edit) => {
+            if let Some(c) = s.inspection.as_mut() {
+                c.site.apply(edit);
+            }
+        }
         Action::CloseInspection => close(s),
         Action::ShowError(message) => s.error = Some(message),
         _ => {}
@@ -582,6 +595,7 @@ fn on_photo_shown(s: &mut AppState, job: u32, started_ms: f64) {
             id: r.record.id.clone(),
             name: r.record.name.clone(),
             created_ms: r.record.created_ms,
+            site: r.record.site.clone(),
             photo_bytes: r.record.photo.bytes,
             photo_mime: r.record.photo.mime.clone(),
             photo_kept: true,
@@ -589,10 +603,14 @@ fn on_photo_shown(s: &mut AppState, job: u32, started_ms: f64) {
         return;
     }
     let name = s.photo.as_ref().map(|p| p.name.clone()).unwrap_or_default();
+    // The next photo is most likely of the same structure; not of the same
+    // element, and the device has moved.
+    let structure = s.inspection.as_ref().map(|c| c.site.structure.clone()).unwrap_or_default();
     s.inspection = pending.map(|file| Current {
         id: new_id(started_ms, job),
         name: default_name(&name, &file.local_time),
         created_ms: started_ms,
+        site: Site { structure, ..Site::default() },
         photo_bytes: file.bytes,
         photo_mime: file.mime,
         photo_kept: false,

@@ -4,6 +4,7 @@
 
 use super::{Action, AppState, PhotoResult, parse_mm};
 use crate::app::inspections::record::PendingPhoto;
+use crate::app::inspections::site::SiteEdit;
 use crate::app::protocol::{Analysis, FoundMarker, Stage};
 use crate::geometry::Point;
 use crate::measure::format_sig;
@@ -319,6 +320,8 @@ fn measured_inspection() -> Rc<AppState> {
         Action::Point(p(0.0, 200.0)),
         Action::ReferenceMm("100".into()),
         Action::ChooseScale(ScaleChoice::Reference),
+        Action::EditSite(SiteEdit::Structure("Bridge A12".into())),
+        Action::EditSite(SiteEdit::Location("Pier 3, north face".into())),
     ])
 }
 
@@ -405,6 +408,7 @@ fn an_inspection_round_trips_through_its_json_with_the_documented_fields() {
         "name",
         "created_ms",
         "updated_ms",
+        "site",
         "marker_mm",
         "analysis",
         "rois",
@@ -418,6 +422,9 @@ fn an_inspection_round_trips_through_its_json_with_the_documented_fields() {
     ] {
         assert!(v.get(field).is_some(), "field {field} missing: {v}");
     }
+    assert_eq!(v["site"]["structure"], "Bridge A12");
+    assert_eq!(v["site"]["location"], "Pier 3, north face");
+    assert!(v["site"]["position"].is_null());
     assert_eq!(v["photo"]["name"], "wall.jpg");
     assert_eq!(v["photo"]["width"], 640);
     assert_eq!(v["photo"]["bytes"], 17);
@@ -493,14 +500,40 @@ fn closing_the_open_inspection_leaves_an_empty_app_and_renaming_is_kept() {
 }
 
 #[test]
+fn the_site_is_kept_with_the_inspection_and_the_next_photo_is_of_the_same_structure() {
+    use crate::app::inspections::site::Position;
+    let s = measured_inspection();
+    let at = Position::checked(46.5, 6.6, 8.0, 1.0).unwrap();
+    let s = s.apply(Action::EditSite(SiteEdit::Position(Some(at))));
+    let record = s.inspection_record(0.0).unwrap();
+    assert_eq!(record.site.structure, "Bridge A12");
+    assert_eq!(record.site.position, Some(at));
+    let summary = record.summary();
+    assert_eq!((summary.structure.as_str(), summary.location.as_str()), ("Bridge A12", "Pier 3, north face"));
+
+    let next = s
+        .clone()
+        .apply(Action::Started { id: 2, name: "next.jpg".into(), at_ms: 1_700_000_100_000.0 })
+        .apply(Action::PhotoFile(PendingPhoto { job: 2, bytes: 9, mime: "image/jpeg".into(), local_time: "t".into() }))
+        .apply(Action::Done { id: 2, analysis: analysis(vec![]) });
+    let site = &next.inspection.as_ref().unwrap().site;
+    assert_eq!(site.structure, "Bridge A12", "the structure carries over");
+    assert!(site.location.is_empty() && site.position.is_none(), "the element and the position do not: {site:?}");
+
+    let closed = next.apply(Action::CloseInspection).apply(Action::EditSite(SiteEdit::Location("x".into())));
+    assert!(closed.inspection.is_none(), "no inspection, nothing edited");
+}
+
+#[test]
 fn the_png_footer_names_the_scale_its_source_and_any_downscaling() {
     let s = measured_inspection();
     let lines = s.png_footer(1.0);
     assert_eq!(lines[0], "Scale 2.000 px/mm from the reference line of 100 mm", "{lines:?}");
     assert!(lines[1].contains("640 × 480 px"), "{lines:?}");
-    assert_eq!(lines.len(), 2, "no note at full size");
+    assert_eq!(lines[2], "Bridge A12 · Pier 3, north face", "{lines:?}");
+    assert_eq!(lines.len(), 3, "no note at full size");
     let smaller = s.png_footer(0.5);
-    assert!(smaller[2].contains("50 %"), "{smaller:?}");
+    assert!(smaller[3].contains("50 %"), "{smaller:?}");
     assert!(AppState::new(94.0).png_footer(1.0)[0].starts_with("No scale"));
 }
 
