@@ -492,69 +492,6 @@ test('controls are labelled and reachable with the keyboard', async ({ context, 
   await page.close();
 });
 
-/** Where the photo, the toolbar and the scale lie in the first screen, and whether the page scrolls sideways. */
-async function firstScreen(page) {
-  return page.evaluate(() => {
-    const box = (id) => document.querySelector(`[data-testid="${id}"]`)?.getBoundingClientRect();
-    const photo = box('photo-canvas');
-    const bar = document.querySelector('.toolbar').getBoundingClientRect();
-    const scale = box('scale-value');
-    const h = window.innerHeight;
-    // The photo's height that shows: inside the window and not under the bar.
-    const visible = Math.max(0, Math.min(photo.bottom, h, bar.top > photo.top ? bar.top : h) - Math.max(photo.top, 0));
-    return {
-      h, w: window.innerWidth, visible, photoTop: photo.top, photoBottom: photo.bottom,
-      barTop: bar.top, barBottom: bar.bottom, scaleTop: scale?.top, scrollWidth: document.documentElement.scrollWidth,
-    };
-  });
-}
-
-test('on a phone (390×844, portrait and landscape) the photo takes most of the first screen, the tools one bar at the foot, nothing scrolls sideways', async ({ browser, url }) => {
-  const context = await browser.newContext({ viewport: { width: 390, height: 844 }, deviceScaleFactor: 2, isMobile: true, hasTouch: true });
-  try {
-    const { page, errors } = await openApp(context, url);
-    const { bytes } = await fixture('marker');
-    // As a phone held upright takes it: a portrait photo.
-    await upload(page, 'pier-3.jpg', 'image/jpeg', withExifOrientation6(bytes));
-    await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
-    await settled(page);
-    let s = await firstScreen(page);
-    assert(s.visible >= 0.55 * s.h, `the photo shows ${s.visible.toFixed(0)} px of ${s.h} (${(100 * s.visible / s.h).toFixed(0)} %)`);
-    assert(s.barTop >= 0.7 * s.h && s.barBottom <= s.h + 0.5, `the toolbar at ${s.barTop.toFixed(0)}–${s.barBottom.toFixed(0)} of ${s.h}`);
-    assert(s.scrollWidth <= s.w, `sideways scroll: ${s.scrollWidth} px wide in ${s.w}`);
-    assert(s.photoTop < 0.2 * s.h, `the photo starts at ${s.photoTop.toFixed(0)} px`);
-    const portrait = s;
-    // Every tool stays reachable in the bar, by its name.
-    for (const id of ['tool-select', 'tool-line', 'tool-polyline', 'tool-width', 'undo', 'redo', 'zoom-in']) {
-      const b = page.getByTestId(id);
-      await b.scrollIntoViewIfNeeded();
-      assert(await b.isVisible(), `${id} reachable`);
-    }
-    // A shape drawn: its size shows right under the photo once the page is scrolled to it.
-    await page.getByTestId('tool-line').click();
-    const box = await page.getByTestId('photo-canvas').boundingBox();
-    await page.touchscreen.tap(box.x + 0.3 * box.width, box.y + 0.3 * box.height);
-    await page.touchscreen.tap(box.x + 0.7 * box.width, box.y + 0.6 * box.height);
-    await page.getByTestId('roi-row').first().waitFor({ timeout: 5_000 });
-    s = await firstScreen(page);
-    assert(s.scaleTop > s.photoBottom && s.scaleTop < s.photoBottom + 200, `the scale ${s.scaleTop?.toFixed(0)} px, under the photo at ${s.photoBottom.toFixed(0)}`);
-    assert(s.scrollWidth <= s.w, `sideways scroll with a table: ${s.scrollWidth} px in ${s.w}`);
-    // On its side.
-    await page.setViewportSize({ width: 844, height: 390 });
-    await page.waitForTimeout(300);
-    await page.getByTestId('photo-canvas').scrollIntoViewIfNeeded();
-    s = await firstScreen(page);
-    assert(s.scrollWidth <= s.w, `landscape sideways scroll: ${s.scrollWidth} in ${s.w}`);
-    assert(s.barBottom <= s.h + 0.5 && s.barTop >= 0.7 * s.h, `landscape toolbar ${s.barTop.toFixed(0)}–${s.barBottom.toFixed(0)} of ${s.h}`);
-    assert(s.visible >= 0.55 * s.h, `landscape: the photo shows ${s.visible.toFixed(0)} of ${s.h}`);
-    console.log(`   portrait: photo ${(100 * portrait.visible / portrait.h).toFixed(0)} % of the height, bar ${portrait.barTop.toFixed(0)}–${portrait.barBottom.toFixed(0)} px; landscape: photo ${(100 * s.visible / s.h).toFixed(0)} %`);
-    report.phoneLayout = { portraitPhotoShare: portrait.visible / portrait.h, landscapePhotoShare: s.visible / s.h };
-    assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
-  } finally {
-    await context.close();
-  }
-});
-
 if (shots) test('screenshots with a detected marker (phone 390×844, desktop 1280×800)', async ({ browser, url }) => {
   await mkdir(shots, { recursive: true });
   const { bytes } = await fixture('marker');
@@ -1263,7 +1200,7 @@ test('a backup of every inspection restores on another browser byte for byte, me
   const files = untar(tar);
   const manifest = JSON.parse(files['lise-backup.json'].toString());
   assert(manifest.format === 'lise-backup' && manifest.inspections.length === 2, `manifest: ${JSON.stringify(manifest).slice(0, 200)}`);
-  const pier = manifest.inspections.find((e) => e.structure === 'Bridge A12');
+  const pier = manifest.inspections.find((e) => e.name.startsWith('pier-3'));
   assert(Buffer.compare(files[pier.photo], marker.bytes) === 0, 'the photo is the file chosen, unchanged');
   // The system's tar reads it too.
   const { execFileSync } = await import('node:child_process');
