@@ -33,6 +33,11 @@ if [ ! -x /usr/bin/chromium ] || [ ! -x /usr/bin/chromedriver ]; then
   apt_install chromium chromium-driver
 fi
 
+# The report test reads the PDF that Chromium prints (pdfinfo, pdftoppm).
+if ! command -v pdftoppm >/dev/null || ! command -v pdfinfo >/dev/null; then
+  apt_install poppler-utils
+fi
+
 # Node.js runs the end-to-end tests and wasm-opt; playwright-core wants 18+.
 if ! command -v node >/dev/null || ! command -v npm >/dev/null; then
   apt_install nodejs npm

@@ -492,6 +492,72 @@ test('controls are labelled and reachable with the keyboard', async ({ context, 
   await page.close();
 });
 
+/** Where the photo, the toolbar and the scale lie in the first screen, and whether the page scrolls sideways. */
+async function firstScreen(page, deviceWidth) {
+  return page.evaluate((deviceWidth) => {
+    const box = (id) => document.querySelector(`[data-testid="${id}"]`)?.getBoundingClientRect();
+    const photo = box('photo-canvas');
+    const bar = document.querySelector('.toolbar').getBoundingClientRect();
+    const scale = box('scale-value');
+    const h = window.innerHeight;
+    // The photo's height that shows: inside the window and not under the bar.
+    const visible = Math.max(0, Math.min(photo.bottom, h, bar.top > photo.top ? bar.top : h) - Math.max(photo.top, 0));
+    return {
+      // The device's width, not innerWidth: a phone widens its layout viewport to what overflows.
+      h, w: deviceWidth, innerWidth: window.innerWidth, visible, photoTop: photo.top, photoBottom: photo.bottom,
+      barTop: bar.top, barBottom: bar.bottom, scaleTop: scale?.top, scrollWidth: document.documentElement.scrollWidth,
+    };
+  }, deviceWidth);
+}
+
+test('on a phone (390×844, portrait and landscape) the photo takes most of the first screen, the tools one bar at the foot, nothing scrolls sideways', async ({ browser, url }) => {
+  const context = await browser.newContext({ viewport: { width: 390, height: 844 }, deviceScaleFactor: 2, isMobile: true, hasTouch: true });
+  try {
+    const { page, errors } = await openApp(context, url);
+    const { bytes } = await fixture('marker');
+    // As a phone held upright takes it: a portrait photo.
+    await upload(page, 'pier-3.jpg', 'image/jpeg', withExifOrientation6(bytes));
+    await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+    await settled(page);
+    let s = await firstScreen(page, 390);
+    assert(s.visible >= 0.55 * s.h, `the photo shows ${s.visible.toFixed(0)} px of ${s.h} (${(100 * s.visible / s.h).toFixed(0)} %)`);
+    assert(s.barTop >= 0.7 * s.h && s.barBottom <= s.h + 0.5, `the toolbar at ${s.barTop.toFixed(0)}–${s.barBottom.toFixed(0)} of ${s.h}`);
+    assert(s.scrollWidth <= s.w && s.innerWidth === s.w, `sideways scroll: ${s.scrollWidth} px wide in ${s.w} (layout viewport ${s.innerWidth})`);
+    assert(s.photoTop < 0.2 * s.h, `the photo starts at ${s.photoTop.toFixed(0)} px`);
+    const portrait = s;
+    // Every tool stays reachable in the bar, by its name.
+    for (const id of ['tool-select', 'tool-line', 'tool-polyline', 'tool-width', 'undo', 'redo', 'zoom-in']) {
+      const b = page.getByTestId(id);
+      await b.scrollIntoViewIfNeeded();
+      assert(await b.isVisible(), `${id} reachable`);
+    }
+    // A shape drawn: its size shows right under the photo once the page is scrolled to it.
+    await page.getByTestId('tool-line').click();
+    const box = await page.getByTestId('photo-canvas').boundingBox();
+    await page.touchscreen.tap(box.x + 0.3 * box.width, box.y + 0.3 * box.height);
+    await page.touchscreen.tap(box.x + 0.7 * box.width, box.y + 0.6 * box.height);
+    await page.getByTestId('roi-row').first().waitFor({ timeout: 5_000 });
+    await page.getByTestId('roi-row').first().click();
+    await page.getByTestId('defect-editor').waitFor({ timeout: 5_000 });
+    s = await firstScreen(page, 390);
+    assert(s.scaleTop > s.photoBottom && s.scaleTop < s.photoBottom + 200, `the scale ${s.scaleTop?.toFixed(0)} px, under the photo at ${s.photoBottom.toFixed(0)}`);
+    assert(s.scrollWidth <= s.w && s.innerWidth === s.w, `sideways scroll with a table: ${s.scrollWidth} px in ${s.w} (layout viewport ${s.innerWidth})`);
+    // On its side.
+    await page.setViewportSize({ width: 844, height: 390 });
+    await page.waitForTimeout(300);
+    await page.getByTestId('photo-canvas').scrollIntoViewIfNeeded();
+    s = await firstScreen(page, 844);
+    assert(s.scrollWidth <= s.w && s.innerWidth === s.w, `landscape sideways scroll: ${s.scrollWidth} in ${s.w}`);
+    assert(s.barBottom <= s.h + 0.5 && s.barTop >= 0.7 * s.h, `landscape toolbar ${s.barTop.toFixed(0)}–${s.barBottom.toFixed(0)} of ${s.h}`);
+    assert(s.visible >= 0.55 * s.h, `landscape: the photo shows ${s.visible.toFixed(0)} of ${s.h}`);
+    console.log(`   portrait: photo ${(100 * portrait.visible / portrait.h).toFixed(0)} % of the height, bar ${portrait.barTop.toFixed(0)}–${portrait.barBottom.toFixed(0)} px; landscape: photo ${(100 * s.visible / s.h).toFixed(0)} %`);
+    report.phoneLayout = { portraitPhotoShare: portrait.visible / portrait.h, landscapePhotoShare: s.visible / s.h };
+    assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  } finally {
+    await context.close();
+  }
+});
+
 if (shots) test('screenshots with a detected marker (phone 390×844, desktop 1280×800)', async ({ browser, url }) => {
   await mkdir(shots, { recursive: true });
   const { bytes } = await fixture('marker');
@@ -1261,6 +1327,56 @@ test('a backup of every inspection restores on another browser byte for byte, me
   } finally {
     await other.close();
   }
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await page.close();
+});
+
+test('a report of the inspection prints to a PDF alone: the annotated photo, the scale and how it was found, each defect with type, size, range and note', async ({ context, url }) => {
+  const { page, errors } = await openApp(context, url);
+  const { truth, bytes } = await fixture('marker');
+  await upload(page, 'pier-3.jpg', 'image/jpeg', bytes);
+  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+  await page.getByTestId('site-structure').fill('Bridge A12');
+  await page.getByTestId('site-location').fill('Pier 3, north face');
+  await drawPolyline(page, [[0.1, 0.8], [0.35, 0.55], [0.7, 0.65]]);
+  await page.getByTestId('roi-row').first().click();
+  await page.getByTestId('defect-name').fill('C-1');
+  await page.getByTestId('defect-note').fill('runs from the bearing seat');
+  await saved(page, 1);
+  await page.getByTestId('report-open').click();
+  const report = page.getByTestId('report');
+  await report.waitFor({ timeout: 60_000 });
+  await page.waitForFunction(() => { const i = document.querySelector('.report-photo'); return i && i.complete && i.naturalWidth > 0; });
+  const natural = await page.locator('.report-photo').evaluate((i) => [i.naturalWidth, i.naturalHeight]);
+  assert(natural[0] === truth.width && natural[1] >= truth.height, `the annotated photo at full size: ${natural}`);
+  const scale = (await page.getByTestId('report-scale').textContent()).trim();
+  assert(/^[\d.]+ px\/mm, from the marker ARUCO_ORIGINAL #\d+, of 94 mm\.$/.test(scale), `scale: ${scale}`);
+  assert((await page.getByTestId('report-site').textContent()) === 'Bridge A12 · Pier 3, north face', 'the site');
+  const row = (await page.getByTestId('report-row').first().textContent()).trim();
+  assert(/^1Crack · C-1Polyline[\d.]+ mm \([\d.]+–[\d.]+\).*runs from the bearing seat$/.test(row), `row: ${row}`);
+  const pdf = await page.pdf({ format: 'A4', printBackground: true });
+  const { execFileSync } = await import('node:child_process');
+  const { tmpdir } = await import('node:os');
+  const dir = join(tmpdir(), `lise-report-${process.pid}`);
+  await mkdir(dir, { recursive: true });
+  await writeFile(join(dir, 'report.pdf'), pdf);
+  const info = execFileSync('pdfinfo', [join(dir, 'report.pdf')]).toString();
+  const pages = Number(/Pages:\s+(\d+)/.exec(info)[1]);
+  assert(pages === 1, `a one-shape report fits one A4 page: ${pages} pages`);
+  assert(/Page size:\s+595\.\d* x 841\.\d* pts \(A4\)/.test(info), `A4: ${info}`);
+  const text = execFileSync('pdftotext', ['-layout', join(dir, 'report.pdf'), '-']).toString();
+  for (const want of ['pier-3', 'Bridge A12 · Pier 3, north face', 'px/mm, from the marker', 'Crack · C-1', 'runs from the bearing seat']) {
+    assert(text.includes(want), `the PDF says “${want}”:\n${text.slice(0, 600)}`);
+  }
+  for (const not of ['Inspections on this device', 'Restore a backup', 'Take photo']) assert(!text.includes(not), `the page behind is printed too (“${not}”)`);
+  execFileSync('pdftoppm', ['-png', '-r', '60', '-f', '1', '-l', '1', '-singlefile', join(dir, 'report.pdf'), join(dir, 'page-1')]);
+  const png = await readFile(join(dir, 'page-1.png'));
+  const [w, h] = [png.readUInt32BE(16), png.readUInt32BE(20)];
+  assert(Math.abs(h / w - Math.SQRT2) < 0.01, `page 1 is A4-shaped: ${w}×${h}`);
+  if (shots) await mkdir(shots, { recursive: true }).then(() => writeFile(join(shots, 'report-page-1.png'), png));
+  console.log(`   report PDF: ${pdf.length} bytes, ${pages} page (A4); page 1 rendered ${w}×${h}; scale line: ${scale}`);
+  await page.getByTestId('report-close').click();
+  await report.waitFor({ state: 'detached', timeout: 5_000 });
   assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
   await page.close();
 });

@@ -1,8 +1,9 @@
 //! The page's Yew function components, one per file: [`root::App`] holds the
 //! state (one reducer, [`crate::app::state`]) and lays out the rest: the
 //! photo view and its tool bar, the scale and texture readouts, the results
-//! table, the model panel, the photo picker, progress and errors; and the
-//! annotated PNG export ([`annotate`]).
+//! table, the model panel, the photo picker, progress and errors; the
+//! annotated PNG export ([`annotate`]) and the printable report
+//! ([`report`]).
 
 pub mod annotate;
 pub mod defect_editor;
@@ -12,6 +13,7 @@ pub mod model_panel;
 pub mod photo_picker;
 pub mod photo_view;
 pub mod progress;
+pub mod report;
 pub mod roi_table;
 pub mod root;
 pub mod scale_readout;

@@ -6,6 +6,7 @@
 //! annotated PNG.
 
 use super::defect_editor::DefectEditor;
+use super::report::Report;
 use crate::app::download::{download, download_blob, file_name};
 use crate::app::inspections::defect::Defect;
 use crate::app::inspections::record::ScaleChoice;
@@ -221,6 +222,7 @@ fn ExportButtons(props: &ExportButtonsProps) -> Html {
         <div class="exports">
             <button type="button" class="button" data-testid="export-json" disabled={!ready} onclick={json}>{"Export JSON"}</button>
             <button type="button" class="button" data-testid="export-png" disabled={!ready} onclick={png}>{"Export annotated PNG"}</button>
+            <Report state={props.state.clone()} photo_file={props.photo_file.clone()} preview={props.preview.clone()} />
         </div>
     }
 }
