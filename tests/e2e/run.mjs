@@ -1331,6 +1331,45 @@ test('a backup of every inspection restores on another browser byte for byte, me
   await page.close();
 });
 
+test('the same crack in two inspections of a structure, named alike, shows its history with the change and its range', async ({ context, url }) => {
+  const { page, errors } = await openApp(context, url);
+  const { bytes } = await fixture('marker');
+  const opened = (stem) => page.waitForFunction((s) =>
+    document.querySelector('[data-testid="inspection-item"].open [data-testid="inspection-item-name"]')?.textContent.startsWith(s), stem, { timeout: 60_000 });
+  const nameFirstRow = async (name) => {
+    await page.getByTestId('roi-row').first().click();
+    await page.getByTestId('defect-name').fill(name);
+  };
+  await upload(page, 'pier-3-last-year.jpg', 'image/jpeg', bytes);
+  await opened('pier-3-last-year');
+  await page.getByTestId('site-structure').fill('Bridge A12');
+  const before = await drawPolyline(page, [[0.2, 0.5], [0.4, 0.52]]);
+  await nameFirstRow('C-7');
+  await page.getByTestId('defect-history').waitFor({ timeout: 5_000 });
+  assert(/No earlier inspection of Bridge A12 has a shape named C-7/.test(await page.getByTestId('defect-history').textContent()), 'nothing earlier yet');
+  await saved(page, 1);
+  await page.waitForFunction(() => document.querySelector('[data-testid="inspection-item"].open')?.textContent.includes('1 ROI'));
+  await page.waitForTimeout(500);
+  // A year on: the same wall, the crack longer, named as before (case aside).
+  await upload(page, 'pier-3-this-year.jpg', 'image/jpeg', bytes);
+  await opened('pier-3-this-year');
+  assert((await page.getByTestId('site-structure').inputValue()) === 'Bridge A12', 'the same structure');
+  const after = await drawPolyline(page, [[0.2, 0.5], [0.7, 0.55]]);
+  await nameFirstRow('c-7');
+  const length = page.locator('[data-testid="history-series"][data-quantity="length"]');
+  await page.waitForFunction(() => document.querySelectorAll('[data-quantity="length"] [data-testid="history-row"]').length === 2, null, { timeout: 15_000 });
+  const change = (await length.getByTestId('history-change').textContent()).trim();
+  const m = /^Length \+([\d.]+) mm \(([+−][\d.]+)…([+−][\d.]+)\): grown beyond the measurements' ranges$/.exec(change);
+  assert(m, `change: ${change}`);
+  assert(Math.abs(Number(m[1]) - (after - before)) < 0.01, `+${m[1]} mm stated, ${(after - before).toFixed(2)} measured`);
+  assert((await length.locator('svg.history-chart circle').count()) === 2, 'a chart of both');
+  const rows = await length.getByTestId('history-row').allTextContents();
+  assert(rows.every((r) => r.includes('marker ARUCO_ORIGINAL')), `scale sources: ${rows}`);
+  console.log(`   C-7: ${before.toFixed(1)} → ${after.toFixed(1)} mm; ${change}`);
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await page.close();
+});
+
 test('a report of the inspection prints to a PDF alone: the annotated photo, the scale and how it was found, each defect with type, size, range and note', async ({ context, url }) => {
   const { page, errors } = await openApp(context, url);
   const { truth, bytes } = await fixture('marker');
@@ -1353,7 +1392,7 @@ test('a report of the inspection prints to a PDF alone: the annotated photo, the
   assert(/^[\d.]+ px\/mm, from the marker ARUCO_ORIGINAL #\d+, of 94 mm\.$/.test(scale), `scale: ${scale}`);
   assert((await page.getByTestId('report-site').textContent()) === 'Bridge A12 · Pier 3, north face', 'the site');
   const row = (await page.getByTestId('report-row').first().textContent()).trim();
-  assert(/^1Crack · C-1Polyline[\d.]+ mm \([\d.]+–[\d.]+\).*runs from the bearing seat$/.test(row), `row: ${row}`);
+  assert(/^1Crack · C-1polyline[\d.]+ mm \([\d.]+–[\d.]+\).*runs from the bearing seat$/.test(row), `row: ${row}`);
   const pdf = await page.pdf({ format: 'A4', printBackground: true });
   const { execFileSync } = await import('node:child_process');
   const { tmpdir } = await import('node:os');

@@ -2,7 +2,8 @@
 //!
 //! Plain Rust, on every target: the record of one ([`record`]: its schema,
 //! JSON and summary), where it was made ([`site`]), what each shape is
-//! ([`defect`]) and the backup of them all ([`backup`]).
+//! ([`defect`]), a defect's [`history`] across inspections and the backup of
+//! them all ([`backup`]).
 //!
 //! The page's: where records are kept ([`store`]: the API and the in-memory
 //! store; [`idb`]: IndexedDB; [`Store`] ([`device`]) is the one the app
@@ -16,6 +17,7 @@
 
 pub mod backup;
 pub mod defect;
+pub mod history;
 pub mod record;
 pub mod site;
 

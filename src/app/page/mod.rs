@@ -1,12 +1,13 @@
 //! The page's Yew function components, one per file: [`root::App`] holds the
 //! state (one reducer, [`crate::app::state`]) and lays out the rest: the
 //! photo view and its tool bar, the scale and texture readouts, the results
-//! table, the model panel, the photo picker, progress and errors; the
+//! table with the selected defect's history ([`defect_history`]), the model panel, the photo picker, progress and errors; the
 //! annotated PNG export ([`annotate`]) and the printable report
 //! ([`report`]).
 
 pub mod annotate;
 pub mod defect_editor;
+pub mod defect_history;
 pub mod error_banner;
 pub mod marker_size;
 pub mod model_panel;

@@ -11,7 +11,7 @@ use super::annotate::annotated_png;
 use crate::app::inspections::defect::DefectKind;
 use crate::app::inspections::record::ScaleChoice;
 use crate::app::photo_analysis::{local_date_time, now_ms};
-use crate::app::state::{AppState, Texture};
+use crate::app::state::{AppState, Texture, format_mm};
 use crate::measure::{ResultRow, format_sig};
 use yew::prelude::*;
 
@@ -167,7 +167,7 @@ fn scale_account(s: &AppState) -> String {
         format!("{} px/mm ({}–{})", format_sig(scale.px_per_mm, 4), format_sig(scale.low, 4), format_sig(scale.high, 4))
     };
     let how = match choice {
-        ScaleChoice::Marker => format!("from the {}, of {} mm", scale.source, format_sig(s.marker_mm, 4)),
+        ScaleChoice::Marker => format!("from the {}, of {} mm", scale.source, format_mm(s.marker_mm)),
         ScaleChoice::Texture => {
             let patches = match &s.texture {
                 Texture::Done { estimate, .. } => format!(", the median of {} patches", estimate.patches),

@@ -1,6 +1,7 @@
 //! The app: one screen with the photo controls, the photo with its markers,
 //! and the scale they give.
 
+use super::defect_history::DefectHistory;
 use super::error_banner::ErrorBanner;
 use super::marker_size::MarkerSize;
 use super::model_panel::ModelPanel;
@@ -235,6 +236,7 @@ pub fn App() -> Html {
                             <TextureReadout texture={state.texture.clone()} {marker_px_per_mm} {tilt} {on_estimate} {on_cancel} />
                             <RoiTable state={state.clone()} photo_file={source} {preview} {on_choose} {on_reference_mm}
                                 {on_delete} {on_select} />
+                            <DefectHistory state={state.clone()} store={kept.store.clone()} items={kept.items.clone()} />
                             if let Some(current) = &state.inspection {
                                 <InspectionDetails name={AttrValue::from(current.name.clone())} site={current.site.clone()}
                                     created_ms={current.created_ms} known_structures={known_structures(&kept.items)}
