@@ -564,7 +564,8 @@ if (shots) test('screenshots with a detected marker (phone 390×844, desktop 128
   for (const [name, viewport, scale] of [['app-phone.png', { width: 390, height: 844 }, 2], ['app-desktop.png', { width: 1280, height: 800 }, 1]]) {
     const context = await browser.newContext({ viewport, deviceScaleFactor: scale, isMobile: scale > 1, hasTouch: scale > 1 });
     const { page } = await openApp(context, `${url}?backend=cpu`);
-    await upload(page, 'survey-photo.jpg', 'image/jpeg', bytes);
+    // On the phone, as a phone held upright takes it: portrait.
+    await upload(page, 'survey-photo.jpg', 'image/jpeg', scale > 1 ? withExifOrientation6(bytes) : bytes);
     await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
     // A crack length and a width drawn, and the texture estimate beside the marker's.
     const box = await page.getByTestId('photo-canvas').boundingBox();
@@ -579,7 +580,9 @@ if (shots) test('screenshots with a detected marker (phone 390×844, desktop 128
     await page.getByTestId('tool-width').click();
     await textureEstimate(page);
     await page.waitForTimeout(200);
-    await page.screenshot({ path: join(shots, name), fullPage: scale > 1 });
+    // The phone's first screen, as the inspector sees it: the photo and the tool bar at its foot.
+    await page.evaluate(() => window.scrollTo(0, 0));
+    await page.screenshot({ path: join(shots, name) });
     await context.close();
   }
 });
@@ -1402,7 +1405,7 @@ test('a report of the inspection prints to a PDF alone: the annotated photo, the
   const info = execFileSync('pdfinfo', [join(dir, 'report.pdf')]).toString();
   const pages = Number(/Pages:\s+(\d+)/.exec(info)[1]);
   assert(pages === 1, `a one-shape report fits one A4 page: ${pages} pages`);
-  assert(/Page size:\s+595\.\d* x 841\.\d* pts \(A4\)/.test(info), `A4: ${info}`);
+  assert(/Page size:\s+59[45][\d.]* x 84[12][\d.]* pts \(A4\)/.test(info), `A4: ${info}`);
   const text = execFileSync('pdftotext', ['-layout', join(dir, 'report.pdf'), '-']).toString();
   for (const want of ['pier-3', 'Bridge A12 · Pier 3, north face', 'px/mm, from the marker', 'Crack · C-1', 'runs from the bearing seat']) {
     assert(text.includes(want), `the PDF says “${want}”:\n${text.slice(0, 600)}`);

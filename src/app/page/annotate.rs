@@ -75,7 +75,8 @@ fn context_2d(canvas: &HtmlCanvasElement) -> Result<CanvasRenderingContext2d, St
 }
 
 /// Every ROI and the reference line, with a label at each ROI's start:
-/// its number and size with range (and grade, for widths).
+/// its number, the defect's name if it has one, and its size with range
+/// (and grade, for widths).
 fn draw_rois(ctx: &CanvasRenderingContext2d, state: &AppState, k: f64, unit: f64) {
     let rows = state.measurements();
     ctx.set_line_join("round");
@@ -95,7 +96,9 @@ fn draw_rois(ctx: &CanvasRenderingContext2d, state: &AppState, k: f64, unit: f64
             },
             Err(e) => e.clone(),
         };
-        draw_label(ctx, &format!("#{} {size}", i + 1), points[0].scale(k), unit, ROI_COLOUR);
+        let name = row.as_ref().map(|r| r.name.trim()).unwrap_or_default();
+        let label = if name.is_empty() { format!("#{} {size}", i + 1) } else { format!("#{} {name} {size}", i + 1) };
+        draw_label(ctx, &label, points[0].scale(k), unit, ROI_COLOUR);
     }
 }
 
