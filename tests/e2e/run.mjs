@@ -1406,12 +1406,13 @@ test('a report of the inspection prints to a PDF alone: the annotated photo, the
   const pages = Number(/Pages:\s+(\d+)/.exec(info)[1]);
   assert(pages === 1, `a one-shape report fits one A4 page: ${pages} pages`);
   assert(/Page size:\s+59[45][\d.]* x 84[12][\d.]* pts \(A4\)/.test(info), `A4: ${info}`);
-  const text = execFileSync('pdftotext', ['-layout', join(dir, 'report.pdf'), '-']).toString();
+  // Its words, wherever the page wraps them.
+  const text = execFileSync('pdftotext', [join(dir, 'report.pdf'), '-']).toString().replace(/\s+/g, ' ');
   for (const want of ['pier-3', 'Bridge A12 · Pier 3, north face', 'px/mm, from the marker', 'Crack · C-1', 'runs from the bearing seat']) {
     assert(text.includes(want), `the PDF says “${want}”:\n${text.slice(0, 600)}`);
   }
   for (const not of ['Inspections on this device', 'Restore a backup', 'Take photo']) assert(!text.includes(not), `the page behind is printed too (“${not}”)`);
-  execFileSync('pdftoppm', ['-png', '-r', '60', '-f', '1', '-l', '1', '-singlefile', join(dir, 'report.pdf'), join(dir, 'page-1')]);
+  execFileSync('pdftoppm', ['-png', '-r', '96', '-f', '1', '-l', '1', '-singlefile', join(dir, 'report.pdf'), join(dir, 'page-1')]);
   const png = await readFile(join(dir, 'page-1.png'));
   const [w, h] = [png.readUInt32BE(16), png.readUInt32BE(20)];
   assert(Math.abs(h / w - Math.SQRT2) < 0.01, `page 1 is A4-shaped: ${w}×${h}`);
