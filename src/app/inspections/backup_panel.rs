@@ -1,8 +1,8 @@
 //! The card that keeps the inspections safe beyond this browser: what the
 //! browser holds and whether it keeps it for good (with a button to ask),
 //! a backup of them all to download or share, and a backup to restore,
-//! here or on another device. Shown as soon as the store is open, on a
-//! first visit too: that is where a backup from another device comes in.
+//! here or on another device. Shown on a first visit too (that is where a
+//! backup from another device comes in), once the page above it is settled.
 
 use super::Store;
 use super::transfer::{StorageState, ask_persistent, backup_file, can_share, restore, share, storage_state};
@@ -129,9 +129,6 @@ pub fn BackupPanel(props: &BackupPanelProps) -> Html {
     html! {
         <section class="card backup" aria-labelledby="backup-heading" data-testid="backup-panel">
             <h2 id="backup-heading">{"Backup"}</h2>
-            <p class="detail" data-testid="storage-status">
-                {storage.as_ref().map(|s| format!("On this device: {}.", s.describe())).unwrap_or_default()}
-            </p>
             <div class="exports">
                 if !kept_for_good {
                     <button type="button" class="button small" data-testid="storage-persist" onclick={on_persist}>
@@ -154,6 +151,10 @@ pub fn BackupPanel(props: &BackupPanelProps) -> Html {
             <p class={class} role="status" data-testid="backup-status">{line}</p>
             <p class="detail">
                 {"A backup holds every inspection with its photo, in one .tar file. Restoring adds what is new, leaves what is the same, and where one inspection was changed on both sides keeps both versions."}
+            </p>
+            // Last: its text arrives late and moves nothing below it.
+            <p class="detail" data-testid="storage-status">
+                {storage.as_ref().map(|s| format!("On this device: {}.", s.describe())).unwrap_or_default()}
             </p>
         </section>
     }

@@ -257,12 +257,22 @@ pub fn App() -> Html {
                 // moves nothing, neither the photo nor the page's first view.
                 <InspectionList items={kept.items.clone()} open={state.inspection.as_ref().map(|c| c.id.clone())}
                     on_open={kept.on_open} on_delete={kept.on_delete} memory_only={kept.memory_only} />
-                if let Some(store) = kept.store.clone() {
+                // Once the model card above has its text (or something else
+                // moved the page already): appearing in the first view and
+                // then moving down would be a layout shift.
+                if let Some(store) = kept.store.clone().filter(|_| backup_may_show(&state, &kept.items)) {
                     <BackupPanel {store} count={kept.items.len()} on_restored={kept.on_restored.clone()} />
                 }
             </main>
         </>
     }
+}
+
+/// Whether the cards above the backup card are settled: the model's
+/// description arrived, or an error, a photo or a kept inspection changed
+/// the page since its first view.
+fn backup_may_show(state: &AppState, items: &[crate::app::inspections::record::Summary]) -> bool {
+    state.model.is_some() || state.error.is_some() || state.photo.is_some() || !items.is_empty()
 }
 
 /// The drawing tools' keys on the whole page, except while typing in a
