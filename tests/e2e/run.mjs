@@ -997,6 +997,12 @@ async function saved(page, rois, timeout = 15_000) {
   }, rois, { timeout });
 }
 
+/** Waits until the open inspection's name starts with `stem` (its photo was taken in). */
+async function openedAs(page, stem) {
+  await page.waitForFunction((s) =>
+    document.querySelector('[data-testid="inspection-item"].open [data-testid="inspection-item-name"]')?.textContent.startsWith(s), stem, { timeout: 60_000 });
+}
+
 /** Draws a polyline through `at` (fractions of the shown photo); returns its mm as measured. */
 async function drawPolyline(page, at) {
   await page.getByTestId('tool-polyline').click();
@@ -1103,8 +1109,7 @@ test('an inspection records its structure, location and, on request, the positio
   await page.waitForFunction(() => document.querySelector('[data-testid="site-position"]')?.textContent.includes('46.51910, 6.56680 ± 12 m'));
   await page.waitForFunction(() => document.querySelector('[data-testid="inspection-item"].open')?.textContent.includes('Pier 3, north face'));
   // The next photo is of the same structure, not of the same element or place.
-  const opened = (stem) => page.waitForFunction((s) =>
-    document.querySelector('[data-testid="inspection-item"].open [data-testid="inspection-item-name"]')?.textContent.startsWith(s), stem, { timeout: 60_000 });
+  const opened = (stem) => openedAs(page, stem);
   await upload(page, 'deck.jpg', 'image/jpeg', blank.bytes);
   await opened('deck');
   assert((await page.getByTestId('site-structure').inputValue()) === 'Bridge A12', 'the structure carries over');
@@ -1337,8 +1342,7 @@ test('a backup of every inspection restores on another browser byte for byte, me
 test('the same crack in two inspections of a structure, named alike, shows its history with the change and its range', async ({ context, url }) => {
   const { page, errors } = await openApp(context, url);
   const { bytes } = await fixture('marker');
-  const opened = (stem) => page.waitForFunction((s) =>
-    document.querySelector('[data-testid="inspection-item"].open [data-testid="inspection-item-name"]')?.textContent.startsWith(s), stem, { timeout: 60_000 });
+  const opened = (stem) => openedAs(page, stem);
   const nameFirstRow = async (name) => {
     await page.getByTestId('roi-row').first().click();
     await page.getByTestId('defect-name').fill(name);

@@ -103,10 +103,11 @@ pub fn BackupPanel(props: &BackupPanelProps) -> Html {
             });
         })
     };
+    // The new status line reads the storage figures again (the effect above).
     let on_persist = {
-        let (status, storage) = (status.clone(), storage.clone());
+        let status = status.clone();
         Callback::from(move |_: MouseEvent| {
-            let (status, storage) = (status.clone(), storage.clone());
+            let status = status.clone();
             wasm_bindgen_futures::spawn_local(async move {
                 match ask_persistent().await {
                     Ok(true) => status.set(Status::Done("The browser keeps the inspections for good now.".into())),
@@ -116,7 +117,6 @@ pub fn BackupPanel(props: &BackupPanelProps) -> Html {
                     )),
                     Err(e) => status.set(Status::Failed(format!("The browser could not be asked: {e}."))),
                 }
-                storage.set(Some(storage_state().await));
             });
         })
     };

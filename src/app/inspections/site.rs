@@ -68,8 +68,8 @@ pub enum SiteEdit {
 impl Site {
     pub fn apply(&mut self, edit: SiteEdit) {
         match edit {
-            SiteEdit::Structure(s) => self.structure = cut(s, MAX_STRUCTURE_CHARS),
-            SiteEdit::Location(s) => self.location = cut(s, MAX_LOCATION_CHARS),
+            SiteEdit::Structure(s) => self.structure = s.chars().take(MAX_STRUCTURE_CHARS).collect(),
+            SiteEdit::Location(s) => self.location = s.chars().take(MAX_LOCATION_CHARS).collect(),
             SiteEdit::Position(p) => self.position = p,
         }
     }
@@ -78,13 +78,6 @@ impl Site {
     pub fn describe(&self) -> String {
         let parts = [self.structure.trim(), self.location.trim()];
         parts.into_iter().filter(|p| !p.is_empty()).collect::<Vec<_>>().join(" · ")
-    }
-}
-
-fn cut(s: String, max_chars: usize) -> String {
-    match s.char_indices().nth(max_chars) {
-        Some((at, _)) => s[..at].to_string(),
-        None => s,
     }
 }
 

@@ -53,7 +53,8 @@ pub fn DefectHistory(props: &DefectHistoryProps) -> Html {
         let wanted: Vec<(String, f64)> = props
             .items
             .iter()
-            .filter(|i| i.id != open_id && !structure_key(&structure).is_empty())
+            // Read only while a named shape is selected: nothing to follow otherwise.
+            .filter(|i| i.id != open_id && !name.trim().is_empty() && !structure_key(&structure).is_empty())
             .filter(|i| structure_key(&i.structure) == structure_key(&structure))
             .map(|i| (i.id.clone(), i.updated_ms))
             .collect();
