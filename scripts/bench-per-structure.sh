@@ -17,10 +17,15 @@
 # Each structure's model is also scored on the texture's photos of new scenes
 # of the half it trained on (seen-survey/), as the method's authors tested.
 #
+# INIT picks the model every structure starts from (and whose patch size it
+# cuts at): the shared model trained by scripts/bench-accuracy.sh by default,
+# or any model file, such as the bundled demo model (INIT=static/models/demo.lise,
+# which makes run/best.lise unnecessary).
+#
 # Resumable per texture: a texture whose estimates are there is skipped.
 #
 #   WORK=/path/to/bench-real scripts/bench-per-structure.sh
-#   MODE=fine-tune|scratch|quick FT_EPOCHS=12 FT_LR=1e-3 TRAIN_PER_BIN=100 SEED=1 scripts/bench-per-structure.sh
+#   MODE=fine-tune|scratch|quick FT_EPOCHS=12 FT_LR=1e-3 TRAIN_PER_BIN=100 SEED=1 INIT=model.lise scripts/bench-per-structure.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 REPO="$PWD"
@@ -34,12 +39,15 @@ PHOTOS="${PHOTOS:-18}"
 suffix=""
 [ "$PHOTOS" = 18 ] || suffix+="-$PHOTOS"
 [ "$SEED" = 1 ] || suffix+="-seed$SEED"
+INIT="${INIT:+$(realpath "$INIT")}"
+[ -z "$INIT" ] || suffix+="-from-$(basename "$INIT" .lise)"
 NAME="${NAME:-per-structure-$MODE$suffix}"
 LISE="${CARGO_TARGET_DIR:-$PWD/target}/release/lise"
 cargo build --release --bin lise
 . scripts/real-benchmark.sh
 cd "$WORK"
-[ -f run/best.lise ] || { echo "bench-per-structure.sh: $WORK/run/best.lise missing: run scripts/bench-accuracy.sh first" >&2; exit 1; }
+INIT="${INIT:-$PWD/run/best.lise}"
+[ -f "$INIT" ] || { echo "bench-per-structure.sh: $INIT missing: run scripts/bench-accuracy.sh first, or name a model in INIT" >&2; exit 1; }
 
 LABELS=labels.csv
 if [ "$PHOTOS" != 18 ]; then
@@ -60,7 +68,8 @@ mkdir -p "$OUT"
 }
 
 # The same field of view as the model it starts from.
-PATCH_PX=$(python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["patch_size_px"])' patches/manifest.json)
+# (the model file's metadata is JSON text among its bytes)
+PATCH_PX=$(python3 -c 'import re, sys; print(float(re.search(rb"\"patch_px\":\s*([0-9.]+)", open(sys.argv[1], "rb").read())[1]))' "$INIT")
 started=$SECONDS
 for folder in "$OUT"/*/; do
   texture=$(basename "$folder")
@@ -74,10 +83,10 @@ for folder in "$OUT"/*/; do
   case "$MODE" in
     quick)
       mkdir -p "$folder/run"
-      cp run/best.lise "$folder/run/best.lise"
+      cp "$INIT" "$folder/run/best.lise"
       ;;
     fine-tune | scratch)
-      if [ "$MODE" = scratch ]; then start=(--width 0.35); else start=(--init run/best.lise); fi
+      if [ "$MODE" = scratch ]; then start=(--width 0.35); else start=(--init "$INIT"); fi
       if [ -f "$folder/run/run.json" ]; then
         [ -f "$folder/run/done" ] || "$LISE" train --resume --patches "$folder/patches" --out "$folder/run" --epochs "$FT_EPOCHS"
       else

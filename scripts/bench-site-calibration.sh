@@ -9,18 +9,25 @@
 #   demo       the bundled model as it ships
 #   quick-N    a copy calibrated on the first N marker photos (N = 3, 5, 10, 20):
 #              `lise calibrate --photos`, the output correction and the interval
-#   tuned-10   fine-tuned on the first 10 marker photos and calibrated on them:
-#              `lise train --init demo.lise --labels` (only with FINE_TUNE=1)
+#   tuned-N    fine-tuned on the first N marker photos and calibrated on them:
+#              `lise train --init demo.lise --labels` (only with FINE_TUNE=1;
+#              N = each of TUNE_PHOTOS, default 10; the marker survey grows to
+#              the largest N, its first 20 scenes unchanged)
 #
 # Resumable: a model whose estimates are there is skipped.
 #
-#   WORK=/path/to/site-calibration FINE_TUNE=1 scripts/bench-site-calibration.sh
+#   WORK=/path/to/site-calibration FINE_TUNE=1 TUNE_PHOTOS="10 100" scripts/bench-site-calibration.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 REPO="$PWD"
 WORK="${WORK:-$PWD/.cache/data/site-calibration}"
 PROFILE="${PROFILE:-release}"
 FINE_TUNE="${FINE_TUNE:-0}"
+TUNE_PHOTOS="${TUNE_PHOTOS:-10}"
+MARKER_SCENES=20
+if [ "$FINE_TUNE" = 1 ]; then
+  for n in $TUNE_PHOTOS; do (( n > MARKER_SCENES )) && MARKER_SCENES=$n; done
+fi
 dir=$([ "$PROFILE" = dev ] && echo debug || echo "$PROFILE")
 LISE="${CARGO_TARGET_DIR:-$PWD/target}/$dir/lise"
 cargo build --profile "$PROFILE" --bin lise
@@ -42,8 +49,12 @@ score() { # <name> <model> <texture>
 
 started=$SECONDS
 for texture in concrete asphalt masonry; do
-  [ -f "$texture/markers/survey.json" ] ||
-    "$LISE" synth "$texture/markers" "${SCENE[@]}" --texture "$texture" --scenes 20 --marker-mm 40 --seed 101 >/dev/null
+  # Scenes are drawn from (seed, index): a larger survey starts with the smaller one's scenes.
+  if [ ! -f "$texture/markers/survey.json" ] ||
+    (( $(find "$texture/markers" -mindepth 1 -maxdepth 1 -type d | wc -l) < MARKER_SCENES )); then
+    rm -rf "$texture/markers"
+    "$LISE" synth "$texture/markers" "${SCENE[@]}" --texture "$texture" --scenes "$MARKER_SCENES" --marker-mm 40 --seed 101 >/dev/null
+  fi
   [ -f "$texture/test/survey.json" ] ||
     "$LISE" synth "$texture/test" "${SCENE[@]}" --texture "$texture" --scenes 50 --markers 0 --seed 202 >/dev/null
   score demo "$DEMO" "$texture" | tee -a results.txt
@@ -62,16 +73,22 @@ for texture in concrete asphalt masonry; do
     fi
     score "$name" "$texture/$name.lise" "$texture" | tee -a results.txt
   done
-  if [ "$FINE_TUNE" = 1 ]; then
-    name=tuned-10
+  [ "$FINE_TUNE" = 1 ] || continue
+  for n in $TUNE_PHOTOS; do
+    name="tuned-$n"
     if [ ! -s "$texture/$name.jsonl" ]; then
-      [ -f "$texture/labels-10.csv" ] || "$LISE" label "$texture/photos-10" "${MARKER[@]}" --out "$texture/labels-10.csv"
+      if [ ! -d "$texture/photos-$n" ]; then
+        mkdir -p "$texture/photos-$n"
+        for s in "${scenes[@]:0:n}"; do ln -s "$PWD/$s" "$texture/photos-$n/"; done
+      fi
+      [ -f "$texture/labels-$n.csv" ] || "$LISE" label "$texture/photos-$n" "${MARKER[@]}" --out "$texture/labels-$n.csv"
       t=$SECONDS
-      "$LISE" train --init "$DEMO" --labels "$texture/labels-10.csv" --out "$texture/$name" \
+      [ -f "$texture/$name/run.json" ] && start=(--resume) || start=(--init "$DEMO")
+      "$LISE" train "${start[@]}" --labels "$texture/labels-$n.csv" --out "$texture/$name" \
         > "$texture/$name.log" 2>&1 || { cat "$texture/$name.log"; exit 1; }
       echo "$texture $name: tuned and calibrated in $((SECONDS - t)) s" | tee -a results.txt
     fi
     score "$name" "$texture/$name/best.lise" "$texture" | tee -a results.txt
-  fi
+  done
 done
 echo "== $((SECONDS - started)) s in this run"
