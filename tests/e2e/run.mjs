@@ -445,7 +445,8 @@ test('first view: the page shows before its module arrives, and the app takes it
   });
   await page.goto(url);
   await page.getByTestId('photo-input').waitFor({ state: 'attached' });
-  await page.locator('[data-testid=model-meta][data-loaded=true]').waitFor({ timeout: 60_000 });
+  // At a phone's width the model card is folded: its description arrives unseen.
+  await page.locator('[data-testid=model-meta][data-loaded=true]').waitFor({ state: 'attached', timeout: 60_000 });
   const after = await boxes(page);
   const shift = await page.evaluate(() => window.__shift);
   await live.close();
@@ -489,6 +490,9 @@ test('controls are labelled and reachable with the keyboard', async ({ context, 
   for (const id of ['photo-input', 'file-input', 'marker-mm-input']) {
     assert(seen.includes(id), `Tab reaches ${id} (saw ${seen.join(', ')})`);
   }
+  // On a wide screen the cards are open and have no toggle to tab through.
+  await page.getByTestId('model-meta').waitFor({ state: 'visible', timeout: 60_000 });
+  assert(!(await page.locator('.fold-toggle').first().isVisible()), 'a fold toggle shows on a wide screen');
   await page.close();
 });
 
@@ -531,6 +535,27 @@ test('on a phone (390×844, portrait and landscape) the photo takes most of the 
       await b.scrollIntoViewIfNeeded();
       assert(await b.isVisible(), `${id} reachable`);
     }
+    // The bar shows icons, each button still named by its tool.
+    const line = page.getByTestId('tool-line');
+    const label = await line.locator('.label').boundingBox();
+    const glyph = await line.locator('svg').boundingBox();
+    assert(label === null || label.width <= 1, `the line tool's name shows (${JSON.stringify(label)})`);
+    assert(glyph && glyph.width >= 16, `the line tool's icon is ${JSON.stringify(glyph)}`);
+    assert((await page.getByRole('button', { name: /^Line\b/ }).count()) === 1, 'the line tool is named "Line"');
+    // The panels below the photo are their titles until tapped.
+    for (const heading of ['model-heading', 'details-heading', 'inspections-heading']) {
+      const card = page.locator(`section[aria-labelledby="${heading}"]`);
+      const toggle = card.locator('.fold-toggle');
+      assert(!(await card.locator('.fold-body').isVisible()), `${heading}: folded at first`);
+      assert((await toggle.getAttribute('aria-expanded')) === 'false', `${heading}: says it is folded`);
+    }
+    const model = page.locator('section[aria-labelledby="model-heading"]');
+    await model.locator('.fold-toggle').tap();
+    await model.getByTestId('model-meta').waitFor({ state: 'visible', timeout: 5_000 });
+    assert((await model.locator('.fold-toggle').getAttribute('aria-expanded')) === 'true', 'the model card says it is open');
+    await model.locator('.fold-toggle').tap();
+    await model.getByTestId('model-meta').waitFor({ state: 'hidden', timeout: 5_000 });
+    await page.getByTestId('photo-canvas').scrollIntoViewIfNeeded();
     // A shape drawn: its size shows right under the photo once the page is scrolled to it.
     await page.getByTestId('tool-line').click();
     const box = await page.getByTestId('photo-canvas').boundingBox();

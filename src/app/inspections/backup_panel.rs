@@ -7,6 +7,7 @@
 use super::Store;
 use super::transfer::{StorageState, ask_persistent, backup_file, can_share, restore, share, storage_state};
 use crate::app::download::download_blob;
+use crate::app::page::fold::Fold;
 use std::rc::Rc;
 use yew::prelude::*;
 
@@ -127,8 +128,7 @@ pub fn BackupPanel(props: &BackupPanelProps) -> Html {
         Status::Failed(s) => (s.clone(), "detail error-text"),
     };
     html! {
-        <section class="card backup" aria-labelledby="backup-heading" data-testid="backup-panel">
-            <h2 id="backup-heading">{"Backup"}</h2>
+        <Fold class="backup" heading_id="backup-heading" title="Backup" testid="backup-panel">
             <div class="exports">
                 if !kept_for_good {
                     <button type="button" class="button small" data-testid="storage-persist" onclick={on_persist}>
@@ -156,6 +156,6 @@ pub fn BackupPanel(props: &BackupPanelProps) -> Html {
             <p class="detail" data-testid="storage-status">
                 {storage.as_ref().map(|s| format!("On this device: {}.", s.describe())).unwrap_or_default()}
             </p>
-        </section>
+        </Fold>
     }
 }

@@ -5,6 +5,7 @@
 
 use super::position::current_position;
 use super::site::{MAX_LOCATION_CHARS, MAX_STRUCTURE_CHARS, Site, SiteEdit};
+use crate::app::page::fold::Fold;
 use crate::app::photo_analysis::local_date_time;
 use yew::prelude::*;
 
@@ -73,8 +74,7 @@ pub fn InspectionDetails(props: &InspectionDetailsProps) -> Html {
         },
     };
     html! {
-        <section class="card details" aria-labelledby="details-heading" data-testid="inspection-details">
-            <h2 id="details-heading">{"This inspection"}</h2>
+        <Fold class="details" heading_id="details-heading" title="This inspection" testid="inspection-details">
             <label class="field">
                 {"Name"}
                 <input type="text" data-testid="inspection-name" value={props.name.clone()} oninput={on_name} />
@@ -102,6 +102,6 @@ pub fn InspectionDetails(props: &InspectionDetailsProps) -> Html {
                     </span>
                 }
             </div>
-        </section>
+        </Fold>
     }
 }

@@ -7,6 +7,7 @@
 use super::record::Summary;
 use super::site::by_structure;
 use crate::app::photo_analysis::local_date_time;
+use crate::app::page::fold::Fold;
 use yew::prelude::*;
 
 #[derive(Properties, PartialEq)]
@@ -99,8 +100,7 @@ pub fn InspectionList(props: &InspectionListProps) -> Html {
         return html! {};
     }
     html! {
-        <section class="card inspections" aria-labelledby="inspections-heading">
-            <h2 id="inspections-heading">{"Inspections on this device"}</h2>
+        <Fold class="inspections" heading_id="inspections-heading" title="Inspections on this device">
             if let Some(why) = &props.memory_only {
                 <p class="detail" data-testid="inspections-memory-only">
                     {format!("Inspections are kept for this visit only: {why}. Export what you need.")}
@@ -110,6 +110,6 @@ pub fn InspectionList(props: &InspectionListProps) -> Html {
                 <p class="detail">{"Each photo you measure is kept here, with what you drew on it."}</p>
             }
             <ul class="structure-list" data-testid="inspection-list">{ for groups }</ul>
-        </section>
+        </Fold>
     }
 }

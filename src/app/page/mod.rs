@@ -9,6 +9,8 @@ pub mod annotate;
 pub mod defect_editor;
 pub mod defect_history;
 pub mod error_banner;
+pub mod fold;
+pub mod icons;
 pub mod marker_size;
 pub mod model_panel;
 pub mod photo_picker;

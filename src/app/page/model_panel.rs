@@ -3,6 +3,7 @@
 
 use crate::app::model_store::ModelChoice;
 use web_sys::{File, HtmlInputElement};
+use super::fold::Fold;
 use yew::prelude::*;
 
 #[derive(Properties, PartialEq)]
@@ -50,8 +51,7 @@ pub fn ModelPanel(props: &ModelPanelProps) -> Html {
     };
     let imported = props.model.as_ref().is_some_and(|m| m.imported);
     html! {
-        <section class="card model" aria-labelledby="model-heading">
-            <h2 id="model-heading">{"Texture model"}</h2>
+        <Fold class="model" heading_id="model-heading" title="Texture model">
             // The buttons before the description, which arrives later and
             // so moves nothing.
             <div class="picker">
@@ -64,6 +64,6 @@ pub fn ModelPanel(props: &ModelPanelProps) -> Html {
                 }
             </div>
             {about}
-        </section>
+        </Fold>
     }
 }

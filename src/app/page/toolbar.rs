@@ -1,7 +1,10 @@
 //! The tools above the photo: select mode and one toggle button per shape
 //! and for the reference line, delete, undo, redo, the zoom (fit, −, the
-//! level, +), and what to do next with the tool in use.
+//! level, +), and what to do next with the tool in use. Each button is an
+//! icon and its name; a phone's bar shows the icons only and keeps the names
+//! for screen readers (and as the buttons' tooltips).
 
+use super::icons::{Icon, icon};
 use crate::app::state::{Action, Drawing, NAVIGATE_HINT, SELECT_HINT, Tool};
 use crate::view::Viewport;
 use yew::prelude::*;
@@ -27,8 +30,9 @@ pub fn Toolbar(props: &ToolbarProps) -> Html {
         html! {
             <button type="button" class={classes!("button", "small", pressed.then_some("primary"))}
                 aria-pressed={pressed.to_string()} aria-keyshortcuts={shortcut.to_uppercase()}
+                title={format!("{} ({})", tool.label(), shortcut.to_uppercase())}
                 data-testid={format!("tool-{key}")} {onclick}>
-                {tool.label()}<kbd>{shortcut.to_uppercase()}</kbd>
+                {icon(Icon::Tool(tool))}<span class="label">{tool.label()}</span><kbd>{shortcut.to_uppercase()}</kbd>
             </button>
         }
     });
@@ -39,15 +43,16 @@ pub fn Toolbar(props: &ToolbarProps) -> Html {
             <button type="button" class={classes!("button", "small", selecting.then_some("primary"))}
                 aria-pressed={selecting.to_string()} aria-keyshortcuts="V" title={SELECT_HINT}
                 data-testid="tool-select" onclick={act(Action::Tool(None))}>
-                {"Select"}<kbd>{"V"}</kbd>
+                {icon(Icon::Select)}<span class="label">{"Select"}</span><kbd>{"V"}</kbd>
             </button>
             { for buttons }
             <button type="button" class="button small" disabled={props.drawing.selected.is_none()}
-                aria-keyshortcuts="Delete" data-testid="delete-roi" onclick={act(Action::DeleteSelected)}>{"Delete"}</button>
+                aria-keyshortcuts="Delete" title="Delete the selected shape (Delete)" data-testid="delete-roi"
+                onclick={act(Action::DeleteSelected)}>{icon(Icon::Delete)}<span class="label">{"Delete"}</span></button>
             <span class="toolbar-gap"></span>
             <span class="zoom" role="group" aria-label="Zoom">
                 <button type="button" class="button small" aria-keyshortcuts="0" title="Show the whole photo (0)"
-                    data-testid="zoom-fit" onclick={act(Action::FitView)}>{"Fit"}</button>
+                    data-testid="zoom-fit" onclick={act(Action::FitView)}>{icon(Icon::Fit)}<span class="label">{"Fit"}</span></button>
                 <button type="button" class="button small" aria-label="Zoom out" aria-keyshortcuts="-" title="Zoom out (−)"
                     data-testid="zoom-out" onclick={act(Action::ZoomBy(1.0 / ZOOM_STEP))}>{"−"}</button>
                 <output class="zoom-level" data-testid="zoom-level" aria-live="polite" aria-label="Zoom level">
@@ -57,9 +62,13 @@ pub fn Toolbar(props: &ToolbarProps) -> Html {
                     data-testid="zoom-in" onclick={act(Action::ZoomBy(ZOOM_STEP))}>{"+"}</button>
             </span>
             <button type="button" class="button small" disabled={!props.drawing.can_undo()} aria-keyshortcuts="Control+Z"
-                data-testid="undo" onclick={act(Action::Undo)}>{"Undo"}</button>
+                title="Undo (Ctrl+Z)" data-testid="undo" onclick={act(Action::Undo)}>
+                {icon(Icon::Undo)}<span class="label">{"Undo"}</span>
+            </button>
             <button type="button" class="button small" disabled={!props.drawing.can_redo()} aria-keyshortcuts="Control+Shift+Z"
-                data-testid="redo" onclick={act(Action::Redo)}>{"Redo"}</button>
+                title="Redo (Ctrl+Shift+Z)" data-testid="redo" onclick={act(Action::Redo)}>
+                {icon(Icon::Redo)}<span class="label">{"Redo"}</span>
+            </button>
             if let Some(tool) = active {
                 <p class="hint" role="status" data-testid="tool-hint">
                     {tool.hint()}{" "}{NAVIGATE_HINT}
