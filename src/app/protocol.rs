@@ -173,6 +173,26 @@ pub struct TextureEstimate {
     pub fallback: Option<String>,
     /// Wall time of the estimate, ms.
     pub ms: f64,
+    /// The model that made it, as the page knew it when the estimate came
+    /// back (the worker does not say); none in estimates kept from before.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<UsedModel>,
+}
+
+/// The model a texture estimate came from, kept with the estimate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct UsedModel {
+    /// The model file's name.
+    pub name: String,
+    pub imported: bool,
+    /// Its error on held-out photos, in a line, as the model panel shows it.
+    pub accuracy: String,
+}
+
+impl From<&ModelInfo> for UsedModel {
+    fn from(m: &ModelInfo) -> Self {
+        UsedModel { name: m.name.clone(), imported: m.imported, accuracy: m.accuracy.clone() }
+    }
 }
 
 #[cfg(feature = "net")]
@@ -196,6 +216,7 @@ impl From<&crate::inference::ScaleEstimate> for TextureEstimate {
             backend: s.backend.to_string(),
             fallback: s.fallback.clone(),
             ms: s.ms,
+            model: None,
         }
     }
 }

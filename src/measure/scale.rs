@@ -18,8 +18,15 @@ pub enum ScaleSource {
     /// A printed marker found in the photo (its dictionary by OpenCV's name
     /// without `DICT_`, e.g. `5X5_100`).
     Marker { dictionary: String, id: u32 },
-    /// The texture estimator: how many patches it read and which backend ran.
-    Texture { patches: u32, backend: String },
+    /// The texture estimator: how many patches it read, which backend ran
+    /// and, where it was kept, the model file's name (a texture scale is as
+    /// good as its model, and a reopened inspection may have used another).
+    Texture {
+        patches: u32,
+        backend: String,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        model: Option<String>,
+    },
     /// A line the user drew over a known length, as ImageJ's Set Scale.
     Reference { length_mm: f64 },
 }
@@ -28,8 +35,11 @@ impl fmt::Display for ScaleSource {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             ScaleSource::Marker { dictionary, id } => write!(f, "marker {dictionary} #{id}"),
-            ScaleSource::Texture { patches, backend } => {
+            ScaleSource::Texture { patches, backend, model: None } => {
                 write!(f, "texture estimate from {patches} patches ({backend})")
+            }
+            ScaleSource::Texture { patches, backend, model: Some(model) } => {
+                write!(f, "texture estimate of the model “{model}” from {patches} patches ({backend})")
             }
             ScaleSource::Reference { length_mm } => write!(f, "reference line of {length_mm} mm"),
         }

@@ -29,8 +29,8 @@
 //! | `reference` | `null` or `[{x, y}, {x, y}]` | the reference line's ends, photo px |
 //! | `reference_mm_text` | string | its length as typed, mm |
 //! | `scale_choice` | `null` or `"marker"` \| `"texture"` \| `"reference"` | the scale the user picked; `null`: the best available |
-//! | `texture` | `null` or object | the texture estimate: `px_per_mm` (median), `mean`, `p25`, `p75`, `patches`, `per_patch` (`[x, y, side_px, px_per_mm]`), `backend`, `fallback`, `ms` |
-//! | `scale` | `null` or object | the scale the sizes came from: `choice`, and `px_per_mm`, `low`, `high`, `source` (`{kind: "marker", dictionary, id}`, `{kind: "texture", patches, backend}` or `{kind: "reference", length_mm}`), and, on a tilted photo, `perspective` (`{kind: "marker", corners, side_mm}` or `{kind: "texture", field}`: how the scale changes across the photo) |
+//! | `texture` | `null` or object | the texture estimate: `px_per_mm` (median), `mean`, `p25`, `p75`, `patches`, `per_patch` (`[x, y, side_px, px_per_mm]`), `backend`, `fallback`, `ms`, and `model` (`{name, imported, accuracy}`: the model file that made it; absent in older records) |
+//! | `scale` | `null` or object | the scale the sizes came from: `choice`, and `px_per_mm`, `low`, `high`, `source` (`{kind: "marker", dictionary, id}`, `{kind: "texture", patches, backend, model}` or `{kind: "reference", length_mm}`), and, on a tilted photo, `perspective` (`{kind: "marker", corners, side_mm}` or `{kind: "texture", field}`: how the scale changes across the photo) |
 //! | `results` | array | the results table, one row per measured ROI: `index`, `name`, `kind`, `value`, `low`, `high`, `unit` (`"millimetre"` or `"square_millimetre"`), `perimeter_mm`, `perimeter_low_mm`, `perimeter_high_mm`, `grade`, `px_per_mm` (the scale the ROI was measured at; on a tilted photo, where it lies), `shown` (as on screen), `defect` (the kind's key or `""`), `note` |
 //!
 //! `scale` and `results` are derived from the rest; they are written so that

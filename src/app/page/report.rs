@@ -169,14 +169,18 @@ fn scale_account(s: &AppState) -> String {
     let how = match choice {
         ScaleChoice::Marker => format!("from the {}, of {} mm", scale.source, format_mm(s.marker_mm)),
         ScaleChoice::Texture => {
-            let patches = match &s.texture {
-                Texture::Done { estimate, .. } => format!(", the median of {} patches", estimate.patches),
-                _ => String::new(),
-            };
-            let model = s.model.as_ref().map_or(String::new(), |m| {
-                format!(" by the model “{}”{patches}. Its measured error: {}", m.name, m.accuracy.trim_end_matches('.'))
-            });
-            format!("estimated from the surface's texture{model}")
+            // The model kept with the estimate: a reopened inspection may
+            // have been measured with another than the one loaded now.
+            let Texture::Done { estimate, .. } = &s.texture else { return format!("{value}, from the texture.") };
+            let patches = format!("the median of {} patches", estimate.patches);
+            match &estimate.model {
+                Some(m) => format!(
+                    "estimated from the surface's texture by the model “{}”, {patches}. Its measured error: {}",
+                    m.name,
+                    m.accuracy.trim_end_matches('.')
+                ),
+                None => format!("estimated from the surface's texture, {patches}, by a model whose name was not kept"),
+            }
         }
         ScaleChoice::Reference => format!("from the {}", scale.source),
     };

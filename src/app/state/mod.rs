@@ -17,7 +17,7 @@ use super::inspections::record::{
     new_id,
 };
 use super::inspections::site::{Site, SiteEdit};
-use super::protocol::{Analysis, ModelInfo, Stage, TextureEstimate};
+use super::protocol::{Analysis, ModelInfo, Stage, TextureEstimate, UsedModel};
 use crate::geometry::Point;
 use crate::marker::MarkerScale;
 use crate::measure::ScaleField;
@@ -276,8 +276,9 @@ impl AppState {
                 Texture::Running { id: running, done: d, total: t } if *running == id => (*d, *t) = (done, total),
                 _ => return self,
             },
-            Action::EstimateDone { id, estimate } => match s.texture {
+            Action::EstimateDone { id, mut estimate } => match s.texture {
                 Texture::Running { id: running, .. } if running == id => {
+                    estimate.model = estimate.model.or_else(|| s.model.as_ref().map(UsedModel::from));
                     s.texture = Texture::Done { id, estimate: Rc::new(estimate) }
                 }
                 _ => return self,
@@ -414,7 +415,11 @@ impl AppState {
     /// patches; with the tilt its patches show, when they show one.
     pub fn texture_scale(&self) -> Option<Scale> {
         let Texture::Done { estimate: e, .. } = &self.texture else { return None };
-        let source = ScaleSource::Texture { patches: e.patches as u32, backend: e.backend.clone() };
+        let source = ScaleSource::Texture {
+            patches: e.patches as u32,
+            backend: e.backend.clone(),
+            model: e.model.as_ref().map(|m| m.name.clone()),
+        };
         let scale = Scale::with_range(e.px_per_mm, e.p25.min(e.px_per_mm), e.p75.max(e.px_per_mm), source).ok()?;
         let analysis = &self.photo.as_ref()?.analysis;
         let points: Vec<(Point, f64)> = e.per_patch.iter().map(|p| (Point::new(p[0], p[1]), p[3])).collect();

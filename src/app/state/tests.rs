@@ -448,27 +448,10 @@ fn an_inspection_round_trips_through_its_json_with_the_documented_fields() {
 
 #[test]
 fn a_reopened_inspection_is_restored_when_its_photo_is_analysed_again() {
-    use crate::app::protocol::TextureEstimate;
     use crate::app::state::Texture;
     let s = measured_inspection();
     // With a texture estimate too, which must come back without a rerun.
-    let s = s.apply(Action::EstimateStarted { id: 5 }).apply(Action::EstimateDone {
-        id: 5,
-        estimate: TextureEstimate {
-            px_per_mm: 3.0,
-            mean: 3.1,
-            p25: 2.9,
-            p75: 3.2,
-            patches: 50,
-            interval: Some([2.8, 3.3]),
-            coverage: Some(0.8),
-            warnings: vec!["a warning".into()],
-            per_patch: vec![[1.0, 2.0, 3.0, 4.0]],
-            backend: "cpu".into(),
-            fallback: None,
-            ms: 12.0,
-        },
-    });
+    let s = s.apply(Action::EstimateStarted { id: 5 }).apply(Action::EstimateDone { id: 5, estimate: texture_estimate() });
     let record = Rc::new(s.inspection_record(42.0).unwrap());
 
     // A fresh page: reopen it, the photo analysed again under job 9.
@@ -522,6 +505,54 @@ fn the_site_is_kept_with_the_inspection_and_the_next_photo_is_of_the_same_struct
 
     let closed = next.apply(Action::CloseInspection).apply(Action::EditSite(SiteEdit::Location("x".into())));
     assert!(closed.inspection.is_none(), "no inspection, nothing edited");
+}
+
+/// A texture estimate of 50 patches around 3 px/mm, as the worker sends it.
+fn texture_estimate() -> crate::app::protocol::TextureEstimate {
+    crate::app::protocol::TextureEstimate {
+        px_per_mm: 3.0,
+        mean: 3.1,
+        p25: 2.9,
+        p75: 3.2,
+        patches: 50,
+        interval: Some([2.8, 3.3]),
+        coverage: Some(0.8),
+        warnings: vec!["a warning".into()],
+        per_patch: vec![[1.0, 2.0, 3.0, 4.0]],
+        backend: "cpu".into(),
+        fallback: None,
+        ms: 12.0,
+        model: None,
+    }
+}
+
+#[test]
+fn a_texture_estimate_keeps_the_name_of_the_model_that_made_it() {
+    use crate::app::inspections::record::ScaleChoice;
+    use crate::app::protocol::ModelInfo;
+    let model = |name: &str| ModelInfo {
+        name: name.into(),
+        url: format!("blob:{name}"),
+        imported: true,
+        summary: "MobileNetV2".into(),
+        accuracy: "4.8 % on 9 held-out photos.".into(),
+    };
+    let s = measured_inspection().apply(Action::Model(model("pier-3.lise")));
+    let s = s.apply(Action::EstimateStarted { id: 5 }).apply(Action::EstimateDone { id: 5, estimate: texture_estimate() });
+    // Another model chosen afterwards does not rename the estimate made before.
+    let s = s.apply(Action::Model(model("deck.lise"))).apply(Action::ChooseScale(ScaleChoice::Texture));
+    let record = s.inspection_record(42.0).unwrap();
+    let used = record.texture.as_ref().and_then(|t| t.model.as_ref()).expect("the estimate names its model");
+    assert_eq!((used.name.as_str(), used.accuracy.as_str()), ("pier-3.lise", "4.8 % on 9 held-out photos."));
+    let footer = s.png_footer(1.0);
+    assert!(footer[0].contains("of the model “pier-3.lise” from 50 patches"), "{footer:?}");
+    let json = serde_json::to_value(&record).unwrap();
+    assert_eq!(json["scale"]["source"]["model"], "pier-3.lise", "{}", json["scale"]);
+    // An estimate kept before models were named reads back without one.
+    let mut old = json["texture"].clone();
+    old.as_object_mut().unwrap().remove("model");
+    let old: crate::app::protocol::TextureEstimate = serde_json::from_value(old).unwrap();
+    assert_eq!(old.model, None);
 }
 
 #[test]
