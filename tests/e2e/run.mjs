@@ -1397,7 +1397,16 @@ test('the same crack in two inspections of a structure, named alike, shows its h
   assert((await length.locator('svg.history-chart circle').count()) === 2, 'a chart of both');
   const rows = await length.getByTestId('history-row').allTextContents();
   assert(rows.every((r) => r.includes('marker ARUCO_ORIGINAL')), `scale sources: ${rows}`);
-  console.log(`   C-7: ${before.toFixed(1)} → ${after.toFixed(1)} mm; ${change}`);
+  // The report of this year's inspection carries the crack's history.
+  await page.getByTestId('report-open').click();
+  const history = page.locator('[data-testid="report-defect-history"][data-name="c-7"]');
+  await history.waitFor({ timeout: 60_000 });
+  const reported = history.locator('[data-testid="history-series"][data-quantity="length"]');
+  assert((await reported.getByTestId('history-change').textContent()).trim() === change, 'the report states the same change');
+  assert((await reported.locator('svg.history-chart circle').count()) === 2, 'the report charts both');
+  assert((await reported.getByTestId('history-row').count()) === 2, 'the report tables both');
+  await page.getByTestId('report-close').click();
+  console.log(`   C-7: ${before.toFixed(1)} → ${after.toFixed(1)} mm; ${change}; in the report too`);
   assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
   await page.close();
 });

@@ -16,23 +16,86 @@ use crate::view::Target;
 use std::rc::Rc;
 use yew::prelude::*;
 
-#[derive(Properties)]
-pub struct DefectHistoryProps {
-    pub state: UseReducerHandle<AppState>,
+/// The inspections kept on the device, where a defect's earlier records are
+/// read from.
+#[derive(Clone)]
+pub struct Kept {
     pub store: Option<Rc<Store>>,
-    /// The kept inspections: read again when they change.
+    /// Their summaries: read again when they change.
     pub items: Vec<Summary>,
 }
 
-impl PartialEq for DefectHistoryProps {
+impl PartialEq for Kept {
     fn eq(&self, other: &Self) -> bool {
         let same_store = match (&self.store, &other.store) {
             (Some(a), Some(b)) => Rc::ptr_eq(a, b),
             (None, None) => true,
             _ => false,
         };
-        same_store && self.state == other.state && self.items == other.items
+        same_store && self.items == other.items
     }
+}
+
+impl Kept {
+    /// The ids (and save times, so that a change reads them again) of the
+    /// kept inspections of `structure` other than `open_id`.
+    fn of_structure(&self, structure: &str, open_id: &str) -> Vec<(String, f64)> {
+        if structure_key(structure).is_empty() {
+            return Vec::new();
+        }
+        self.items
+            .iter()
+            .filter(|i| i.id != open_id && structure_key(&i.structure) == structure_key(structure))
+            .map(|i| (i.id.clone(), i.updated_ms))
+            .collect()
+    }
+}
+
+/// The records of `wanted`, as kept; those that cannot be read are left out.
+async fn read_records(store: Option<Rc<Store>>, wanted: &[(String, f64)]) -> Vec<Inspection> {
+    let Some(store) = store else { return Vec::new() };
+    let mut records = Vec::new();
+    for (id, _) in wanted {
+        if let Ok(Some((record, _))) = store.load(id).await {
+            records.push(record);
+        }
+    }
+    records
+}
+
+/// Every named defect of the open inspection with its history on the
+/// structure, where an earlier inspection has it too: for the report.
+pub async fn histories_of(state: &AppState, kept: &Kept) -> Vec<(String, Vec<Series>)> {
+    let Some(current) = state.inspection.as_ref() else { return Vec::new() };
+    let structure = current.site.structure.clone();
+    let wanted = kept.of_structure(&structure, &current.id);
+    if wanted.is_empty() {
+        return Vec::new();
+    }
+    let mut records = read_records(kept.store.clone(), &wanted).await;
+    records.extend(state.inspection_record(0.0));
+    let mut names: Vec<String> = Vec::new();
+    for d in &state.drawing.defects {
+        let name = d.name.trim();
+        if !name.is_empty() && !names.iter().any(|n| n.to_lowercase() == name.to_lowercase()) {
+            names.push(name.to_string());
+        }
+    }
+    names
+        .into_iter()
+        .map(|name| {
+            let series: Vec<Series> =
+                history(&records, &structure, &name).into_iter().filter(|s| s.points.len() > 1).collect();
+            (name, series)
+        })
+        .filter(|(_, series)| !series.is_empty())
+        .collect()
+}
+
+#[derive(Properties, PartialEq)]
+pub struct DefectHistoryProps {
+    pub state: UseReducerHandle<AppState>,
+    pub kept: Kept,
 }
 
 #[component]
@@ -45,31 +108,17 @@ pub fn DefectHistory(props: &DefectHistoryProps) -> Html {
         Some(Target::Roi(i)) => s.drawing.defects.get(i).map(|d| d.name.clone()).unwrap_or_default(),
         _ => String::new(),
     };
-    // The other inspections of this structure, as kept.
+    // The other inspections of this structure, as kept; read only while a
+    // named shape is selected: nothing to follow otherwise.
     let others = use_state(Vec::<Inspection>::new);
     {
         let others = others.clone();
-        let store = props.store.clone();
-        let wanted: Vec<(String, f64)> = props
-            .items
-            .iter()
-            // Read only while a named shape is selected: nothing to follow otherwise.
-            .filter(|i| i.id != open_id && !name.trim().is_empty() && !structure_key(&structure).is_empty())
-            .filter(|i| structure_key(&i.structure) == structure_key(&structure))
-            .map(|i| (i.id.clone(), i.updated_ms))
-            .collect();
+        let store = props.kept.store.clone();
+        let wanted =
+            if name.trim().is_empty() { Vec::new() } else { props.kept.of_structure(&structure, &open_id) };
         use_effect_with(wanted, move |wanted| {
             let (wanted, others) = (wanted.clone(), others.clone());
-            wasm_bindgen_futures::spawn_local(async move {
-                let Some(store) = store else { return };
-                let mut records = Vec::new();
-                for (id, _) in &wanted {
-                    if let Ok(Some((record, _))) = store.load(id).await {
-                        records.push(record);
-                    }
-                }
-                others.set(records);
-            });
+            wasm_bindgen_futures::spawn_local(async move { others.set(read_records(store, &wanted).await) });
         });
     }
     if name.trim().is_empty() {
@@ -99,7 +148,8 @@ pub fn DefectHistory(props: &DefectHistoryProps) -> Html {
     }
 }
 
-fn series_view(series: &Series) -> Html {
+/// One quantity's history: its change, its chart and its table.
+pub fn series_view(series: &Series) -> Html {
     let unit = series.points.first().map_or("", |p| p.unit.symbol());
     let change = series.last_change().map(|c| c.describe(series.quantity));
     html! {

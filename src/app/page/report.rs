@@ -2,12 +2,16 @@
 //! element, date and position; the annotated photo; the scale with its range
 //! and how it was found (the marker, the texture model with its measured
 //! error, or a reference length); and every measured shape with its defect
-//! type, name, size with range, grade and note. It opens over the page, as
+//! type, name, size with range, grade and note, and, for each named defect
+//! that an earlier inspection of the structure has too, its history (the
+//! change with its range, a chart and a table). It opens over the page, as
 //! a child of the document's body, and prints on its own (the print
 //! stylesheet hides the body's other children), so the browser's "Save as
 //! PDF" makes the PDF.
 
 use super::annotate::annotated_png;
+use super::defect_history::{Kept, histories_of, series_view};
+use crate::app::inspections::history::Series;
 use crate::app::inspections::defect::DefectKind;
 use crate::app::inspections::record::ScaleChoice;
 use crate::app::photo_analysis::{local_date_time, now_ms};
@@ -20,15 +24,19 @@ pub struct ReportProps {
     pub state: UseReducerHandle<AppState>,
     pub photo_file: Option<web_sys::File>,
     pub preview: Option<web_sys::ImageBitmap>,
+    pub kept: Kept,
 }
+
+/// Each named defect's history, by its name.
+type Histories = Vec<(String, Vec<Series>)>;
 
 /// The report being made or shown.
 #[derive(Clone, PartialEq)]
 enum Shown {
     Closed,
     Making,
-    /// The annotated photo's object URL.
-    Open(String),
+    /// The annotated photo's object URL, and the defects' histories.
+    Open(String, std::rc::Rc<Histories>),
     Failed(String),
 }
 
@@ -36,16 +44,17 @@ enum Shown {
 pub fn Report(props: &ReportProps) -> Html {
     let shown = use_state(|| Shown::Closed);
     let on_open = {
-        let (shown, state, file, preview) =
-            (shown.clone(), props.state.clone(), props.photo_file.clone(), props.preview.clone());
+        let (shown, state, file, preview, kept) =
+            (shown.clone(), props.state.clone(), props.photo_file.clone(), props.preview.clone(), props.kept.clone());
         Callback::from(move |_: MouseEvent| {
             let Some(file) = file.clone() else { return };
             shown.set(Shown::Making);
-            let (shown, state, preview) = (shown.clone(), state.clone(), preview.clone());
+            let (shown, state, preview, kept) = (shown.clone(), state.clone(), preview.clone(), kept.clone());
             wasm_bindgen_futures::spawn_local(async move {
+                let histories = std::rc::Rc::new(histories_of(&state, &kept).await);
                 match annotated_png(&state, &file, preview.as_ref()).await {
                     Ok(blob) => match web_sys::Url::create_object_url_with_blob(&blob) {
-                        Ok(url) => shown.set(Shown::Open(url)),
+                        Ok(url) => shown.set(Shown::Open(url, histories)),
                         Err(_) => shown.set(Shown::Failed("the photo could not be shown".into())),
                     },
                     Err(e) => shown.set(Shown::Failed(e)),
@@ -56,7 +65,7 @@ pub fn Report(props: &ReportProps) -> Html {
     let on_close = {
         let shown = shown.clone();
         Callback::from(move |_: MouseEvent| {
-            if let Shown::Open(url) = &*shown {
+            if let Shown::Open(url, _) = &*shown {
                 let _ = web_sys::Url::revoke_object_url(url);
             }
             shown.set(Shown::Closed)
@@ -72,7 +81,7 @@ pub fn Report(props: &ReportProps) -> Html {
             onclick={on_open}>{if *shown == Shown::Making { "Making the report…" } else { "Report" }}</button>
     };
     match &*shown {
-        Shown::Open(url) => {
+        Shown::Open(url, histories) => {
             let report = html! {
                 <article class="report" data-testid="report" aria-label="Report">
                     <div class="report-actions">
@@ -81,7 +90,7 @@ pub fn Report(props: &ReportProps) -> Html {
                         </button>
                         <button type="button" class="button small" data-testid="report-close" onclick={on_close}>{"Close"}</button>
                     </div>
-                    { report_body(&props.state, url) }
+                    { report_body(&props.state, url, histories) }
                 </article>
             };
             // A child of <body>, so that print shows it alone (the print
@@ -101,7 +110,7 @@ pub fn Report(props: &ReportProps) -> Html {
     }
 }
 
-fn report_body(s: &AppState, photo_url: &str) -> Html {
+fn report_body(s: &AppState, photo_url: &str, histories: &Histories) -> Html {
     let Some(current) = s.inspection.as_ref() else { return html! {} };
     let site = current.site.describe();
     let position = current
@@ -136,6 +145,17 @@ fn report_body(s: &AppState, photo_url: &str) -> Html {
                     </table>
                 }
             </section>
+            if !histories.is_empty() {
+                <section class="report-history" data-testid="report-history">
+                    <h3>{format!("Over time, on {}", current.site.structure.trim())}</h3>
+                    { for histories.iter().map(|(name, series)| html! {
+                        <div class="history" data-testid="report-defect-history" data-name={name.clone()}>
+                            <h4>{name.clone()}</h4>
+                            { for series.iter().map(series_view) }
+                        </div>
+                    }) }
+                </section>
+            }
             <footer class="detail">{"Measured with LISE, on the device; sizes hold within the ranges shown."}</footer>
         </>
     }

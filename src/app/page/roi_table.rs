@@ -6,6 +6,7 @@
 //! annotated PNG.
 
 use super::defect_editor::DefectEditor;
+use super::defect_history::Kept;
 use super::report::Report;
 use crate::app::download::{download, download_blob, file_name};
 use crate::app::inspections::defect::Defect;
@@ -22,6 +23,8 @@ pub struct RoiTableProps {
     /// The shown photo's file and preview, which the annotated PNG is drawn from.
     pub photo_file: Option<web_sys::File>,
     pub preview: Option<web_sys::ImageBitmap>,
+    /// The kept inspections, for the report's histories.
+    pub kept: Kept,
     pub on_choose: Callback<ScaleChoice>,
     pub on_reference_mm: Callback<String>,
     pub on_delete: Callback<usize>,
@@ -222,7 +225,8 @@ fn ExportButtons(props: &ExportButtonsProps) -> Html {
         <div class="exports">
             <button type="button" class="button" data-testid="export-json" disabled={!ready} onclick={json}>{"Export JSON"}</button>
             <button type="button" class="button" data-testid="export-png" disabled={!ready} onclick={png}>{"Export annotated PNG"}</button>
-            <Report state={props.state.clone()} photo_file={props.photo_file.clone()} preview={props.preview.clone()} />
+            <Report state={props.state.clone()} photo_file={props.photo_file.clone()} preview={props.preview.clone()}
+                kept={props.kept.clone()} />
         </div>
     }
 }

@@ -1,7 +1,7 @@
 //! The app: one screen with the photo controls, the photo with its markers,
 //! and the scale they give.
 
-use super::defect_history::DefectHistory;
+use super::defect_history::{DefectHistory, Kept};
 use super::error_banner::ErrorBanner;
 use super::marker_size::MarkerSize;
 use super::model_panel::ModelPanel;
@@ -199,6 +199,7 @@ pub fn App() -> Html {
         })
     };
     let on_dismiss = Callback::from(state.dispatcher()).reform(|_: ()| Action::DismissError);
+    let history_kept = Kept { store: kept.store.clone(), items: kept.items.clone() };
 
     html! {
         <>
@@ -234,9 +235,9 @@ pub fn App() -> Html {
                         <div class="readouts">
                             <ScaleReadout photo={photo.clone()} marker_mm={state.marker_mm} />
                             <TextureReadout texture={state.texture.clone()} {marker_px_per_mm} {tilt} {on_estimate} {on_cancel} />
-                            <RoiTable state={state.clone()} photo_file={source} {preview} {on_choose} {on_reference_mm}
+                            <RoiTable state={state.clone()} photo_file={source} {preview} kept={history_kept.clone()} {on_choose} {on_reference_mm}
                                 {on_delete} {on_select} />
-                            <DefectHistory state={state.clone()} store={kept.store.clone()} items={kept.items.clone()} />
+                            <DefectHistory state={state.clone()} kept={history_kept.clone()} />
                             if let Some(current) = &state.inspection {
                                 <InspectionDetails name={AttrValue::from(current.name.clone())} site={current.site.clone()}
                                     created_ms={current.created_ms} known_structures={known_structures(&kept.items)}
