@@ -25,7 +25,7 @@
 # Resumable per texture: a texture whose estimates are there is skipped.
 #
 #   WORK=/path/to/bench-real scripts/bench-per-structure.sh
-#   MODE=fine-tune|scratch|quick FT_EPOCHS=12 FT_LR=1e-3 TRAIN_PER_BIN=100 SEED=1 INIT=model.lise scripts/bench-per-structure.sh
+#   ABLATE=1 MODE=fine-tune|scratch|quick FT_EPOCHS=12 FT_LR=1e-3 TRAIN_PER_BIN=100 SEED=1 INIT=model.lise scripts/bench-per-structure.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 REPO="$PWD"
@@ -111,3 +111,20 @@ cat "$OUT"/*/estimates-seen.jsonl > "$NAME-seen.jsonl"
 python3 "$REPO/bench/photo_accuracy.py" "$NAME.jsonl" --by-texture --by-scale
 echo "== new scenes of the half each model trained on"
 python3 "$REPO/bench/photo_accuracy.py" "$NAME-seen.jsonl" --by-texture --by-scale
+
+# ABLATE=1: the same models' estimates of the unseen half aggregated by the
+# trimmed mean instead of the median, and read with six views a patch (three
+# sizes, the thesis's test-time zoom, each mirrored too).
+[ "${ABLATE:-0}" = 1 ] || exit 0
+echo "== the unseen half, trimmed mean of the patches"
+python3 "$REPO/bench/photo_accuracy.py" "$NAME.jsonl" --field trimmed_mean | tail -n 1
+for folder in "$OUT"/*/; do
+  [ -f "$folder/photos.txt" ] && [ ! -s "$folder/estimates-views6.jsonl" ] || continue
+  mapfile -t photos < "$folder/photos.txt"
+  "$LISE" estimate --json --model "$folder/run/best.lise" --zooms 3 --zoom-span 1.25 --mirror true "${photos[@]}" \
+    > "$folder/estimates-views6.jsonl.partial"
+  mv "$folder/estimates-views6.jsonl.partial" "$folder/estimates-views6.jsonl"
+done
+cat "$OUT"/*/estimates-views6.jsonl > "$NAME-views6.jsonl"
+echo "== the unseen half, six views a patch"
+python3 "$REPO/bench/photo_accuracy.py" "$NAME-views6.jsonl" --by-texture

@@ -205,7 +205,13 @@ mod tests {
     }
 
     fn ranged(px_per_mm: f64, low: f64, high: f64) -> Scale {
-        Scale::with_range(px_per_mm, low, high, ScaleSource::Texture { patches: 50, backend: "WebGPU".into(), model: None }).unwrap()
+        Scale::with_range(
+            px_per_mm,
+            low,
+            high,
+            ScaleSource::Texture { patches: 50, backend: "WebGPU".into(), model: None },
+        )
+        .unwrap()
     }
 
     fn close(a: f64, b: f64) -> bool {

@@ -6,8 +6,8 @@
 
 use super::record::Summary;
 use super::site::by_structure;
-use crate::app::photo_analysis::local_date_time;
 use crate::app::page::fold::Fold;
+use crate::app::photo_analysis::local_date_time;
 use yew::prelude::*;
 
 #[derive(Properties, PartialEq)]

@@ -114,8 +114,7 @@ pub fn DefectHistory(props: &DefectHistoryProps) -> Html {
     {
         let others = others.clone();
         let store = props.kept.store.clone();
-        let wanted =
-            if name.trim().is_empty() { Vec::new() } else { props.kept.of_structure(&structure, &open_id) };
+        let wanted = if name.trim().is_empty() { Vec::new() } else { props.kept.of_structure(&structure, &open_id) };
         use_effect_with(wanted, move |wanted| {
             let (wanted, others) = (wanted.clone(), others.clone());
             wasm_bindgen_futures::spawn_local(async move { others.set(read_records(store, &wanted).await) });

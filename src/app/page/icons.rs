@@ -23,7 +23,9 @@ impl Icon {
             // An arrow pointer.
             Icon::Select => "M6 3.5v15l4.2-4 2.8 6.2 2.6-1.2-2.8-6.1H18.5z",
             // A straight segment with its two end points.
-            Icon::Tool(Tool::Line) => "M5 19 19 5M3.5 19a1.5 1.5 0 1 0 3 0 1.5 1.5 0 1 0-3 0M17.5 5a1.5 1.5 0 1 0 3 0 1.5 1.5 0 1 0-3 0",
+            Icon::Tool(Tool::Line) => {
+                "M5 19 19 5M3.5 19a1.5 1.5 0 1 0 3 0 1.5 1.5 0 1 0-3 0M17.5 5a1.5 1.5 0 1 0 3 0 1.5 1.5 0 1 0-3 0"
+            }
             // A crack's zigzag path.
             Icon::Tool(Tool::Polyline) => "M3 17l4.5-6 3.5 4 4-8.5 6 3.5",
             // A closed outline.

@@ -1,9 +1,9 @@
 //! Which model the texture estimate uses, what it was trained on and how
 //! well it did on its held-out photos, and importing another one.
 
+use super::fold::Fold;
 use crate::app::model_store::ModelChoice;
 use web_sys::{File, HtmlInputElement};
-use super::fold::Fold;
 use yew::prelude::*;
 
 #[derive(Properties, PartialEq)]

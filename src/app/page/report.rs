@@ -11,8 +11,8 @@
 
 use super::annotate::annotated_png;
 use super::defect_history::{Kept, histories_of, series_view};
-use crate::app::inspections::history::Series;
 use crate::app::inspections::defect::DefectKind;
+use crate::app::inspections::history::Series;
 use crate::app::inspections::record::ScaleChoice;
 use crate::app::photo_analysis::{local_date_time, now_ms};
 use crate::app::state::{AppState, Texture, format_mm};
