@@ -243,7 +243,7 @@ mod tests {
     use crate::marker::MarkerScale;
 
     fn texture() -> ScaleSource {
-        ScaleSource::Texture { patches: 50, backend: "cpu".into() }
+        ScaleSource::Texture { patches: 50, backend: "cpu".into(), model: None }
     }
 
     #[test]

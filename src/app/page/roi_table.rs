@@ -177,7 +177,8 @@ pub fn RoiTable(props: &RoiTableProps) -> Html {
                     {"Export CSV"}
                 </button>
             }
-            <ExportButtons state={props.state.clone()} photo_file={props.photo_file.clone()} preview={props.preview.clone()} />
+            <ExportButtons state={props.state.clone()} photo_file={props.photo_file.clone()} preview={props.preview.clone()}
+                kept={props.kept.clone()} />
         </section>
     }
 }
@@ -236,6 +237,7 @@ struct ExportButtonsProps {
     state: UseReducerHandle<AppState>,
     photo_file: Option<web_sys::File>,
     preview: Option<web_sys::ImageBitmap>,
+    kept: Kept,
 }
 
 /// The name less its extension.
