@@ -2,7 +2,8 @@
 //! and for the reference line, delete, undo, redo, the zoom (fit, −, the
 //! level, +), and what to do next with the tool in use. Each button is an
 //! icon and its name; a phone's bar shows the icons only and keeps the names
-//! for screen readers (and as the buttons' tooltips).
+//! for screen readers (and as the buttons' tooltips), as every screen does
+//! for the commands whose icons say enough (delete, fit, undo, redo).
 
 use super::icons::{Icon, icon};
 use crate::app::state::{Action, Drawing, NAVIGATE_HINT, SELECT_HINT, Tool};
@@ -46,12 +47,12 @@ pub fn Toolbar(props: &ToolbarProps) -> Html {
                 {icon(Icon::Select)}<span class="label">{"Select"}</span><kbd>{"V"}</kbd>
             </button>
             { for buttons }
-            <button type="button" class="button small" disabled={props.drawing.selected.is_none()}
+            <button type="button" class="button small icon-only" disabled={props.drawing.selected.is_none()}
                 aria-keyshortcuts="Delete" title="Delete the selected shape (Delete)" data-testid="delete-roi"
                 onclick={act(Action::DeleteSelected)}>{icon(Icon::Delete)}<span class="label">{"Delete"}</span></button>
             <span class="toolbar-gap"></span>
             <span class="zoom" role="group" aria-label="Zoom">
-                <button type="button" class="button small" aria-keyshortcuts="0" title="Show the whole photo (0)"
+                <button type="button" class="button small icon-only" aria-keyshortcuts="0" title="Show the whole photo (0)"
                     data-testid="zoom-fit" onclick={act(Action::FitView)}>{icon(Icon::Fit)}<span class="label">{"Fit"}</span></button>
                 <button type="button" class="button small" aria-label="Zoom out" aria-keyshortcuts="-" title="Zoom out (−)"
                     data-testid="zoom-out" onclick={act(Action::ZoomBy(1.0 / ZOOM_STEP))}>{"−"}</button>
@@ -61,11 +62,11 @@ pub fn Toolbar(props: &ToolbarProps) -> Html {
                 <button type="button" class="button small" aria-label="Zoom in" aria-keyshortcuts="+" title="Zoom in (+)"
                     data-testid="zoom-in" onclick={act(Action::ZoomBy(ZOOM_STEP))}>{"+"}</button>
             </span>
-            <button type="button" class="button small" disabled={!props.drawing.can_undo()} aria-keyshortcuts="Control+Z"
+            <button type="button" class="button small icon-only" disabled={!props.drawing.can_undo()} aria-keyshortcuts="Control+Z"
                 title="Undo (Ctrl+Z)" data-testid="undo" onclick={act(Action::Undo)}>
                 {icon(Icon::Undo)}<span class="label">{"Undo"}</span>
             </button>
-            <button type="button" class="button small" disabled={!props.drawing.can_redo()} aria-keyshortcuts="Control+Shift+Z"
+            <button type="button" class="button small icon-only" disabled={!props.drawing.can_redo()} aria-keyshortcuts="Control+Shift+Z"
                 title="Redo (Ctrl+Shift+Z)" data-testid="redo" onclick={act(Action::Redo)}>
                 {icon(Icon::Redo)}<span class="label">{"Redo"}</span>
             </button>
