@@ -136,18 +136,19 @@ pub fn App() -> Html {
     use_keyboard_shortcuts(state.dispatcher());
     {
         // The worker describes the bundled model, then the imported model the
-        // user chose on an earlier visit, if any: once the page has started.
-        // Starting it at once would compile the worker's module (some 20 MB)
-        // beside the page's own first tasks, which a phone's few cores then
-        // run slower. A photo chosen before that starts the worker itself.
+        // user chose on an earlier visit, if any. In a task of its own after
+        // the first render: starting the worker there would lengthen the
+        // page's first long task. (Waiting for the page to be idle as well
+        // was measured: no better for Lighthouse's blocking time, BENCHMARKS.md.)
         let analyser = analyser.clone();
         use_effect_with((), move |_| {
-            when_idle(WORKER_START_WAIT_MS, move || {
+            gloo_timers::callback::Timeout::new(0, move || {
                 describe_bundled_model(&analyser);
                 if let Some((url, name)) = model_store::remembered() {
                     analyser.describe_model(&url, &name, true);
                 }
             })
+            .forget();
         });
     }
     let on_import = {
@@ -331,34 +332,6 @@ fn gloo_events_listener(f: impl FnMut(web_sys::KeyboardEvent) + 'static) -> impl
         let _ = d.add_event_listener_with_callback("keydown", closure.as_ref().unchecked_ref());
     }
     Listener(document, closure)
-}
-
-/// The longest the worker's start waits for the browser to be idle.
-const WORKER_START_WAIT_MS: u32 = 2000;
-
-/// Runs `f` once the browser is idle (`requestIdleCallback`), or after
-/// `timeout_ms` at most; where the browser has no such call, after a short
-/// timer.
-fn when_idle(timeout_ms: u32, f: impl FnOnce() + 'static) {
-    use wasm_bindgen::JsValue;
-    use wasm_bindgen::closure::Closure;
-    let Some(window) = web_sys::window() else { return };
-    let request = js_sys::Reflect::get(&window, &JsValue::from_str("requestIdleCallback"))
-        .ok()
-        .and_then(|r| r.dyn_into::<js_sys::Function>().ok());
-    let Some(request) = request else {
-        gloo_timers::callback::Timeout::new(timeout_ms / 4, f).forget();
-        return;
-    };
-    let options = js_sys::Object::new();
-    let _ = js_sys::Reflect::set(&options, &JsValue::from_str("timeout"), &JsValue::from(timeout_ms));
-    let callback = Closure::once_into_js(f);
-    if request.call2(&window, &callback, &options).is_err() {
-        // Not expected; the worker must start all the same.
-        if let Ok(run) = callback.dyn_into::<js_sys::Function>() {
-            let _ = run.call0(&JsValue::NULL);
-        }
-    }
 }
 
 /// Asks the worker what the bundled model is.
