@@ -74,10 +74,11 @@ pub async fn histories_of(state: &AppState, kept: &Kept) -> Vec<(String, Vec<Ser
     }
     let mut records = read_records(kept.store.clone(), &wanted).await;
     records.extend(state.inspection_record(0.0));
+    // Each defect once, by the key its history is followed by.
     let mut names: Vec<String> = Vec::new();
     for d in &state.drawing.defects {
         let name = d.name.trim();
-        if !name.is_empty() && !names.iter().any(|n| n.to_lowercase() == name.to_lowercase()) {
+        if !name.is_empty() && !names.iter().any(|n| structure_key(n) == structure_key(name)) {
             names.push(name.to_string());
         }
     }

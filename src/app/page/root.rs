@@ -238,7 +238,7 @@ pub fn App() -> Html {
                             <TextureReadout texture={state.texture.clone()} {marker_px_per_mm} {tilt} {on_estimate} {on_cancel} />
                             <RoiTable state={state.clone()} photo_file={source} {preview} kept={history_kept.clone()} {on_choose} {on_reference_mm}
                                 {on_delete} {on_select} />
-                            <DefectHistory state={state.clone()} kept={history_kept.clone()} />
+                            <DefectHistory state={state.clone()} kept={history_kept} />
                             if let Some(current) = &state.inspection {
                                 <InspectionDetails name={AttrValue::from(current.name.clone())} site={current.site.clone()}
                                     created_ms={current.created_ms} known_structures={known_structures(&kept.items)}
