@@ -8,7 +8,9 @@
 #
 #   demo       the bundled model as it ships
 #   quick-N    a copy calibrated on the first N marker photos (N = 3, 5, 10, 20):
-#              `lise calibrate --photos`, the output correction and the interval
+#              `lise calibrate --photos --force`, the output correction and the
+#              interval, written whether or not it beat the model on the photos
+#              left out in turn (its log says which)
 #   tuned-N    fine-tuned on the first N marker photos and calibrated on them:
 #              `lise train --init demo.lise --labels` (only with FINE_TUNE=1;
 #              N = each of TUNE_PHOTOS, default 10; the marker survey grows to
@@ -67,7 +69,7 @@ for texture in concrete asphalt masonry; do
       for s in "${scenes[@]:0:n}"; do ln -s "$PWD/$s" "$texture/photos-$n/"; done
       cp "$DEMO" "$texture/$name.lise"
       t=$SECONDS
-      "$LISE" calibrate --model "$texture/$name.lise" --photos "$texture/photos-$n" "${MARKER[@]}" \
+      "$LISE" calibrate --model "$texture/$name.lise" --photos "$texture/photos-$n" "${MARKER[@]}" --force \
         > "$texture/$name.log" 2>&1 || { cat "$texture/$name.log"; exit 1; }
       echo "$texture $name: calibrated in $((SECONDS - t)) s" | tee -a results.txt
     fi

@@ -21,6 +21,9 @@
 //!   [`model_file`] (weights plus metadata in one checked file);
 //!   [`inference`] (a loaded model on the CPU or WebGPU, and the async
 //!   estimate the app and the browser tests call);
+//! - [`site`] (a structure's marker photos as labelled examples, and the
+//!   quick correction of a model's output they give, checked on photos left
+//!   out);
 //! - [`synth`] (procedural survey scenes with exact ground truth);
 //! - native only: [`survey`] (labelling a folder of photos by their markers);
 //!   [`dataset`] (labels → a balanced, scene-split patch manifest, and
@@ -51,6 +54,7 @@ pub mod model_file;
 mod parallel;
 pub mod patches;
 pub mod photo;
+pub mod site;
 pub mod stats;
 pub mod synth;
 pub mod view;

@@ -113,14 +113,7 @@ fn format_1_head() -> ScaleHead {
 /// patches with known labels: the median of `label / predicted`, `None`
 /// without a usable pair.
 pub fn calibration_factor(predicted: &[f64], labels: &[f64]) -> Option<f64> {
-    let mut ratios: Vec<f64> = predicted
-        .iter()
-        .zip(labels)
-        .filter(|(p, l)| p.is_finite() && **p > 0.0 && l.is_finite() && **l > 0.0)
-        .map(|(p, l)| l / p)
-        .collect();
-    ratios.sort_by(f64::total_cmp);
-    crate::stats::quantile(&ratios, 0.5)
+    crate::site::correction_factor(predicted, labels)
 }
 
 /// Accuracy on the held-out scenes, in absolute percentage error.

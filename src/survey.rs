@@ -153,11 +153,7 @@ pub struct Label {
     pub scale: Option<MarkerScale>,
 }
 
-/// Opposite sides differing by more than this mean a tilt far beyond what the
-/// method allows (the surface should face the camera within ~25°).
-pub const MAX_OPPOSITE_SIDE_RATIO: f64 = 1.3;
-/// Detections below this quality read their cells too close to the threshold.
-pub const MIN_QUALITY: f64 = 0.3;
+pub use crate::marker::scale::{MAX_OPPOSITE_SIDE_RATIO, MIN_QUALITY};
 
 /// Labels one photo by its marker of `marker_mm` printed side.
 pub fn label_photo(photo: &SurveyPhoto, marker_mm: f64, cfg: &DetectorConfig) -> Label {

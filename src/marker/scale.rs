@@ -4,6 +4,12 @@
 use crate::geometry::{Homography, Point};
 use serde::Serialize;
 
+/// Opposite sides differing by more than this mean a tilt far beyond what the
+/// method allows (the surface should face the camera within ~25°).
+pub const MAX_OPPOSITE_SIDE_RATIO: f64 = 1.3;
+/// Detections below this quality read their cells too close to the threshold.
+pub const MIN_QUALITY: f64 = 0.3;
+
 /// Scale read off one detected marker.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct MarkerScale {

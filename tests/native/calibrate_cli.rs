@@ -1,6 +1,6 @@
 //! `lise calibrate --photos`: the quick correction of a model for one
-//! structure from the inspector's marker photos, without a dataset — and
-//! the same correction as calibrating on those photos' patches cut by hand.
+//! structure from the inspector's marker photos, without a dataset — the
+//! same correction as the app fits on those photos.
 
 use crate::common::{lise, ok};
 use std::path::Path;
@@ -63,13 +63,39 @@ fn output_scale(model: &Path) -> f64 {
     lise::model_file::read_meta(&std::fs::read(model).unwrap(), "model").unwrap().output_scale
 }
 
+/// The correction the app fits for the same photos: the library's examples
+/// and fit, with the photo's file name as the app names it.
+fn correction_as_the_app_fits_it(site: &Path, examples: usize) -> lise::site::Correction {
+    use lise::site::{Correction, ExampleSpec, cut_examples};
+    let loaded =
+        lise::model_file::from_bytes(&std::fs::read(DEMO).unwrap(), DEMO, &burn::tensor::Device::flex()).unwrap();
+    let spec = ExampleSpec {
+        patch_px: loaded.meta.patch_px,
+        input_px: loaded.meta.network.input_px as u32,
+        count: examples,
+        seed: ExampleSpec::DEFAULT_SEED,
+    };
+    let detector = lise::marker::DetectorConfig::with_dictionaries(vec![
+        lise::marker::Dictionary::by_name("ARUCO_ORIGINAL").unwrap(),
+    ]);
+    let mut predictor = lise::model::NetPredictor::new(&loaded.net, spec.input_px, burn::tensor::Device::flex());
+    let mut readings = Vec::new();
+    for path in walk_photos(site) {
+        let Ok(gray) = lise::photo::decode_gray(&std::fs::read(&path).unwrap()) else { continue };
+        let found = lise::marker::detect(&gray, &detector);
+        let name = path.file_name().unwrap().to_str().unwrap();
+        let examples = cut_examples(name, &gray, &found, 30.0, &spec).unwrap();
+        readings.push(examples.read_by(&mut predictor, 30.0).unwrap());
+    }
+    Correction::fit(&readings).unwrap()
+}
+
 #[test]
-fn marker_photos_calibrate_a_model_as_their_patches_do() {
+fn marker_photos_calibrate_a_model_as_the_app_does() {
     let dir = tempfile::tempdir().unwrap();
     let site = site_photos(dir.path());
     let model = dir.path().join("site.lise");
     std::fs::copy(DEMO, &model).unwrap();
-    let kept = dir.path().join("kept");
     let args = [
         "calibrate",
         "--model",
@@ -80,48 +106,40 @@ fn marker_photos_calibrate_a_model_as_their_patches_do() {
         "30",
         "-d",
         "ARUCO_ORIGINAL",
-        "--per-bin",
-        "8",
+        "--examples",
+        "12",
         "--photo-patches",
         "12",
-        "--keep",
-        kept.to_str().unwrap(),
+        "--force",
     ];
     let out = lise(&args);
     let stdout = ok(out.clone(), "calibrate --photos");
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stdout.contains("6 of 7 photos in"), "{stdout}");
-    assert!(stderr.contains("notes.jpg left out (unreadable)"), "the broken file is named: {stderr}");
-    assert!(stdout.contains("output scale"), "{stdout}");
+    assert!(stderr.contains("notes.jpg left out: unreadable"), "the broken file is named: {stderr}");
+    assert!(stdout.contains("on this structure") && stdout.contains("output scale"), "{stdout}");
+    let was = output_scale(Path::new(DEMO));
     let fitted = output_scale(&model);
-    assert_ne!(fitted, output_scale(Path::new(DEMO)), "the output scale was fitted");
+    assert_ne!(fitted, was, "the output scale was fitted");
 
-    let manifest: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(kept.join("patches/manifest.json")).unwrap()).unwrap();
-    let init = lise::model_file::read_meta(&std::fs::read(DEMO).unwrap(), DEMO).unwrap();
-    assert_eq!(manifest["patch_size_px"].as_f64().unwrap(), init.patch_px, "cut at the model's patch size");
-    let photos = manifest["photos"].as_array().unwrap();
-    assert_eq!(photos.len(), 6);
-    assert!(photos.iter().all(|p| p["split"] == "validation"), "every photo calibrates: {photos:?}");
-    assert!(manifest["patches"].as_array().unwrap().iter().all(|p| p["zoom"] == 1.0), "no zoom");
+    // The app's fit on the same photos with the same seed.
+    let app = correction_as_the_app_fits_it(&site, 12);
+    assert_eq!((app.photos, app.examples), (6, 72), "{app:?}");
+    assert!((fitted / was - app.factor).abs() < 1e-9, "CLI ×{} against the app's ×{}", fitted / was, app.factor);
+    assert!(stdout.contains(&app.summary()), "the CLI says what the app says: {stdout}");
 
-    // The same patches through the dataset route give the same correction.
+    // Without --force, a correction is written only when it beat the model on the photos left out.
     let again = dir.path().join("again.lise");
     std::fs::copy(DEMO, &again).unwrap();
-    let patches = kept.join("patches");
-    ok(
-        lise(&[
-            "calibrate",
-            "--model",
-            again.to_str().unwrap(),
-            "--patches",
-            patches.to_str().unwrap(),
-            "--photo-patches",
-            "12",
-        ]),
-        "calibrate --patches",
-    );
-    assert_eq!(output_scale(&again), fitted);
+    let mut plain: Vec<&str> = args.iter().copied().filter(|a| *a != "--force").collect();
+    plain[2] = again.to_str().unwrap();
+    let stdout = ok(lise(&plain), "calibrate --photos without --force");
+    if app.is_used() {
+        assert!((output_scale(&again) - fitted).abs() < 1e-12, "{stdout}");
+    } else {
+        assert!(stdout.contains("is left as it was"), "{stdout}");
+        assert_eq!(std::fs::read(&again).unwrap(), std::fs::read(DEMO).unwrap(), "the model is untouched");
+    }
 }
 
 #[test]
@@ -138,7 +156,7 @@ fn photos_without_a_readable_marker_are_refused_by_name() {
     let out = lise(&["calibrate", "--model", m, "--photos", s, "--marker-mm", "30"]);
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("wall.png left out (no_marker)"), "{stderr}");
+    assert!(stderr.contains("wall.png left out: no marker was found on it"), "{stderr}");
     assert!(stderr.contains("none of the 1 photos in") && stderr.contains("nothing to calibrate on"), "{stderr}");
     assert_eq!(std::fs::read(&model).unwrap(), std::fs::read(DEMO).unwrap(), "the model is untouched");
 

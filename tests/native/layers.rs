@@ -8,7 +8,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 /// `src/lib.rs`'s modules, lowest first: the order its doc gives.
-const LAYERS: [&str; 19] = [
+const LAYERS: [&str; 20] = [
     "geometry",
     "fsutil",
     "photo",
@@ -21,6 +21,7 @@ const LAYERS: [&str; 19] = [
     "model",
     "model_file",
     "inference",
+    "site",
     "synth",
     "survey",
     "dataset",

@@ -1,6 +1,7 @@
 //! `lise calibrate`: sets a model file's output scale from its dataset's
-//! validation patches (see `ModelMeta::output_scale`), then estimates each
-//! validation photo as `lise estimate` would and keeps how far those
+//! validation patches (see `ModelMeta::output_scale`), or from a
+//! structure's marker photos as the app does (`lise::site`), then estimates
+//! each of those photos as `lise estimate` would and keeps how far those
 //! estimates were from the truth (`ModelMeta::reliability`), which every
 //! later estimate's interval is scaled by.
 
@@ -8,14 +9,16 @@ use super::estimate::{EstimateFlags, estimate_photo};
 use crate::ranges::within;
 use anyhow::{Context, Result, bail};
 use lise::dataset::cut::photo_path;
-use lise::dataset::{DatasetConfig, Manifest, PatchSizeRule, Split};
+use lise::dataset::{Manifest, Split};
 use lise::estimate::Reliability;
 use lise::estimate::confidence::{COVERAGE, Outcome};
 use lise::marker::DetectorConfig;
 use lise::model::{Backend, NetPredictor};
 use lise::model_file::{self, calibration_factor};
-use lise::survey::{LabelStatus, SurveyPhoto, list_survey};
+use lise::site::{Correction, ExampleSpec, PhotoExamples, cut_examples};
+use lise::survey::{SurveyPhoto, list_survey};
 use lise::train::{PatchSet, predict};
+use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
@@ -30,8 +33,8 @@ pub struct Args {
     #[arg(long, value_name = "DIR", conflicts_with = "photos")]
     pub photos_from: Option<PathBuf>,
     /// Calibrate on a structure's marker photos instead of a dataset: the photos in this folder (directly inside
-    /// or in scene folders) are labelled by their markers and cut into patches at the model's patch size, all of
-    /// them to calibrate on.
+    /// or in scene folders) are labelled by their markers and cut into examples at the model's patch size, as the
+    /// app cuts them; the correction is written only if it reads each photo, left out in turn, better.
     #[arg(long, value_name = "DIR", requires = "marker_mm")]
     pub photos: Option<PathBuf>,
     /// With --photos: printed side of the marker's black square, in millimetres (1–10000).
@@ -40,12 +43,12 @@ pub struct Args {
     /// With --photos: dictionary of the marker (default: search the common ones).
     #[arg(long = "dictionary", short = 'd', value_name = "D", requires = "photos")]
     pub dictionaries: Vec<String>,
-    /// With --photos: patches per scale bin (1–20000).
-    #[arg(long, default_value_t = 50, value_name = "N", value_parser = within(1usize, 20_000))]
-    pub per_bin: usize,
-    /// With --photos: keep the labels and patches in this folder (default: a temporary folder, removed after).
-    #[arg(long, value_name = "DIR", requires = "photos")]
-    pub keep: Option<PathBuf>,
+    /// With --photos: examples (patches) cut from each photo (1–1000), as the app cuts them.
+    #[arg(long, default_value_t = ExampleSpec::DEFAULT_COUNT, value_name = "N", value_parser = within(1usize, 1000))]
+    pub examples: usize,
+    /// With --photos: write the correction even where it did not beat the model on the photos left out in turn.
+    #[arg(long, requires = "photos")]
+    pub force: bool,
     /// Patches per validation photo, as `lise estimate --patches` will take (1–1000).
     #[arg(long, default_value_t = 50, value_name = "N", value_parser = within(1usize, 1000))]
     pub photo_patches: usize,
@@ -59,59 +62,92 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<()> {
     let device = args.backend.device().map_err(anyhow::Error::msg)?;
-    let Some(photos) = &args.photos else {
+    let Some(photos) = args.photos.clone() else {
         let how =
             Calibration { photos_from: args.photos_from, photo_patches: args.photo_patches, estimate: args.estimate };
         return calibrate(&args.model, &args.patches, &how, device);
     };
-    let work = WorkDir::new(args.keep.clone())?;
-    let patches = patches_of_photos(photos, &args, work.path())?;
-    let how = Calibration { photos_from: None, photo_patches: args.photo_patches, estimate: args.estimate };
-    calibrate(&args.model, &patches, &how, device)
+    calibrate_on_photos(&photos, args, device)
 }
 
-/// Labels the marker photos in `dir` and cuts them into `<work>/patches`,
-/// every patch for validation, at the model's patch size and input, without
-/// zoom: the structure's own scales, read as `lise estimate` will read them.
-fn patches_of_photos(dir: &Path, args: &Args, work: &Path) -> Result<PathBuf> {
-    let meta = read_model_meta(&args.model)?;
-    let photos = structure_photos(dir)?;
-    let detector = super::detect::detector_config(&args.dictionaries, 16.0, true)?;
+/// The quick correction of a structure: the model's output scale from the
+/// examples of its marker photos (`lise::site`, as the app fits it),
+/// written only when it beats the model on each photo left out in turn,
+/// and the interval refitted on those photos' estimates.
+fn calibrate_on_photos(dir: &Path, args: Args, device: burn::tensor::Device) -> Result<()> {
+    let name = args.model.display().to_string();
+    let bytes = lise::fsutil::read_file(&args.model, lise::fsutil::MAX_MODEL_FILE_BYTES)
+        .with_context(|| format!("cannot read {name}"))?;
+    let loaded = model_file::from_bytes(&bytes, &name, &device)?;
     let marker_mm = args.marker_mm.context("--photos needs --marker-mm")?;
-    let labels = super::label::label_photos(&photos, marker_mm, &detector);
-    for l in labels.iter().filter(|l| l.status != LabelStatus::Ok) {
-        eprintln!("lise: {} left out ({}): {}", l.photo.path.display(), l.status, l.reason);
+    let detector = super::detect::detector_config(&args.dictionaries, 16.0, true)?;
+    let spec = ExampleSpec {
+        patch_px: loaded.meta.patch_px,
+        input_px: loaded.meta.network.input_px as u32,
+        count: args.examples,
+        seed: ExampleSpec::DEFAULT_SEED,
+    };
+    let photos = structure_photos(dir)?;
+    let cut: Vec<Result<(PathBuf, PhotoExamples), String>> =
+        photos.par_iter().map(|p| examples_of_photo(&p.path, marker_mm, &detector, &spec)).collect();
+    let mut examples = Vec::new();
+    for result in cut {
+        match result {
+            Ok(e) => examples.push(e),
+            Err(why) => eprintln!("lise: {why}"),
+        }
     }
-    let labelled = labels.iter().filter(|l| l.status == LabelStatus::Ok).count();
-    if labelled == 0 {
+    if examples.is_empty() {
         bail!(
             "none of the {} photos in {} shows a {marker_mm} mm marker that could be read (each is named above): \
              there is nothing to calibrate on",
-            labels.len(),
+            photos.len(),
             dir.display()
         );
     }
-    println!("{labelled} of {} photos in {} labelled by their markers", labels.len(), dir.display());
-    let csv = work.join("labels.csv");
-    super::label::write_csv(&csv, &labels)?;
-    let defaults = DatasetConfig::default();
-    let cfg = DatasetConfig {
-        // The placement seed of the photos' estimates places their patches too.
-        seed: args.estimate.seed,
-        patch_size: PatchSizeRule::Fixed { px: meta.patch_px },
-        out_px: meta.network.input_px as u32,
-        train_patches_per_bin: args.per_bin,
-        test_fraction: 0.0,
-        validation_fraction: 0.0,
-        // The model is read, not trained: each patch at the photo's own scale.
-        zoom: None,
-        ..defaults
-    };
-    let manifest = super::patches::plan_from(&csv, &cfg)?.into_validation_only();
-    let out = work.join("patches");
-    super::patches::write_manifest(&manifest, &out)?;
-    super::patches::cut(&manifest, None, &out)?;
-    Ok(out)
+    println!("{} of {} photos in {} labelled by their markers", examples.len(), photos.len(), dir.display());
+    let mut predictor = NetPredictor::new(&loaded.net, spec.input_px, device.clone());
+    let readings = examples
+        .iter()
+        .map(|(_, e)| e.read_by(&mut predictor, marker_mm))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| anyhow::anyhow!("{name} could not read the examples: {}", e.0))?;
+    let correction =
+        Correction::fit(&readings).with_context(|| format!("{name} cannot be calibrated on {}", dir.display()))?;
+    println!("{}", correction.summary());
+    if !correction.is_used() && !args.force {
+        println!("{name} is left as it was (--force writes the correction anyway)");
+        return Ok(());
+    }
+    let mut meta = loaded.meta;
+    let was = meta.output_scale;
+    meta.output_scale = was * correction.factor;
+    let net = loaded.net.with_output_scale(meta.output_scale);
+    let how = Calibration { photos_from: None, photo_patches: args.photo_patches, estimate: args.estimate };
+    let truths: Vec<(PathBuf, f64)> = examples.iter().map(|(path, e)| (path.clone(), e.marker_px_per_mm)).collect();
+    meta.reliability = fit_reliability(&how, &truths, &net, &meta, device)?;
+    let rewritten = model_file::replace_meta(&bytes, &name, &meta)?;
+    lise::fsutil::write_atomically(&args.model, &rewritten).with_context(|| format!("cannot write {name}"))?;
+    println!("{name}: output scale {was:.4} → {:.4}", meta.output_scale);
+    Ok(())
+}
+
+/// A marker photo's examples, named by its file name as the app names a
+/// photo, or why it has none.
+fn examples_of_photo(
+    path: &Path,
+    marker_mm: f64,
+    detector: &DetectorConfig,
+    spec: &ExampleSpec,
+) -> Result<(PathBuf, PhotoExamples), String> {
+    let left_out = |why: String| format!("{} left out: {why}", path.display());
+    let bytes =
+        lise::fsutil::read_file(path, lise::fsutil::MAX_PHOTO_FILE_BYTES).map_err(|e| left_out(e.to_string()))?;
+    let gray = lise::photo::decode_gray(&bytes).map_err(|e| left_out(format!("unreadable ({e})")))?;
+    let found = lise::marker::detect(&gray, detector);
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let examples = cut_examples(&name, &gray, &found, marker_mm, spec).map_err(|e| left_out(e.to_string()))?;
+    Ok((path.to_owned(), examples))
 }
 
 /// The metadata of the model file at `model`, read and checked.
@@ -140,38 +176,6 @@ fn structure_photos(dir: &Path) -> Result<Vec<SurveyPhoto>> {
         bail!("no photos (jpg, jpeg, png) in {} or its scene folders", dir.display());
     }
     Ok(photos)
-}
-
-/// Where `--photos` puts its labels and patches: the folder asked for, kept
-/// after, or a new one in the system's temporary folder, removed when the
-/// calibration ends, also on an error.
-enum WorkDir {
-    Kept(PathBuf),
-    Temporary(tempfile::TempDir),
-}
-
-impl WorkDir {
-    fn new(keep: Option<PathBuf>) -> Result<WorkDir> {
-        match keep {
-            Some(path) => {
-                std::fs::create_dir_all(&path).with_context(|| format!("cannot create {}", path.display()))?;
-                Ok(WorkDir::Kept(path))
-            }
-            None => Ok(WorkDir::Temporary(
-                tempfile::Builder::new()
-                    .prefix("lise-calibrate-")
-                    .tempdir()
-                    .context("cannot create a temporary folder")?,
-            )),
-        }
-    }
-
-    fn path(&self) -> &Path {
-        match self {
-            WorkDir::Kept(path) => path,
-            WorkDir::Temporary(dir) => dir.path(),
-        }
-    }
 }
 
 /// How the validation photos are estimated when a model is calibrated.
@@ -224,7 +228,13 @@ pub fn calibrate(model: &Path, patches: &Path, how: &Calibration, device: burn::
     let was = meta.output_scale;
     meta.output_scale = factor;
     let net = net.with_output_scale(factor);
-    meta.reliability = fit_reliability(how, &manifest, &net, &meta, device.clone())?;
+    let truths: Vec<(PathBuf, f64)> = manifest
+        .photos
+        .iter()
+        .filter(|p| p.split == Split::Validation)
+        .map(|p| (photo_path(how.photos_from.as_deref(), &p.path), p.px_per_mm))
+        .collect();
+    meta.reliability = fit_reliability(how, &truths, &net, &meta, device.clone())?;
     let rewritten = model_file::replace_meta(&bytes, &name, &meta)?;
     lise::fsutil::write_atomically(model, &rewritten).with_context(|| format!("cannot write {name}"))?;
     println!(
@@ -238,12 +248,12 @@ pub fn calibrate(model: &Path, patches: &Path, how: &Calibration, device: burn::
     Ok(())
 }
 
-/// The reliability of `net`'s photo estimates on the manifest's validation
-/// photos, each against its marker's scale; `None` (said on stderr) when
-/// too few photos could be estimated.
+/// The reliability of `net`'s photo estimates on `photos`, each against
+/// its marker's scale; `None` (said on stderr) when too few photos could
+/// be estimated.
 fn fit_reliability(
     how: &Calibration,
-    manifest: &Manifest,
+    photos: &[(PathBuf, f64)],
     net: &lise::model::ScaleNet,
     meta: &model_file::ModelMeta,
     device: burn::tensor::Device,
@@ -251,12 +261,10 @@ fn fit_reliability(
     let options = how.estimate.options(how.photo_patches, meta);
     let mut predictor = NetPredictor::new(net, meta.network.input_px as u32, device);
     let detector = DetectorConfig::default();
-    let photos: Vec<_> = manifest.photos.iter().filter(|p| p.split == Split::Validation).collect();
     let mut outcomes = Vec::new();
-    for photo in &photos {
-        let path = photo_path(how.photos_from.as_deref(), &photo.path);
-        match estimate_photo(&path, &[], &options, &detector, true, &mut predictor) {
-            Ok((e, _)) => outcomes.push(Outcome::of(&e, photo.px_per_mm)),
+    for (path, truth) in photos {
+        match estimate_photo(path, &[], &options, &detector, true, &mut predictor) {
+            Ok((e, _)) => outcomes.push(Outcome::of(&e, *truth)),
             Err(e) => eprintln!("lise: {} (left out of the interval's calibration)", crate::report::once(e.as_ref())),
         }
     }
