@@ -22,6 +22,18 @@
 //! bytes }` checks an imported file's bytes in full and keeps them under URL
 //! `model`. Both are answered by `"model"` (text: a [`ModelInfo`] as JSON)
 //! or `"model-failed"` (text: why, for the user).
+//!
+//! Calibration to a structure: `{ id, kind: "examples", file, markers,
+//! marker_mm, model, name }` (`markers`: the record's [`FoundMarker`]s as
+//! JSON) cuts a kept marker photo into examples for the model at `model`;
+//! the answer is `"examples"` (text: a [`PhotoExamples`](crate::site::PhotoExamples)
+//! as JSON, `bytes`: its pixels, transferred) or `"examples-failed"` (text:
+//! why). `{ id, kind: "calibrate", model, prefer, sets, pixels }` (`sets`:
+//! [`CalibrationSet`]s as JSON, `pixels`: an array of each set's pixels)
+//! reads them with the model and fits the structure's correction:
+//! `"calibrate-progress"` (text: `done/total` examples), then `"calibrated"`
+//! (text: a [`Correction`](crate::site::Correction) as JSON) or
+//! `"calibrate-failed"`.
 
 use crate::geometry::Point;
 use serde::{Deserialize, Serialize};
@@ -67,6 +79,10 @@ kinds! {
         ModelInfo = "model-info",
         /// Check an imported model file in full and keep it.
         ModelImport = "model-import",
+        /// Cut a kept marker photo into examples for a model.
+        Examples = "examples",
+        /// Read a structure's examples with a model and fit its correction.
+        Calibrate = "calibrate",
     }
 }
 
@@ -83,6 +99,11 @@ kinds! {
         EstimateFailed = "estimate-failed",
         Model = "model",
         ModelFailed = "model-failed",
+        Examples = "examples",
+        ExamplesFailed = "examples-failed",
+        CalibrateProgress = "calibrate-progress",
+        Calibrated = "calibrated",
+        CalibrateFailed = "calibrate-failed",
     }
 }
 
@@ -177,6 +198,88 @@ pub struct TextureEstimate {
     /// back (the worker does not say); none in estimates kept from before.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub model: Option<UsedModel>,
+    /// The structure's correction applied to it, if one was; every figure
+    /// above is corrected already.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub correction: Option<AppliedCorrection>,
+}
+
+/// A structure's correction as a texture estimate carries it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AppliedCorrection {
+    /// What the model's readings were multiplied by.
+    pub factor: f64,
+    /// The structure, as the inspector named it.
+    pub structure: String,
+    /// The model file it was fitted for.
+    pub model: String,
+    pub photos: usize,
+    /// Mean per-photo error on the structure's photos left out in turn,
+    /// before and after, %.
+    pub error_before: f64,
+    pub error_after: f64,
+}
+
+impl AppliedCorrection {
+    /// The correction `c` of `structure` for `model`, if it earned its use.
+    pub fn of(c: &crate::site::Correction, structure: &str, model: &str) -> Option<AppliedCorrection> {
+        Some(AppliedCorrection {
+            factor: c.factor,
+            structure: structure.to_owned(),
+            model: model.to_owned(),
+            photos: c.photos,
+            error_before: c.error_before,
+            error_after: c.error_after.filter(|_| c.is_used())?,
+        })
+    }
+
+    /// "corrected ×0.870 for “Bridge A12” (8 photos)".
+    pub fn describe(&self) -> String {
+        let photos = if self.photos == 1 { "1 photo".to_owned() } else { format!("{} photos", self.photos) };
+        format!("corrected ×{:.3} for “{}” ({photos})", self.factor, self.structure)
+    }
+}
+
+impl TextureEstimate {
+    /// This estimate with `correction` applied (any earlier one undone first).
+    pub fn corrected(self, correction: AppliedCorrection) -> TextureEstimate {
+        let mut e = self.uncorrected();
+        let k = correction.factor;
+        e.scale_by(k);
+        e.correction = Some(correction);
+        e
+    }
+
+    /// This estimate as the model read it, without a structure's correction.
+    pub fn uncorrected(mut self) -> TextureEstimate {
+        if let Some(c) = self.correction.take() {
+            self.scale_by(1.0 / c.factor);
+        }
+        self
+    }
+
+    fn scale_by(&mut self, k: f64) {
+        for v in [&mut self.px_per_mm, &mut self.mean, &mut self.p25, &mut self.p75] {
+            *v *= k;
+        }
+        if let Some([lo, hi]) = &mut self.interval {
+            *lo *= k;
+            *hi *= k;
+        }
+        for p in &mut self.per_patch {
+            p[3] *= k;
+        }
+    }
+}
+
+/// One photo's examples as the page sends them to be read: the examples
+/// (their pixels apart), the marker side the inspection uses now and its
+/// ROIs, which examples must keep clear of.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CalibrationSet {
+    pub examples: crate::site::PhotoExamples,
+    pub marker_mm: f64,
+    pub rois: Vec<crate::measure::Roi>,
 }
 
 /// The model a texture estimate came from, kept with the estimate.
@@ -217,6 +320,7 @@ impl From<&crate::inference::ScaleEstimate> for TextureEstimate {
             fallback: s.fallback.clone(),
             ms: s.ms,
             model: None,
+            correction: None,
         }
     }
 }

@@ -209,7 +209,7 @@ mod tests {
             px_per_mm,
             low,
             high,
-            ScaleSource::Texture { patches: 50, backend: "WebGPU".into(), model: None },
+            ScaleSource::Texture { patches: 50, backend: "WebGPU".into(), model: None, corrected: None },
         )
         .unwrap()
     }

@@ -26,6 +26,10 @@ pub enum ScaleSource {
         backend: String,
         #[serde(default, skip_serializing_if = "Option::is_none")]
         model: Option<String>,
+        /// The structure's correction applied to the model's reading, in
+        /// words ("corrected ×0.870 for “Bridge A12” (8 photos)").
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        corrected: Option<String>,
     },
     /// A line the user drew over a known length, as ImageJ's Set Scale.
     Reference { length_mm: f64 },
@@ -35,11 +39,17 @@ impl fmt::Display for ScaleSource {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             ScaleSource::Marker { dictionary, id } => write!(f, "marker {dictionary} #{id}"),
-            ScaleSource::Texture { patches, backend, model: None } => {
-                write!(f, "texture estimate from {patches} patches ({backend})")
-            }
-            ScaleSource::Texture { patches, backend, model: Some(model) } => {
-                write!(f, "texture estimate of the model “{model}” from {patches} patches ({backend})")
+            ScaleSource::Texture { patches, backend, model, corrected } => {
+                match model {
+                    None => write!(f, "texture estimate from {patches} patches ({backend})")?,
+                    Some(model) => {
+                        write!(f, "texture estimate of the model “{model}” from {patches} patches ({backend})")?
+                    }
+                }
+                match corrected {
+                    Some(how) => write!(f, ", {how}"),
+                    None => Ok(()),
+                }
             }
             ScaleSource::Reference { length_mm } => write!(f, "reference line of {length_mm} mm"),
         }
@@ -243,7 +253,7 @@ mod tests {
     use crate::marker::MarkerScale;
 
     fn texture() -> ScaleSource {
-        ScaleSource::Texture { patches: 50, backend: "cpu".into(), model: None }
+        ScaleSource::Texture { patches: 50, backend: "cpu".into(), model: None, corrected: None }
     }
 
     #[test]

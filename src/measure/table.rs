@@ -147,8 +147,13 @@ mod tests {
     use crate::measure::{Roi, Scale, ScaleSource, measure};
 
     fn scale() -> Scale {
-        Scale::with_range(10.0, 8.0, 12.5, ScaleSource::Texture { patches: 50, backend: "cpu".into(), model: None })
-            .unwrap()
+        Scale::with_range(
+            10.0,
+            8.0,
+            12.5,
+            ScaleSource::Texture { patches: 50, backend: "cpu".into(), model: None, corrected: None },
+        )
+        .unwrap()
     }
 
     #[test]

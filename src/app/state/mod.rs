@@ -17,7 +17,7 @@ use super::inspections::record::{
     new_id,
 };
 use super::inspections::site::{Site, SiteEdit};
-use super::protocol::{Analysis, ModelInfo, Stage, TextureEstimate, UsedModel};
+use super::protocol::{Analysis, AppliedCorrection, ModelInfo, Stage, TextureEstimate, UsedModel};
 use crate::geometry::Point;
 use crate::marker::MarkerScale;
 use crate::measure::ScaleField;
@@ -87,6 +87,9 @@ pub struct AppState {
     pub pending_photo: Option<PendingPhoto>,
     /// An inspection whose photo is being analysed again, to be restored.
     pub reopening: Option<Reopening>,
+    /// The open inspection's structure's correction for the model in use,
+    /// applied to its texture estimates.
+    pub correction: Option<AppliedCorrection>,
 }
 
 impl AppState {
@@ -107,6 +110,7 @@ impl AppState {
             inspection: None,
             pending_photo: None,
             reopening: None,
+            correction: None,
         }
     }
 
@@ -160,6 +164,10 @@ pub enum Action {
         id: u32,
         message: String,
     },
+    /// The correction of the open inspection's structure for the model in
+    /// use (`None`: there is none, or it was undone); the texture estimate
+    /// shown is corrected or restored at once.
+    Correction(Option<AppliedCorrection>),
     /// Picks a drawing tool (`None`: stop drawing); drops an unfinished shape.
     Tool(Option<Tool>),
     /// A point clicked on the photo, in photo pixels.
@@ -279,10 +287,28 @@ impl AppState {
             Action::EstimateDone { id, mut estimate } => match s.texture {
                 Texture::Running { id: running, .. } if running == id => {
                     estimate.model = estimate.model.or_else(|| s.model.as_ref().map(UsedModel::from));
+                    let estimate = match s.correction.clone() {
+                        Some(c) if estimate.model.as_ref().is_some_and(|m| m.name == c.model) => estimate.corrected(c),
+                        _ => estimate,
+                    };
                     s.texture = Texture::Done { id, estimate: Rc::new(estimate) }
                 }
                 _ => return self,
             },
+            Action::Correction(correction) => {
+                if s.correction == correction {
+                    return self;
+                }
+                if let Texture::Done { id, estimate } = &s.texture {
+                    let raw = (**estimate).clone().uncorrected();
+                    let estimate = match &correction {
+                        Some(c) if raw.model.as_ref().is_some_and(|m| m.name == c.model) => raw.corrected(c.clone()),
+                        _ => raw,
+                    };
+                    s.texture = Texture::Done { id: *id, estimate: Rc::new(estimate) };
+                }
+                s.correction = correction;
+            }
             Action::EstimateFailed { id, message } => match s.texture {
                 Texture::Running { id: running, .. } if running == id => s.texture = Texture::Failed(message),
                 _ => return self,
@@ -419,6 +445,7 @@ impl AppState {
             patches: e.patches as u32,
             backend: e.backend.clone(),
             model: e.model.as_ref().map(|m| m.name.clone()),
+            corrected: e.correction.as_ref().map(AppliedCorrection::describe),
         };
         let scale = Scale::with_range(e.px_per_mm, e.p25.min(e.px_per_mm), e.p75.max(e.px_per_mm), source).ok()?;
         let analysis = &self.photo.as_ref()?.analysis;

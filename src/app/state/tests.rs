@@ -524,6 +524,7 @@ fn texture_estimate() -> crate::app::protocol::TextureEstimate {
         fallback: None,
         ms: 12.0,
         model: None,
+        correction: None,
     }
 }
 
@@ -555,6 +556,51 @@ fn a_texture_estimate_keeps_the_name_of_the_model_that_made_it() {
     old.as_object_mut().unwrap().remove("model");
     let old: crate::app::protocol::TextureEstimate = serde_json::from_value(old).unwrap();
     assert_eq!(old.model, None);
+}
+
+#[test]
+fn a_structure_correction_applies_to_its_models_estimates_and_is_undone_whole() {
+    use crate::app::inspections::record::ScaleChoice;
+    use crate::app::protocol::{AppliedCorrection, ModelInfo};
+    use crate::app::state::Texture;
+    let model = |name: &str| ModelInfo {
+        name: name.into(),
+        url: format!("blob:{name}"),
+        imported: false,
+        summary: String::new(),
+        accuracy: String::new(),
+    };
+    let correction = AppliedCorrection {
+        factor: 0.8,
+        structure: "Bridge A12".into(),
+        model: "demo.lise".into(),
+        photos: 4,
+        error_before: 25.0,
+        error_after: 3.0,
+    };
+    let s = measured_inspection()
+        .apply(Action::Model(model("demo.lise")))
+        .apply(Action::Correction(Some(correction.clone())));
+    let s =
+        s.apply(Action::EstimateStarted { id: 5 }).apply(Action::EstimateDone { id: 5, estimate: texture_estimate() });
+    let Texture::Done { estimate, .. } = &s.texture else { panic!("no estimate") };
+    assert!((estimate.px_per_mm - 2.4).abs() < 1e-12 && (estimate.per_patch[0][3] - 3.2).abs() < 1e-12, "{estimate:?}");
+    assert_eq!(estimate.interval.map(|[lo, _]| (lo * 1e9).round() / 1e9), Some(2.24));
+    let s = s.apply(Action::ChooseScale(ScaleChoice::Texture));
+    let footer = s.png_footer(1.0);
+    assert!(footer[0].contains("corrected ×0.800 for “Bridge A12” (4 photos)"), "{footer:?}");
+    let record = s.inspection_record(1.0).unwrap();
+    assert_eq!(record.texture.as_ref().and_then(|t| t.correction.as_ref()), Some(&correction), "kept in the record");
+    // Undone: the estimate is the model's own again.
+    let undone = s.apply(Action::Correction(None));
+    let Texture::Done { estimate, .. } = &undone.texture else { panic!("no estimate") };
+    assert!(estimate.correction.is_none() && (estimate.px_per_mm - 3.0).abs() < 1e-12, "{estimate:?}");
+    assert!((estimate.p75 - 3.2).abs() < 1e-12);
+    // A correction fitted for another model is not applied to this one's estimate.
+    let other = AppliedCorrection { model: "pier-3.lise".into(), ..correction };
+    let s = undone.apply(Action::Correction(Some(other)));
+    let Texture::Done { estimate, .. } = &s.texture else { panic!("no estimate") };
+    assert!(estimate.correction.is_none() && (estimate.px_per_mm - 3.0).abs() < 1e-12, "{estimate:?}");
 }
 
 #[test]
