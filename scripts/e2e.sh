@@ -42,6 +42,14 @@ synth() {
 synth marker --size 1600x1200 --px-per-mm 2:5 --tilt-deg 0:15 --seed 11
 synth blank --size 1200x900 --px-per-mm 2:5 --markers 0 --seed 12
 synth big --size 5472x3648 --px-per-mm 3:8 --tilt-deg 0:15 --seed 13
+# A structure the demo model was not made for (docs/site-calibration.md): three photos with a
+# 40 mm marker to calibrate on, and one without to measure.
+site() {
+  "$LISE" synth "$FIX/$1" --structures 1 --structure-seed 9137 --texture asphalt --images-per-scene 1 \
+    --size 1200x900 --px-per-mm 3:6 --marker-mm 40 "${@:2}" >/dev/null || fail "lise synth $1 failed"
+}
+site site --scenes 3 --seed 31
+site site-blank --scenes 1 --markers 0 --seed 32
 
 echo "[e2e] running the browser tests"
 args=(--dist "$OUT/dist" --fixtures "$FIX" --report "$OUT/report.json")

@@ -1,6 +1,6 @@
 //! What the page keeps in the browser's localStorage, and under which keys:
 //! the marker side last entered, the inspection open, the imported model in
-//! use. Storage can be missing or refused (private windows, full quota):
+//! use, and each structure's calibration for each model. Storage can be missing or refused (private windows, full quota):
 //! then the defaults apply and nothing fails.
 
 use super::state::valid_marker_mm;
@@ -8,6 +8,7 @@ use super::state::valid_marker_mm;
 const MARKER_MM_KEY: &str = "lise.marker_mm";
 const OPEN_INSPECTION_KEY: &str = "lise.inspection.open";
 const MODEL_KEY: &str = "lise.model";
+const CORRECTION_KEY: &str = "lise.correction";
 
 /// The printed marker side the thesis's survey used, mm.
 pub const DEFAULT_MARKER_MM: f64 = 94.0;
@@ -61,5 +62,40 @@ pub fn remember_model(imported: Option<(&str, &str)>) {
             Some((url, name)) => s.set_item(MODEL_KEY, &format!("{url}\n{name}")),
             None => s.remove_item(MODEL_KEY),
         };
+    }
+}
+
+/// A structure's last calibration for one model, as kept.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct KeptCalibration {
+    /// The structure as the inspector named it.
+    pub structure: String,
+    pub correction: crate::site::Correction,
+    /// Photos of the structure that gave no examples, each with why.
+    #[serde(default)]
+    pub left_out: Vec<String>,
+}
+
+/// The key of `structure`'s calibration for the model at `model_url`.
+fn calibration_key(structure: &str, model_url: &str) -> String {
+    let structure = crate::app::inspections::site::structure_key(structure);
+    format!("{CORRECTION_KEY}\n{structure}\n{model_url}")
+}
+
+/// `structure`'s last calibration for the model at `model_url`.
+pub fn calibration(structure: &str, model_url: &str) -> Option<KeptCalibration> {
+    let json = storage()?.get_item(&calibration_key(structure, model_url)).ok()??;
+    serde_json::from_str(&json).ok()
+}
+
+/// Keeps `calibration` for its structure and the model at `model_url`
+/// (`None`: forgets it); false where storage refused it.
+pub fn keep_calibration(structure: &str, model_url: &str, calibration: Option<&KeptCalibration>) -> bool {
+    let Some(s) = storage() else { return false };
+    let key = calibration_key(structure, model_url);
+    match calibration.map(serde_json::to_string) {
+        Some(Ok(json)) => s.set_item(&key, &json).is_ok(),
+        Some(Err(_)) => false,
+        None => s.remove_item(&key).is_ok(),
     }
 }

@@ -55,6 +55,23 @@ struct Inner {
     last_file: Option<(u32, File)>,
     /// Set once the worker died during an estimate: later ones use the CPU.
     gpu_failed: bool,
+    /// The calibration requests the worker holds, answered through promises.
+    asked: Vec<Asked>,
+}
+
+/// A request whose answer settles a promise: resolved with the answer
+/// (`{ text, bytes? }`), rejected with why, told of progress on the way.
+struct Asked {
+    id: u32,
+    resolve: js_sys::Function,
+    reject: js_sys::Function,
+    on_progress: Option<Callback<(usize, usize)>>,
+}
+
+/// An answer to [`Analyser::ask`]: its text and, for examples, their pixels.
+pub struct Answered {
+    pub text: String,
+    pub bytes: Option<Vec<u8>>,
 }
 
 struct ModelRequest {
@@ -95,6 +112,7 @@ impl Analyser {
                 estimating: None,
                 last_file: None,
                 gpu_failed: false,
+                asked: Vec::new(),
             })),
         };
         // The worker starts with the first request (the model's description,
@@ -146,6 +164,46 @@ impl Analyser {
         }
     }
 
+    /// Asks the worker `kind` with `fields` and waits for its answer;
+    /// `on_progress` hears `done/total` on the way. An error is the
+    /// worker's message for the user.
+    pub async fn ask(
+        &self,
+        kind: Ask,
+        fields: &[(&str, JsValue)],
+        on_progress: Option<Callback<(usize, usize)>>,
+    ) -> Result<Answered, String> {
+        let id = {
+            let mut inner = self.inner.borrow_mut();
+            inner.next_model_id += 1;
+            inner.next_model_id
+        };
+        let mut settle = None;
+        let promise = js_sys::Promise::new(&mut |resolve, reject| settle = Some((resolve, reject)));
+        let (resolve, reject) = settle.ok_or("the browser made no promise")?;
+        self.inner.borrow_mut().asked.push(Asked { id, resolve, reject, on_progress });
+        let mut all = vec![("id", JsValue::from(id)), ("kind", kind.name().into())];
+        all.extend(fields.iter().cloned());
+        if let Err(why) = self.send(&message(&all)) {
+            self.take_asked(id);
+            return Err(why);
+        }
+        let answer =
+            wasm_bindgen_futures::JsFuture::from(promise).await.map_err(|e| e.as_string().unwrap_or_default())?;
+        let text = Reflect::get(&answer, &"text".into()).ok().and_then(|t| t.as_string()).unwrap_or_default();
+        let bytes = Reflect::get(&answer, &"bytes".into())
+            .ok()
+            .filter(|b| b.is_instance_of::<js_sys::Uint8Array>())
+            .map(|b| js_sys::Uint8Array::new(&b).to_vec());
+        Ok(Answered { text, bytes })
+    }
+
+    fn take_asked(&self, id: u32) -> Option<Asked> {
+        let mut inner = self.inner.borrow_mut();
+        let at = inner.asked.iter().position(|a| a.id == id)?;
+        Some(inner.asked.remove(at))
+    }
+
     /// Posts `msg` to the worker, started first if there is none.
     fn send(&self, msg: &js_sys::Object) -> Result<(), String> {
         self.ensure_worker()?;
@@ -191,6 +249,9 @@ impl Analyser {
             run.worker.terminate();
         }
         inner.busy = None;
+        for a in std::mem::take(&mut inner.asked) {
+            let _ = a.reject.call1(&JsValue::NULL, &"stopped: another photo was chosen".into());
+        }
         if let Some(id) = inner.estimating.take() {
             let on_reply = inner.on_reply.clone();
             drop(inner);
@@ -247,6 +308,27 @@ impl Analyser {
         let text = get("text").and_then(|v| v.as_string()).unwrap_or_default();
         let Some(kind) = kind else { return };
         let reply = match kind {
+            Answer::Examples | Answer::Calibrated => {
+                if let Some(asked) = self.take_asked(id) {
+                    let _ = asked.resolve.call1(&JsValue::NULL, &data);
+                }
+                return;
+            }
+            Answer::ExamplesFailed | Answer::CalibrateFailed => {
+                if let Some(asked) = self.take_asked(id) {
+                    let _ = asked.reject.call1(&JsValue::NULL, &JsValue::from_str(&text));
+                }
+                return;
+            }
+            Answer::CalibrateProgress => {
+                let on_progress =
+                    self.inner.borrow().asked.iter().find(|a| a.id == id).and_then(|a| a.on_progress.clone());
+                let mut parts = text.split('/').map(|n| n.parse::<usize>().unwrap_or(0));
+                if let Some(on_progress) = on_progress {
+                    on_progress.emit((parts.next().unwrap_or(0), parts.next().unwrap_or(0)));
+                }
+                return;
+            }
             Answer::Ready => {
                 if let Some(run) = self.inner.borrow_mut().worker.as_mut() {
                     run.ready = true;
@@ -324,6 +406,7 @@ impl Analyser {
             }
             (ready, inner.busy.take(), inner.estimating.take(), std::mem::take(&mut inner.models))
         };
+        let asked = std::mem::take(&mut self.inner.borrow_mut().asked);
         web_sys::console::error_1(&format!("lise: analysis worker failed: {message}").into());
         let why = if ready {
             format!("the analysis stopped unexpectedly ({message})")
@@ -332,6 +415,9 @@ impl Analyser {
         };
         for request in models {
             self.reply(request.failed(why.clone()));
+        }
+        for a in asked {
+            let _ = a.reject.call1(&JsValue::NULL, &JsValue::from_str(&why));
         }
         if let Some(id) = busy {
             self.reply(Reply::Failed(id, why.clone()));
@@ -370,7 +456,7 @@ fn message(fields: &[(&str, JsValue)]) -> js_sys::Object {
 
 /// The backend asked for in the page's address: `?backend=webgpu`, `cpu`
 /// or `auto`, the default (the faster of the two in a warm-up).
-fn backend_setting() -> String {
+pub fn backend_setting() -> String {
     let search = web_sys::window()
         .and_then(|w| Reflect::get(&w, &"location".into()).ok())
         .and_then(|l| Reflect::get(&l, &"search".into()).ok())

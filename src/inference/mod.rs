@@ -281,7 +281,7 @@ thread_local! {
 }
 
 /// Lets the event loop run (input, painting, messages) before the next batch.
-async fn yield_now() {
+pub async fn yield_now() {
     #[cfg(target_arch = "wasm32")]
     gloo_timers::future::TimeoutFuture::new(0).await;
 }

@@ -3,7 +3,8 @@
 //   node tests/e2e/run.mjs --dist DIR --fixtures DIR [--screenshots DIR] [--report FILE] [--only REGEX]
 //
 // The fixtures folder holds synthetic photos made by `lise synth` (scripts/e2e.sh
-// makes them): marker/ (one marker, 1600×1200), big/ (20 MP), blank/ (no marker),
+// makes them): marker/ (one marker, 1600×1200), big/ (20 MP), blank/ (no marker), site/ and
+// site-blank/ (three photos with a marker and one without of one structure),
 // each an image with its ground-truth JSON beside it. Prints one line per test
 // and closes with "N passed, N failed"; exits non-zero if any failed.
 import { chromium } from 'playwright-core';
@@ -1407,6 +1408,102 @@ test('the same crack in two inspections of a structure, named alike, shows its h
   assert((await reported.getByTestId('history-row').count()) === 2, 'the report tables both');
   await page.getByTestId('report-close').click();
   console.log(`   C-7: ${before.toFixed(1)} → ${after.toFixed(1)} mm; ${change}; in the report too`);
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await page.close();
+});
+
+/** Every image of a fixture, one per scene, in scene order, with its truth. */
+async function fixtures_of(name) {
+  const dir = join(fixtures, name);
+  const scenes = (await readdir(dir, { withFileTypes: true })).filter((e) => e.isDirectory()).map((e) => e.name).sort();
+  const out = [];
+  for (const scene of scenes) {
+    const image = await findImage(join(dir, scene));
+    out.push({ image, truth: JSON.parse(await readFile(image.replace(/\.(jpe?g|png)$/i, '.json'), 'utf8')), bytes: await readFile(image) });
+  }
+  return out;
+}
+
+/** How many examples rows the device keeps. */
+async function examplesKept(page) {
+  return page.evaluate(() => new Promise((resolve, reject) => {
+    const open = indexedDB.open('lise');
+    open.onerror = () => reject(open.error);
+    open.onsuccess = () => {
+      const db = open.result;
+      const count = db.transaction('examples').objectStore('examples').count();
+      count.onsuccess = () => { resolve(count.result); db.close(); };
+      count.onerror = () => reject(count.error);
+    };
+  }));
+}
+
+test('calibrated on three marker photos of a structure the model reads high, a marker-free photo of it reads closer to the truth; undone at a tap; kept through a reload; the examples go with their photos', async ({ context, url }) => {
+  const { page, errors } = await openApp(context, `${url}?backend=cpu`);
+  await page.getByTestId('marker-mm-input').fill('40');
+  const photos = await fixtures_of('site');
+  const [bare] = await fixtures_of('site-blank');
+  assert(photos.length === 3, `three marker photos: ${photos.length}`);
+  for (const [i, photo] of photos.entries()) {
+    await upload(page, `asphalt-${i + 1}.jpg`, 'image/jpeg', photo.bytes);
+    await openedAs(page, `asphalt-${i + 1}`);
+    await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+    if (i === 0) await page.getByTestId('site-structure').fill('Car park B');
+    await page.waitForFunction(() => document.querySelector('[data-testid="inspection-item"].open')?.textContent.includes('Car park B'));
+  }
+  const card = page.getByTestId('calibration');
+  assert(/3 inspections of “Car park B”/.test(await page.getByTestId('calibration-photos').textContent()), await card.textContent());
+  await page.getByTestId('calibrate').click();
+  const result = page.getByTestId('calibration-result');
+  await result.waitFor({ timeout: 180_000 });
+  const said = await result.textContent();
+  const factor = parseFloat(await result.getAttribute('data-factor'));
+  assert((await result.getAttribute('data-used')) === 'true' && factor < 1, `the correction is earned and lowers the reading: ${said}`);
+  assert(/^Texture reads \d+ % high on this structure: corrected ×0\.\d{3} from 3 photos \(\d+ examples\); on each photo left out in turn the error falls from [\d.]+ % to [\d.]+ %\.$/.test(said), said);
+  assert((await examplesKept(page)) === 3, `examples kept for each photo: ${await examplesKept(page)}`);
+
+  // A marker-free photo of the same structure: its estimate comes corrected, and named so.
+  await upload(page, 'asphalt-bare.jpg', 'image/jpeg', bare.bytes);
+  await openedAs(page, 'asphalt-bare');
+  await page.getByTestId('no-marker').waitFor({ timeout: 60_000 });
+  const corrected = await textureEstimate(page);
+  const value = page.getByTestId('texture-value');
+  const correctedValue = parseFloat(await value.getAttribute('data-value'));
+  const note = await page.getByTestId('texture-correction').textContent();
+  assert(note.startsWith(`Corrected ×${factor.toFixed(3)} for “Car park B” (3 photos): the model read`), note);
+  const truth = bare.truth.px_per_mm;
+  const raw = correctedValue / factor;
+  const err = (v) => Math.abs(v / truth - 1) * 100;
+  assert(err(correctedValue) < err(raw), `corrected ${correctedValue.toFixed(3)} against the model's ${raw.toFixed(3)}, truth ${truth.toFixed(3)}`);
+  assert(/corrected ×0\.\d{3} for “Car park B”/.test(await page.getByTestId('measure-scale-source').textContent()), 'the scale names the correction');
+
+  // Undone: the model's own reading again, at once.
+  await page.getByTestId('calibration-undo').click();
+  await page.waitForFunction((v) => parseFloat(document.querySelector('[data-testid="texture-value"]').dataset.value) !== v, correctedValue);
+  const undone = parseFloat(await value.getAttribute('data-value'));
+  assert(near(undone, raw, 1e-9), `undone: ${undone} against ${raw}`);
+  assert((await page.getByTestId('texture-correction').count()) === 0, 'no correction named');
+  assert(/Correction undone/.test(await page.getByTestId('calibration-status').textContent()), 'said so');
+
+  // Again, from the examples kept (the photos are not cut again); kept through a reload.
+  await page.getByTestId('calibrate').click();
+  await page.waitForFunction(() => document.querySelector('[data-testid="calibration-result"]')?.dataset.used === 'true', null, { timeout: 120_000 });
+  assert(near(parseFloat(await result.getAttribute('data-factor')), factor, 1e-12), 'the same correction');
+  await page.waitForFunction((v) => Math.abs(parseFloat(document.querySelector('[data-testid="texture-value"]').dataset.value) - v) < 1e-9 * v, correctedValue);
+  await page.waitForTimeout(500);
+  await page.reload();
+  await page.getByTestId('calibration-result').waitFor({ timeout: 60_000 });
+  await page.getByTestId('texture-correction').waitFor({ timeout: 60_000 });
+  assert(near(parseFloat(await value.getAttribute('data-value')), correctedValue, 1e-9), 'the reopened estimate is the corrected one');
+
+  // Deleting a photo's inspection deletes its examples.
+  const first = page.locator('[data-testid="inspection-item"]', { hasText: 'asphalt-1' });
+  await first.getByTestId('inspection-delete').click();
+  await first.getByTestId('inspection-confirm-delete').click();
+  await page.waitForFunction(() => document.querySelectorAll('[data-testid="inspection-item"]').length === 3);
+  assert((await examplesKept(page)) === 2, `examples after a delete: ${await examplesKept(page)}`);
+  console.log(`   ${said}`);
+  console.log(`   marker-free photo: truth ${truth.toFixed(3)} px/mm, model ${raw.toFixed(3)} (${err(raw).toFixed(1)} %), corrected ${correctedValue.toFixed(3)} (${err(correctedValue).toFixed(1)} %); ${corrected.backend}`);
   assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
   await page.close();
 });

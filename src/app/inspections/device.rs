@@ -3,7 +3,7 @@
 
 use super::idb;
 use super::record::{Inspection, Summary};
-use super::store::{InspectionStore, MemoryStore};
+use super::store::{InspectionStore, KeptExamples, MemoryStore};
 use std::cell::RefCell;
 use std::collections::HashSet;
 use web_sys::Blob;
@@ -72,6 +72,23 @@ impl InspectionStore for Store {
         match &self.backend {
             Backend::Idb(s) => s.delete(id).await,
             Backend::Memory(s) => s.delete(id).await,
+        }
+    }
+
+    async fn save_examples(&self, id: &str, model: &str, json: &str, pixels: &[u8]) -> Result<(), String> {
+        if self.deleted.borrow().contains(id) {
+            return Ok(());
+        }
+        match &self.backend {
+            Backend::Idb(s) => s.save_examples(id, model, json, pixels).await,
+            Backend::Memory(s) => s.save_examples(id, model, json, pixels).await,
+        }
+    }
+
+    async fn load_examples(&self, id: &str) -> Result<Option<KeptExamples>, String> {
+        match &self.backend {
+            Backend::Idb(s) => s.load_examples(id).await,
+            Backend::Memory(s) => s.load_examples(id).await,
         }
     }
 }

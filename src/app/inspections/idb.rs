@@ -2,26 +2,30 @@
 //! keeps them across reloads, crashes and offline visits, and holds photos
 //! as `Blob`s without copying them into text.
 //!
-//! Database `lise`, version 1, two object stores keyed by the inspection's
+//! Database `lise`, version 2, three object stores keyed by the inspection's
 //! id (out-of-line keys): `inspections` holds each record's JSON
-//! ([`Inspection::to_json`]), `photos` its photo `Blob`. Each save or delete
-//! is one transaction over both, so a record never lands without its photo;
+//! ([`Inspection::to_json`]), `photos` its photo `Blob`, and `examples`
+//! (from version 2) the examples cut from its photo to calibrate a model to
+//! the structure (`{ model, json, pixels }`: the model they were cut for,
+//! their JSON and a `Uint8Array`). Each save or delete of a record is one
+//! transaction over all three, so a record never lands without its photo;
 //! a write counts as done only when its transaction commits, which is where
 //! a full quota shows (the transaction aborts with `QuotaExceededError`).
 //!
 //! Only the page builds this (feature `ui`): the worker keeps nothing.
 
 use super::record::{Inspection, Summary};
-use super::store::{InspectionStore, newest_first};
+use super::store::{InspectionStore, KeptExamples, newest_first};
 use idb::{Database, DatabaseEvent, Factory, ObjectStore, ObjectStoreParams, Transaction, TransactionMode};
 use std::future::IntoFuture;
 use wasm_bindgen::{JsCast, JsValue};
 use web_sys::Blob;
 
 const DATABASE: &str = "lise";
-const DB_VERSION: u32 = 1;
+const DB_VERSION: u32 = 2;
 const RECORDS: &str = "inspections";
 const PHOTOS: &str = "photos";
+const EXAMPLES: &str = "examples";
 
 /// An open connection to the database.
 pub struct IdbStore {
@@ -51,11 +55,11 @@ impl IdbStore {
     }
 }
 
-/// The two stores, made on the first visit (and on any later upgrade that
-/// finds them missing).
+/// The stores, made on the first visit (and on any later upgrade that
+/// finds them missing: a version 1 database gains `examples`).
 fn create_stores(db: &Database) {
     let existing = db.store_names();
-    for name in [RECORDS, PHOTOS] {
+    for name in [RECORDS, PHOTOS, EXAMPLES] {
         if !existing.iter().any(|n| n == name) {
             let _ = db.create_object_store(name, ObjectStoreParams::new());
         }
@@ -111,10 +115,40 @@ impl InspectionStore for IdbStore {
     }
 
     async fn delete(&self, id: &str) -> Result<(), String> {
-        let (tx, records, photos) = self.transaction(TransactionMode::ReadWrite)?;
-        records.delete(JsValue::from_str(id)).map_err(text)?.await.map_err(text)?;
-        photos.delete(JsValue::from_str(id)).map_err(text)?.await.map_err(text)?;
+        let tx = self.db.transaction(&[RECORDS, PHOTOS, EXAMPLES], TransactionMode::ReadWrite).map_err(text)?;
+        let records = tx.object_store(RECORDS).map_err(text)?;
+        for name in [RECORDS, PHOTOS, EXAMPLES] {
+            tx.object_store(name).map_err(text)?.delete(JsValue::from_str(id)).map_err(text)?.await.map_err(text)?;
+        }
         commit(tx, &records).await
+    }
+
+    async fn save_examples(&self, id: &str, model: &str, json: &str, pixels: &[u8]) -> Result<(), String> {
+        let tx = self.db.transaction(&[EXAMPLES], TransactionMode::ReadWrite).map_err(text)?;
+        let store = tx.object_store(EXAMPLES).map_err(text)?;
+        let value = js_sys::Object::new();
+        let set = |k: &str, v: &JsValue| js_sys::Reflect::set(&value, &k.into(), v).map(drop);
+        set("model", &model.into())
+            .and(set("json", &json.into()))
+            .and(set("pixels", &js_sys::Uint8Array::from(pixels)))
+            .map_err(|_| "the examples could not be prepared for storage".to_string())?;
+        store.put(&value, Some(&JsValue::from_str(id))).map_err(text)?.await.map_err(text)?;
+        commit(tx, &store).await
+    }
+
+    async fn load_examples(&self, id: &str) -> Result<Option<KeptExamples>, String> {
+        let tx = self.db.transaction(&[EXAMPLES], TransactionMode::ReadOnly).map_err(text)?;
+        let store = tx.object_store(EXAMPLES).map_err(text)?;
+        let Some(value) = store.get(JsValue::from_str(id)).map_err(text)?.await.map_err(text)? else { return Ok(None) };
+        let field = |k: &str| js_sys::Reflect::get(&value, &k.into()).ok();
+        let text_of = |k: &str| field(k).and_then(|v| v.as_string());
+        let pixels = field("pixels").filter(|p| p.is_instance_of::<js_sys::Uint8Array>());
+        match (text_of("model"), text_of("json"), pixels) {
+            (Some(model), Some(json), Some(pixels)) => {
+                Ok(Some(KeptExamples { model, json, pixels: js_sys::Uint8Array::new(&pixels).to_vec() }))
+            }
+            _ => Ok(None),
+        }
     }
 }
 

@@ -24,8 +24,22 @@ pub trait InspectionStore {
     async fn list(&self) -> Result<Vec<Summary>, String>;
     /// The inspection `id` with its photo; `None` if there is none.
     async fn load(&self, id: &str) -> Result<Option<(Inspection, Blob)>, String>;
-    /// Forgets inspection `id` and its photo (no error if there was none).
+    /// Forgets inspection `id`, its photo and its examples (no error if there was none).
     async fn delete(&self, id: &str) -> Result<(), String>;
+    /// Keeps the examples cut from inspection `id`'s photo for the model
+    /// `model`: their JSON and pixels, replacing any kept before.
+    async fn save_examples(&self, id: &str, model: &str, json: &str, pixels: &[u8]) -> Result<(), String>;
+    /// The examples kept for inspection `id`: the model they were cut for,
+    /// their JSON and pixels.
+    async fn load_examples(&self, id: &str) -> Result<Option<KeptExamples>, String>;
+}
+
+/// Examples as a store keeps them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KeptExamples {
+    pub model: String,
+    pub json: String,
+    pub pixels: Vec<u8>,
 }
 
 /// Newest first, by the time each was made (opening an old one does not
@@ -39,6 +53,7 @@ pub fn newest_first(mut items: Vec<Summary>) -> Vec<Summary> {
 #[derive(Default)]
 pub struct MemoryStore {
     records: RefCell<BTreeMap<String, (String, Option<Blob>)>>,
+    examples: RefCell<BTreeMap<String, KeptExamples>>,
     /// Set to make every call fail with this message (tests of the errors).
     pub fail_with: RefCell<Option<String>>,
 }
@@ -75,6 +90,19 @@ impl InspectionStore for MemoryStore {
     async fn delete(&self, id: &str) -> Result<(), String> {
         self.check()?;
         self.records.borrow_mut().remove(id);
+        self.examples.borrow_mut().remove(id);
         Ok(())
+    }
+
+    async fn save_examples(&self, id: &str, model: &str, json: &str, pixels: &[u8]) -> Result<(), String> {
+        self.check()?;
+        let kept = KeptExamples { model: model.into(), json: json.into(), pixels: pixels.to_vec() };
+        self.examples.borrow_mut().insert(id.into(), kept);
+        Ok(())
+    }
+
+    async fn load_examples(&self, id: &str) -> Result<Option<KeptExamples>, String> {
+        self.check()?;
+        Ok(self.examples.borrow().get(id).cloned())
     }
 }

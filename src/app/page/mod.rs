@@ -1,7 +1,8 @@
 //! The page's Yew function components, one per file: [`root::App`] holds the
 //! state (one reducer, [`crate::app::state`]) and lays out the rest: the
 //! photo view and its tool bar, the scale and texture readouts, the results
-//! table with the selected defect's history ([`defect_history`]), the model panel, the photo picker, progress and errors; the
+//! table with the selected defect's history ([`defect_history`]), the
+//! calibration to the structure ([`site_calibration`]), the model panel, the photo picker, progress and errors; the
 //! annotated PNG export ([`annotate`]) and the printable report
 //! ([`report`]).
 
@@ -20,6 +21,7 @@ pub mod report;
 pub mod roi_table;
 pub mod root;
 pub mod scale_readout;
+pub mod site_calibration;
 pub mod texture_readout;
 pub mod toolbar;
 

@@ -10,6 +10,7 @@ use super::photo_view::PhotoView;
 use super::progress::Progress;
 use super::roi_table::RoiTable;
 use super::scale_readout::ScaleReadout;
+use super::site_calibration::SiteCalibration;
 use super::texture_readout::TextureReadout;
 use super::toolbar::{Toolbar, ZOOM_STEP};
 use crate::app::inspections::backup_panel::BackupPanel;
@@ -201,6 +202,7 @@ pub fn App() -> Html {
     };
     let on_dismiss = Callback::from(state.dispatcher()).reform(|_: ()| Action::DismissError);
     let history_kept = Kept { store: kept.store.clone(), items: kept.items.clone() };
+    let on_correction = Callback::from(state.dispatcher()).reform(Action::Correction);
 
     html! {
         <>
@@ -238,11 +240,14 @@ pub fn App() -> Html {
                             <TextureReadout texture={state.texture.clone()} {marker_px_per_mm} {tilt} {on_estimate} {on_cancel} />
                             <RoiTable state={state.clone()} photo_file={source} {preview} kept={history_kept.clone()} {on_choose} {on_reference_mm}
                                 {on_delete} {on_select} />
-                            <DefectHistory state={state.clone()} kept={history_kept} />
+                            <DefectHistory state={state.clone()} kept={history_kept.clone()} />
                             if let Some(current) = &state.inspection {
                                 <InspectionDetails name={AttrValue::from(current.name.clone())} site={current.site.clone()}
                                     created_ms={current.created_ms} known_structures={known_structures(&kept.items)}
                                     on_rename={kept.on_rename.clone()} on_site={on_site} />
+                                <SiteCalibration structure={AttrValue::from(current.site.structure.clone())}
+                                    kept={history_kept.clone()} model={state.model.clone()} analyser={analyser.clone()}
+                                    {on_correction} />
                             }
                         </div>
                     </div>

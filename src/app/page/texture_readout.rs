@@ -45,13 +45,18 @@ pub fn TextureReadout(props: &TextureReadoutProps) -> Html {
             html! {
                 <>
                     <p class="scale">
-                        <output data-testid="texture-value" data-run={id.to_string()} aria-live="polite">{format_sig(e.px_per_mm, 4)}{" px/mm"}</output>
+                        <output data-testid="texture-value" data-run={id.to_string()} data-value={e.px_per_mm.to_string()} aria-live="polite">{format_sig(e.px_per_mm, 4)}{" px/mm"}</output>
                     </p>
                     <p class="source">
                         {"from the texture, "}
                         <span data-testid="texture-range">{format!("{}–{} px/mm", format_sig(e.p25, 3), format_sig(e.p75, 3))}</span>
                         {" (middle half of the patches)"}
                     </p>
+                    if let Some(c) = &e.correction {
+                        <p class="detail" data-testid="texture-correction">
+                            {format!("{}: the model read {} px/mm.", capitalised(&c.describe()), format_sig(e.px_per_mm / c.factor, 4))}
+                        </p>
+                    }
                     if let (Some([lo, hi]), Some(coverage)) = (e.interval, e.coverage) {
                         <p class="detail" data-testid="texture-interval">
                             {format!(
@@ -110,6 +115,11 @@ pub fn TextureReadout(props: &TextureReadoutProps) -> Html {
             }
         </section>
     }
+}
+
+fn capitalised(text: &str) -> String {
+    let mut chars = text.chars();
+    chars.next().map(|c| c.to_uppercase().chain(chars).collect()).unwrap_or_default()
 }
 
 /// The chart's drawing box, in SVG user units (it scales to the card).

@@ -5,9 +5,11 @@
 pub mod texture;
 
 use crate::app::photo_analysis::{self, now_ms};
-use crate::app::protocol::{Answer, Ask, FoundMarker, ModelInfo, Stage};
+use crate::app::protocol::{Answer, Ask, CalibrationSet, FoundMarker, ModelInfo, Stage};
 use crate::inference::Prefer;
+use crate::marker::Detection;
 use crate::model_file;
+use crate::site::{Correction, ExampleSpec, cut_examples};
 use js_sys::{Array, Object, Reflect};
 use std::rc::Rc;
 use texture::{Photo, TextureService, model_bytes};
@@ -51,6 +53,35 @@ pub fn serve(scope: DedicatedWorkerGlobalScope) {
                     match info.and_then(|i| serde_json::to_string(&i).map_err(|e| e.to_string())) {
                         Ok(json) => post(&scope, id, Answer::Model, &json, None),
                         Err(message) => post(&scope, id, Answer::ModelFailed, &message, None),
+                    }
+                });
+            }
+            Some(Ask::Examples) => {
+                let text = |k: &str| get(k).and_then(|v| v.as_string()).unwrap_or_default();
+                let file = get("file").and_then(|v| v.dyn_into::<Blob>().ok());
+                let mm = get("marker_mm").and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
+                let (markers, model, name) = (text("markers"), text("model"), text("name"));
+                wasm_bindgen_futures::spawn_local(async move {
+                    let Some(file) = file else {
+                        return post(&scope, id, Answer::ExamplesFailed, "the page sent no photo", None);
+                    };
+                    match examples_of(&file, &markers, mm, &model, &name).await {
+                        Ok((json, pixels)) => post_bytes(&scope, id, Answer::Examples, &json, pixels),
+                        Err(message) => post(&scope, id, Answer::ExamplesFailed, &message, None),
+                    }
+                });
+            }
+            Some(Ask::Calibrate) => {
+                let model = get("model").and_then(|v| v.as_string()).unwrap_or_default();
+                let prefer = Prefer::from_setting(&get("prefer").and_then(|v| v.as_string()).unwrap_or_default());
+                let sets = get("sets").and_then(|v| v.as_string()).unwrap_or_default();
+                let pixels: Vec<Vec<u8>> = get("pixels")
+                    .map(|v| Array::from(&v).iter().map(|p| js_sys::Uint8Array::new(&p).to_vec()).collect())
+                    .unwrap_or_default();
+                wasm_bindgen_futures::spawn_local(async move {
+                    match calibrate(&scope, id, &model, prefer, &sets, pixels).await {
+                        Ok(json) => post(&scope, id, Answer::Calibrated, &json, None),
+                        Err(message) => post(&scope, id, Answer::CalibrateFailed, &message, None),
                     }
                 });
             }
@@ -143,6 +174,86 @@ async fn estimate(scope: &DedicatedWorkerGlobalScope, id: u32, photo: u32, model
     match result {
         Ok(json) => post(scope, id, Answer::EstimateDone, &json, None),
         Err(message) => post(scope, id, Answer::EstimateFailed, &message, None),
+    }
+}
+
+/// A kept marker photo cut into examples for the model at `model`: their
+/// JSON and their pixels.
+async fn examples_of(
+    file: &Blob,
+    markers: &str,
+    marker_mm: f64,
+    model: &str,
+    name: &str,
+) -> Result<(String, Vec<u8>), String> {
+    let found: Vec<FoundMarker> =
+        serde_json::from_str(markers).map_err(|e| format!("the page sent unreadable markers ({e})"))?;
+    let detections: Vec<Detection> = found.iter().filter_map(detection_of).collect();
+    let meta = TEXTURE.with(Rc::clone).model_meta(model).await?;
+    let bytes = photo_analysis::read_bytes(file).await?;
+    let gray = photo_analysis::decode(&bytes)?;
+    drop(bytes);
+    let spec = ExampleSpec {
+        patch_px: meta.patch_px,
+        input_px: meta.network.input_px as u32,
+        count: ExampleSpec::DEFAULT_COUNT,
+        seed: ExampleSpec::DEFAULT_SEED,
+    };
+    let mut examples = cut_examples(name, &gray, &detections, marker_mm, &spec).map_err(|e| e.to_string())?;
+    let pixels = std::mem::take(&mut examples.pixels);
+    Ok((serde_json::to_string(&examples).map_err(|e| e.to_string())?, pixels))
+}
+
+/// A marker the page kept, as the detector found it; `None` for a
+/// dictionary this build does not know.
+fn detection_of(m: &FoundMarker) -> Option<Detection> {
+    let dictionary = crate::marker::Dictionary::by_name(&m.dictionary)?.name;
+    Some(Detection { id: m.id, dictionary, corners: m.corners, quality: m.quality, corrected_bits: m.corrected_bits })
+}
+
+/// The structure's correction from the sets of examples the page sent (as
+/// JSON, their pixels apart), read by the model at `model`.
+async fn calibrate(
+    scope: &DedicatedWorkerGlobalScope,
+    id: u32,
+    model: &str,
+    prefer: Prefer,
+    sets: &str,
+    pixels: Vec<Vec<u8>>,
+) -> Result<String, String> {
+    let mut sets: Vec<CalibrationSet> =
+        serde_json::from_str(sets).map_err(|e| format!("the page sent unreadable examples ({e})"))?;
+    if sets.len() != pixels.len() {
+        return Err(format!("the page sent {} sets of examples but {} of pixels", sets.len(), pixels.len()));
+    }
+    for (set, pixels) in sets.iter_mut().zip(pixels) {
+        set.examples.pixels = pixels;
+        if !set.examples.is_whole() {
+            return Err(format!("the examples of {} are damaged: cut them again", set.examples.photo));
+        }
+    }
+    let texture = TEXTURE.with(Rc::clone);
+    let readings = texture
+        .read_examples(model, prefer, &sets, |done, total| {
+            post(scope, id, Answer::CalibrateProgress, &format!("{done}/{total}"), None)
+        })
+        .await?;
+    let correction = Correction::fit(&readings).map_err(|e| e.to_string())?;
+    serde_json::to_string(&correction).map_err(|e| e.to_string())
+}
+
+/// Posts an answer with `bytes` beside its text, their buffer transferred.
+fn post_bytes(scope: &DedicatedWorkerGlobalScope, id: u32, kind: Answer, text: &str, bytes: Vec<u8>) {
+    let msg = Object::new();
+    let array = js_sys::Uint8Array::from(bytes.as_slice());
+    drop(bytes);
+    let _ = Reflect::set(&msg, &"id".into(), &JsValue::from(id));
+    let _ = Reflect::set(&msg, &"kind".into(), &JsValue::from_str(kind.name()));
+    let _ = Reflect::set(&msg, &"text".into(), &JsValue::from_str(text));
+    let _ = Reflect::set(&msg, &"bytes".into(), &array);
+    if let Err(e) = scope.post_message_with_transfer(&msg, &Array::of1(&array.buffer())) {
+        web_sys::console::error_2(&"lise worker: reply not sent".into(), &e);
+        post(scope, id, Answer::ExamplesFailed, "the examples could not be sent back to the page", None);
     }
 }
 

@@ -4,11 +4,13 @@
 //! cancellable between batches.
 
 use crate::app::photo_analysis::describe;
-use crate::app::protocol::TextureEstimate;
+use crate::app::protocol::{CalibrationSet, TextureEstimate};
 use crate::estimate::{EstimateOptions, Progress};
 use crate::inference::{self, BackendName, Engine, Prefer};
 use crate::marker::Detection;
 use crate::model_file;
+use crate::site::examples::READ_BATCH;
+use crate::site::{PhotoExamples, PhotoReadings};
 use burn::tensor::Device;
 use image::GrayImage;
 use js_sys::Reflect;
@@ -92,6 +94,37 @@ impl TextureService {
         Ok(TextureEstimate::from(&estimate))
     }
 
+    /// The metadata of the model file at `url`: what examples for it are cut like.
+    pub async fn model_meta(&self, url: &str) -> Result<model_file::ModelMeta, String> {
+        let kept = self.engine.borrow().as_ref().filter(|(u, _, _)| u == url).map(|(_, _, e)| e.meta().clone());
+        if let Some(meta) = kept {
+            return Ok(meta);
+        }
+        let described = self.described.borrow().as_ref().filter(|(u, _)| u == url).map(|(_, b)| b.clone());
+        let bytes = match described {
+            Some(bytes) => bytes,
+            None => model_bytes(url).await?,
+        };
+        let name = url.rsplit('/').next().unwrap_or(url);
+        model_file::read_meta(&bytes, name).map_err(|e| e.to_string())
+    }
+
+    /// What the model at `model_url` reads from each set's examples (those
+    /// clear of its ROIs), labelled for its marker side now; progress in
+    /// examples after each batch.
+    pub async fn read_examples(
+        &self,
+        model_url: &str,
+        prefer: Prefer,
+        sets: &[CalibrationSet],
+        mut on_progress: impl FnMut(usize, usize),
+    ) -> Result<Vec<PhotoReadings>, String> {
+        let mut engine = self.take_engine(model_url, prefer).await?;
+        let result = read_sets(&mut engine, sets, &mut on_progress).await;
+        *self.engine.borrow_mut() = Some((model_url.to_owned(), prefer, engine));
+        result
+    }
+
     /// The engine for `model_url`, started now if it is not the one kept.
     async fn take_engine(&self, model_url: &str, prefer: Prefer) -> Result<Engine, String> {
         let kept = self.engine.borrow_mut().take();
@@ -114,6 +147,38 @@ impl TextureService {
             }
         }
     }
+}
+
+async fn read_sets(
+    engine: &mut Engine,
+    sets: &[CalibrationSet],
+    on_progress: &mut impl FnMut(usize, usize),
+) -> Result<Vec<PhotoReadings>, String> {
+    let margin = EstimateOptions::default().roi_margin_px;
+    let input_px = engine.input_px();
+    let clear: Vec<PhotoExamples> = sets.iter().map(|s| s.examples.away_from(&s.rois, margin)).collect();
+    let total = clear.iter().map(PhotoExamples::len).sum();
+    let mut done = 0;
+    let mut readings = Vec::with_capacity(sets.len());
+    for (set, examples) in sets.iter().zip(&clear) {
+        if examples.input_px != input_px {
+            return Err(format!(
+                "the examples of {} were cut for a {} px input, but the model reads {input_px} px",
+                examples.photo, examples.input_px
+            ));
+        }
+        let mut predicted = Vec::with_capacity(examples.len());
+        for batch in examples.input_batches(READ_BATCH) {
+            let scales =
+                engine.predict(&batch).await.map_err(|e| format!("the model could not read the examples ({})", e.0))?;
+            predicted.extend(scales.into_iter().map(f64::from));
+            done += batch.len();
+            on_progress(done, total);
+            crate::inference::yield_now().await;
+        }
+        readings.push(examples.readings(predicted, set.marker_mm));
+    }
+    Ok(readings)
 }
 
 /// The bytes of the model file at `url`: an imported model lives in Cache
