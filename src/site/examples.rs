@@ -48,8 +48,6 @@ impl ExampleSpec {
 pub enum ExampleError {
     #[error("no marker was found on it")]
     NoMarker,
-    #[error("{count} markers were found on it ({names}): which one gives the scale is ambiguous")]
-    SeveralMarkers { count: usize, names: String },
     #[error("its marker is seen too obliquely (opposite sides differ by {ratio:.2}×)")]
     Oblique { ratio: f64 },
     #[error("its marker's cells read with low confidence (quality {quality:.2})")]
@@ -62,20 +60,23 @@ pub enum ExampleError {
     NoRoom { size_px: f64 },
 }
 
-/// The one marker of a photo that can give its scale, with that scale; the
-/// same rules as `lise label` (one marker, seen squarely enough, read surely).
+/// The marker that gives a photo's scale, as the app reads it: the surest
+/// read, then the largest (`candidates`: each marker's quality and corners).
+pub fn primary_marker<'a>(candidates: impl IntoIterator<Item = (f64, &'a [Point; 4])>) -> Option<usize> {
+    let all: Vec<(f64, f64)> = candidates.into_iter().map(|(q, c)| (q, geometry::perimeter(c))).collect();
+    (0..all.len()).max_by(|&a, &b| all[a].0.total_cmp(&all[b].0).then(all[a].1.total_cmp(&all[b].1)))
+}
+
+/// The marker of a photo that gives its scale ([`primary_marker`]), with
+/// that scale, where it can label examples: seen squarely enough and read
+/// surely enough (the rules of `lise label`).
 pub fn usable_marker(found: &[Detection], marker_mm: f64) -> Result<(&Detection, MarkerScale), ExampleError> {
     if !(1.0..=10_000.0).contains(&marker_mm) {
         return Err(ExampleError::MarkerSize { side_mm: marker_mm });
     }
-    let marker = match found {
-        [] => return Err(ExampleError::NoMarker),
-        [one] => one,
-        many => {
-            let names: Vec<String> = many.iter().map(|d| format!("{} #{}", d.dictionary, d.id)).collect();
-            return Err(ExampleError::SeveralMarkers { count: many.len(), names: names.join(", ") });
-        }
-    };
+    let marker = primary_marker(found.iter().map(|d| (d.quality, &d.corners)))
+        .map(|i| &found[i])
+        .ok_or(ExampleError::NoMarker)?;
     let scale = MarkerScale::from_corners(&marker.corners, marker_mm);
     if scale.opposite_side_ratio > MAX_OPPOSITE_SIDE_RATIO {
         return Err(ExampleError::Oblique { ratio: scale.opposite_side_ratio });
@@ -108,8 +109,8 @@ pub struct PhotoExamples {
 }
 
 /// Cuts up to `spec.count` examples from `gray`, whose markers are `found`:
-/// the one usable marker (see [`usable_marker`]) labels them; every marker
-/// is kept clear of. Fewer come back where the photo has no room for more.
+/// the one that gives the scale labels them (see [`usable_marker`]); every
+/// marker is kept clear of. Fewer come back where the photo has no room for more.
 pub fn cut_examples(
     name: &str,
     gray: &GrayImage,
@@ -307,9 +308,15 @@ mod tests {
     fn photos_that_cannot_label_examples_say_why() {
         let p = photo();
         assert_eq!(cut_examples("a", &p, &[], 40.0, &spec()), Err(ExampleError::NoMarker));
-        let two = [marker_at(100.0, 100.0, 120.0), marker_at(500.0, 300.0, 120.0)];
-        let e = cut_examples("a", &p, &two, 40.0, &spec()).unwrap_err();
-        assert!(e.to_string().contains("2 markers were found"), "{e}");
+        // Of two markers, the surer read gives the scale, as on the page; both are kept clear of.
+        let mut two = [marker_at(100.0, 100.0, 120.0), marker_at(500.0, 300.0, 80.0)];
+        two[0].quality = 0.5;
+        let ex = cut_examples("a", &p, &two, 40.0, &spec()).unwrap();
+        assert!(ex.labels.iter().all(|l| (l - 2.0).abs() < 1e-6), "{:?}", ex.labels);
+        for i in 0..ex.len() {
+            let corners = ex.patch(i).corners();
+            assert!(two.iter().all(|m| !crate::patches::polygons_touch(&corners, &marker_exclusion(m, MARKER_MARGIN))));
+        }
         let mut oblique = marker_at(100.0, 100.0, 120.0);
         oblique.corners[2].y += 80.0;
         assert!(matches!(cut_examples("a", &p, &[oblique], 40.0, &spec()), Err(ExampleError::Oblique { .. })));

@@ -11,4 +11,4 @@ pub mod correction;
 pub mod examples;
 
 pub use correction::{Correction, CorrectionError, PhotoReadings, Verdict, correction_factor};
-pub use examples::{ExampleError, ExampleSpec, PhotoExamples, cut_examples, usable_marker};
+pub use examples::{ExampleError, ExampleSpec, PhotoExamples, cut_examples, primary_marker, usable_marker};

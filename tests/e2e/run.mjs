@@ -1449,7 +1449,8 @@ test('calibrated on three marker photos of a structure the model reads high, a m
     await openedAs(page, `asphalt-${i + 1}`);
     await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
     if (i === 0) await page.getByTestId('site-structure').fill('Car park B');
-    await page.waitForFunction(() => document.querySelector('[data-testid="inspection-item"].open')?.textContent.includes('Car park B'));
+    await page.waitForFunction((n) => document.querySelector('[data-testid="structure-group"][data-structure="Car park B"]')
+      ?.querySelectorAll('[data-testid="inspection-item"]').length === n, i + 1);
   }
   const card = page.getByTestId('calibration');
   assert(/3 inspections of “Car park B”/.test(await page.getByTestId('calibration-photos').textContent()), await card.textContent());
@@ -1458,7 +1459,7 @@ test('calibrated on three marker photos of a structure the model reads high, a m
   await result.waitFor({ timeout: 180_000 });
   const said = await result.textContent();
   const factor = parseFloat(await result.getAttribute('data-factor'));
-  assert((await result.getAttribute('data-used')) === 'true' && factor < 1, `the correction is earned and lowers the reading: ${said}`);
+  assert((await result.getAttribute('data-used')) === 'true' && factor < 1, `the correction is earned and lowers the reading: ${await card.textContent()}`);
   assert(/^Texture reads \d+ % high on this structure: corrected ×0\.\d{3} from 3 photos \(\d+ examples\); on each photo left out in turn the error falls from [\d.]+ % to [\d.]+ %\.$/.test(said), said);
   assert((await examplesKept(page)) === 3, `examples kept for each photo: ${await examplesKept(page)}`);
 

@@ -51,7 +51,7 @@ pub fn App() -> Html {
                     }
                     Reply::Failed(id, message) => Action::Failed { id, message },
                     Reply::EstimateProgress(id, done, total) => Action::EstimateProgress { id, done, total },
-                    Reply::EstimateDone(id, estimate) => Action::EstimateDone { id, estimate },
+                    Reply::EstimateDone(id, estimate) => Action::EstimateDone { id, estimate: Box::new(estimate) },
                     Reply::EstimateFailed(id, message) => Action::EstimateFailed { id, message },
                     Reply::Model(model) => {
                         model_store::remember(&model);

@@ -158,7 +158,7 @@ pub enum Action {
     },
     EstimateDone {
         id: u32,
-        estimate: TextureEstimate,
+        estimate: Box<TextureEstimate>,
     },
     EstimateFailed {
         id: u32,
@@ -289,7 +289,7 @@ impl AppState {
                     estimate.model = estimate.model.or_else(|| s.model.as_ref().map(UsedModel::from));
                     let estimate = match s.correction.clone() {
                         Some(c) if estimate.model.as_ref().is_some_and(|m| m.name == c.model) => estimate.corrected(c),
-                        _ => estimate,
+                        _ => *estimate,
                     };
                     s.texture = Texture::Done { id, estimate: Rc::new(estimate) }
                 }
@@ -493,13 +493,7 @@ impl PhotoResult {
     /// The marker the scale is read from when there are several: the surest
     /// read, then the largest in the photo.
     pub fn primary_marker(&self) -> Option<usize> {
-        let markers = &self.analysis.markers;
-        (0..markers.len()).max_by(|&a, &b| {
-            let (ma, mb) = (&markers[a], &markers[b]);
-            ma.quality
-                .total_cmp(&mb.quality)
-                .then(crate::geometry::perimeter(&ma.corners).total_cmp(&crate::geometry::perimeter(&mb.corners)))
-        })
+        crate::site::primary_marker(self.analysis.markers.iter().map(|m| (m.quality, &m.corners)))
     }
 }
 

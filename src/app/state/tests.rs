@@ -451,8 +451,9 @@ fn a_reopened_inspection_is_restored_when_its_photo_is_analysed_again() {
     use crate::app::state::Texture;
     let s = measured_inspection();
     // With a texture estimate too, which must come back without a rerun.
-    let s =
-        s.apply(Action::EstimateStarted { id: 5 }).apply(Action::EstimateDone { id: 5, estimate: texture_estimate() });
+    let s = s
+        .apply(Action::EstimateStarted { id: 5 })
+        .apply(Action::EstimateDone { id: 5, estimate: Box::new(texture_estimate()) });
     let record = Rc::new(s.inspection_record(42.0).unwrap());
 
     // A fresh page: reopen it, the photo analysed again under job 9.
@@ -540,8 +541,9 @@ fn a_texture_estimate_keeps_the_name_of_the_model_that_made_it() {
         accuracy: "4.8 % on 9 held-out photos.".into(),
     };
     let s = measured_inspection().apply(Action::Model(model("pier-3.lise")));
-    let s =
-        s.apply(Action::EstimateStarted { id: 5 }).apply(Action::EstimateDone { id: 5, estimate: texture_estimate() });
+    let s = s
+        .apply(Action::EstimateStarted { id: 5 })
+        .apply(Action::EstimateDone { id: 5, estimate: Box::new(texture_estimate()) });
     // Another model chosen afterwards does not rename the estimate made before.
     let s = s.apply(Action::Model(model("deck.lise"))).apply(Action::ChooseScale(ScaleChoice::Texture));
     let record = s.inspection_record(42.0).unwrap();
@@ -581,8 +583,9 @@ fn a_structure_correction_applies_to_its_models_estimates_and_is_undone_whole() 
     let s = measured_inspection()
         .apply(Action::Model(model("demo.lise")))
         .apply(Action::Correction(Some(correction.clone())));
-    let s =
-        s.apply(Action::EstimateStarted { id: 5 }).apply(Action::EstimateDone { id: 5, estimate: texture_estimate() });
+    let s = s
+        .apply(Action::EstimateStarted { id: 5 })
+        .apply(Action::EstimateDone { id: 5, estimate: Box::new(texture_estimate()) });
     let Texture::Done { estimate, .. } = &s.texture else { panic!("no estimate") };
     assert!((estimate.px_per_mm - 2.4).abs() < 1e-12 && (estimate.per_patch[0][3] - 3.2).abs() < 1e-12, "{estimate:?}");
     assert_eq!(estimate.interval.map(|[lo, _]| (lo * 1e9).round() / 1e9), Some(2.24));
