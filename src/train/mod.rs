@@ -572,5 +572,7 @@ pub fn predict_split(
         .collect())
 }
 
+#[cfg(all(test, any(feature = "wgpu", feature = "vulkan")))]
+mod gpu_tests;
 #[cfg(test)]
 mod tests;

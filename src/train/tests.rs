@@ -9,7 +9,7 @@ fn tiny_network() -> ScaleNetConfig {
 }
 
 /// Fine textures (period 2 px) labelled 8 px/mm, coarse ones (period 8 px) 2 px/mm.
-fn striped_set(n: usize) -> PatchSet {
+pub(super) fn striped_set(n: usize) -> PatchSet {
     let mut images = Vec::new();
     let mut labels = Vec::new();
     for i in 0..n {
@@ -22,7 +22,7 @@ fn striped_set(n: usize) -> PatchSet {
     PatchSet { images, labels, indices: (0..n).collect(), side: 32 }
 }
 
-fn config() -> TrainConfig {
+pub(super) fn config() -> TrainConfig {
     TrainConfig { learning_rate: 5e-4, ..TrainConfig::new("m.json".into(), "p".into(), tiny_network()) }
 }
 

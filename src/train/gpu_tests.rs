@@ -1,0 +1,65 @@
+//! The training path on a GPU backend (`wgpu` or `vulkan` builds): a few
+//! steps lower the loss there as on the CPU, and a checkpoint written on one
+//! backend resumes on the other. CI runs these on SwiftShader's Vulkan, a
+//! software GPU, so they prove the path, not its speed.
+
+use super::checkpoint::{Checkpoint, RunState};
+use super::tests::{config, striped_set};
+use super::*;
+use burn::optim::GradientsParams;
+use burn::tensor::{Distribution, Tolerance};
+
+/// The GPU backend this build has (wgpu first).
+fn gpu() -> Device {
+    let backend = if cfg!(feature = "wgpu") { crate::model::Backend::Wgpu } else { crate::model::Backend::Vulkan };
+    backend.device().expect("a GPU backend is compiled in")
+}
+
+/// One SGD step at a fixed rate on the same eight patches.
+fn step(net: ScaleNet, optim: &mut ModuleOptimizer, device: &Device) -> (ScaleNet, f32) {
+    let set = striped_set(8);
+    let members: Vec<usize> = (0..8).collect();
+    let (x, y) = set.batch(&members, &AugmentConfig::NONE, 0, 0, device);
+    let loss = mape_loss(net.forward(x), y);
+    let value = loss.clone().into_scalar::<f32>();
+    let grads = GradientsParams::from_grads(loss.backward(), &net);
+    (optim.step(0.01, net, grads), value)
+}
+
+#[test]
+fn steps_on_the_gpu_lower_the_loss() {
+    let device = gpu().autodiff();
+    let cfg = config();
+    let mut net = cfg.network.init(&device).with_output_bias(striped_set(8).median_label());
+    let mut optim = cfg.optimizer();
+    let mut losses = Vec::new();
+    for _ in 0..8 {
+        let loss;
+        (net, loss) = step(net, &mut optim, &device);
+        losses.push(loss);
+    }
+    assert!(losses.iter().all(|l| l.is_finite()), "{losses:?}");
+    let best = losses[1..].iter().copied().fold(f32::INFINITY, f32::min);
+    assert!(best < 0.8 * losses[0], "loss {losses:?}");
+}
+
+#[test]
+fn a_checkpoint_written_on_the_gpu_resumes_on_the_cpu_and_back() {
+    let cfg = config();
+    let (gpu, cpu) = (gpu().autodiff(), Device::flex().autodiff());
+    let probe = Tensor::<4>::random([2, 1, 32, 32], Distribution::Uniform(-1.0, 1.0), &Device::flex());
+    let read_on_cpu = |net: &ScaleNet| net.valid().to_device(&Device::flex()).forward(probe.clone()).into_data();
+    for (from, to) in [(&gpu, &cpu), (&cpu, &gpu)] {
+        let mut optim = cfg.optimizer();
+        let (net, _) = step(cfg.network.init(from), &mut optim, from);
+        let dir = tempfile::tempdir().unwrap();
+        let ckpt = Checkpoint::new(dir.path().join("checkpoint"));
+        let state = RunState { epochs_done: 1, steps: 1, head: Some(net.scale_head()), ..RunState::default() };
+        ckpt.save(&net, &optim, &state).unwrap();
+        // Straight on where it was written, and resumed on the other backend.
+        let (straight, _) = step(net, &mut optim, from);
+        let (restored, mut restored_optim) = ckpt.load(&ckpt.read_state().unwrap(), &cfg, to).unwrap();
+        let (resumed, _) = step(restored, &mut restored_optim, to);
+        read_on_cpu(&resumed).assert_approx_eq::<f32>(&read_on_cpu(&straight), Tolerance::relative(1e-3).set_absolute(1e-4));
+    }
+}
