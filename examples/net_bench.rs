@@ -9,7 +9,13 @@
 //! target/release/examples/net_bench [--quick] [--cases infer-299-b1,train-128-b32]
 //! target/release/examples/net_bench --list             # the case names
 //! target/release/examples/net_bench --layers [--layer-px 128] [--layer-batch 32]
+//! # any case of the pattern, on a GPU backend of a build with its feature:
+//! target/release/examples/net_bench --backend wgpu --cases infer-128-b50-w35,train-299-b32
 //! ```
+//!
+//! A case is `infer` or `train`, the input side, `b` and the batch, then
+//! optionally `unfused` (batch norms not folded), `rN` (the step on N
+//! replicas) and `wNN` (the network's width ×100; default 100).
 //!
 //! Each case prints one JSON line `{"case": …, "ms": …, "runs": …, "cores": …}`:
 //! the median wall time of `runs` runs after warm-up, results read back with
@@ -77,21 +83,45 @@ const CASES: [(&str, usize, usize); 9] = [
     ("train-299-b32-r2", 3, 1),
 ];
 
-/// (training, input px, batch, batch norms unfused, replicas).
-fn parse(case: &str) -> (bool, usize, usize, bool, usize) {
-    let parts: Vec<&str> = case.split('-').collect();
-    let train = parts[0] == "train";
-    let px = parts[1].parse().expect("case: size");
-    let batch = parts[2].trim_start_matches('b').parse().expect("case: batch");
-    let replicas = parts.get(3).and_then(|p| p.strip_prefix('r')).map_or(1, |r| r.parse().expect("case: replicas"));
-    (train, px, batch, parts.get(3) == Some(&"unfused"), replicas)
+/// A case, parsed.
+struct Case {
+    train: bool,
+    px: usize,
+    batch: usize,
+    unfused: bool,
+    replicas: usize,
+    width: f64,
 }
 
-fn run_case(case: &str, runs: usize) -> (f64, f64) {
-    let (train, px, batch, unfused, replicas) = parse(case);
-    let cfg = ScaleNetConfig::new().with_input_px(px);
+fn parse(case: &str) -> Option<Case> {
+    let parts: Vec<&str> = case.split('-').collect();
+    let train = match *parts.first()? {
+        "train" => true,
+        "infer" => false,
+        _ => return None,
+    };
+    let px = parts.get(1)?.parse().ok()?;
+    let batch = parts.get(2)?.strip_prefix('b')?.parse().ok()?;
+    let mut parsed = Case { train, px, batch, unfused: false, replicas: 1, width: 1.0 };
+    for part in &parts[3..] {
+        if *part == "unfused" {
+            parsed.unfused = true;
+        } else if let Some(r) = part.strip_prefix('r') {
+            parsed.replicas = r.parse().ok()?;
+        } else if let Some(w) = part.strip_prefix('w') {
+            parsed.width = w.parse::<f64>().ok()? / 100.0;
+        } else {
+            return None;
+        }
+    }
+    Some(parsed)
+}
+
+fn run_case(case: &str, runs: usize, base: &Device) -> (f64, f64) {
+    let Case { train, px, batch, unfused, replicas, width } = parse(case).expect("a case of the pattern");
+    let cfg = ScaleNetConfig::new().with_input_px(px).with_width(width);
     if train {
-        let device = Device::flex().autodiff();
+        let device = base.clone().autodiff();
         device.seed(1);
         // The method's head and loss, as the PyTorch peer computes them.
         let mut net = Some(cfg.init(&device).with_scale_head(ScaleHead::Softplus).with_output_bias(5.0));
@@ -104,11 +134,12 @@ fn run_case(case: &str, runs: usize) -> (f64, f64) {
             let current = net.take().expect("network");
             // The loss is read back inside, as `lise train` does.
             let (_, grads) = step_gradients(&current, x.clone(), y.clone(), LossKind::Mape, replicas);
-            // flex computes eagerly: the step is done when `step` returns.
+            // flex computes eagerly: the step is done when `step` returns;
+            // a GPU queues it, and the next step's loss read waits for it.
             net = Some(optim.step(1e-4, current, grads));
         })
     } else {
-        let device = Device::flex();
+        let device = base.clone();
         device.seed(1);
         let net = cfg.init(&device).valid().with_output_bias(5.0);
         let net = if unfused { net } else { net.fold_for_inference() };
@@ -436,18 +467,25 @@ fn main() {
         run_layers(px, batch, if quick { 3 } else { 7 });
         return;
     }
-    let selected: Option<Vec<String>> = value("--cases").map(|v| v.split(',').map(str::to_string).collect());
-    if let Some(sel) = &selected {
-        for s in sel {
-            assert!(CASES.iter().any(|(n, _, _)| n == s), "unknown case {s}; known: {:?}", CASES.map(|c| c.0));
-        }
+    let backend: lise::model::Backend =
+        value("--backend").map_or(Ok(Default::default()), |b| b.parse()).unwrap_or_else(|e| panic!("{e}"));
+    let device = backend.device().unwrap_or_else(|e| panic!("{e}"));
+    let runs_of = |name: &str| -> (usize, usize) {
+        CASES.iter().find(|(n, _, _)| *n == name).map_or((10, 2), |&(_, runs, quick_runs)| (runs, quick_runs))
+    };
+    let cases: Vec<String> = match value("--cases") {
+        Some(v) => v.split(',').map(str::to_string).collect(),
+        None => CASES.iter().map(|c| c.0.to_string()).collect(),
+    };
+    for name in &cases {
+        assert!(parse(name).is_some(), "unknown case {name}: see the module doc for the pattern");
     }
-    for (name, runs, quick_runs) in CASES {
-        if selected.as_ref().is_some_and(|sel| !sel.iter().any(|s| s == name)) {
-            continue;
-        }
+    for name in &cases {
+        let (runs, quick_runs) = runs_of(name);
         let runs = if quick { quick_runs } else { runs };
-        let (ms, cores) = run_case(name, runs);
-        println!("{{\"case\": \"{name}\", \"ms\": {ms:.2}, \"runs\": {runs}, \"cores\": {cores:.2}}}");
+        let (ms, cores) = run_case(name, runs, &device);
+        println!(
+            "{{\"case\": \"{name}\", \"backend\": \"{backend}\", \"ms\": {ms:.2}, \"runs\": {runs}, \"cores\": {cores:.2}}}"
+        );
     }
 }

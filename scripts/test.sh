@@ -28,6 +28,18 @@ scripts/setup.sh
 step "native tests (cargo test)"
 cargo test
 
+step "the GPU paths on SwiftShader's Vulkan (features wgpu and vulkan)"
+# A software GPU (the one Chromium ships): it proves the training path and
+# the device script (scripts/device-gpu.sh), not their speed.
+export VK_ICD_FILENAMES=/usr/lib/chromium/vk_swiftshader_icd.json
+export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-/tmp/lise-xdg-$UID}
+mkdir -p "$XDG_RUNTIME_DIR" && chmod 700 "$XDG_RUNTIME_DIR"
+cargo clippy --features wgpu,vulkan --lib --tests --example net_bench -- -D warnings
+cargo test --features wgpu,vulkan --lib train::gpu_tests
+PROFILE=dev scripts/device-gpu.sh build
+scripts/device-gpu.sh run --smoke
+unset VK_ICD_FILENAMES
+
 step "wasm tests in headless Chromium (wasm-bindgen-test)"
 export CHROMEDRIVER=/usr/bin/chromedriver WASM_BINDGEN_TEST_TIMEOUT=300
 # The page is built without the network (feature `ui`), the rest with it,

@@ -4,7 +4,7 @@
 //! software GPU, so they prove the path, not its speed.
 
 use super::checkpoint::{Checkpoint, RunState};
-use super::tests::{config, striped_set};
+use super::tests::{config, method_config, striped_set};
 use super::*;
 use burn::optim::GradientsParams;
 use burn::tensor::{Distribution, Tolerance};
@@ -15,7 +15,7 @@ fn gpu() -> Device {
     backend.device().expect("a GPU backend is compiled in")
 }
 
-/// One SGD step at a fixed rate on the same eight patches.
+/// One step of the run's optimiser at a fixed rate on the same eight patches.
 fn step(net: ScaleNet, optim: &mut ModuleOptimizer, device: &Device) -> (ScaleNet, f32) {
     let set = striped_set(8);
     let members: Vec<usize> = (0..8).collect();
@@ -23,24 +23,33 @@ fn step(net: ScaleNet, optim: &mut ModuleOptimizer, device: &Device) -> (ScaleNe
     let loss = mape_loss(net.forward(x), y);
     let value = loss.clone().into_scalar::<f32>();
     let grads = GradientsParams::from_grads(loss.backward(), &net);
-    (optim.step(0.01, net, grads), value)
+    (optim.step(1e-3, net, grads), value)
 }
 
 #[test]
 fn steps_on_the_gpu_lower_the_loss() {
+    // As `sgd_steps_reduce_the_loss_on_a_tiny_network` does on the CPU.
     let device = gpu().autodiff();
-    let cfg = config();
-    let mut net = cfg.network.init(&device).with_output_bias(striped_set(8).median_label());
+    device.seed(3);
+    let set = striped_set(16);
+    let cfg = method_config();
+    let mut net = cfg.network.init(&device).with_scale_head(ScaleHead::Softplus).with_output_bias(set.median_label());
     let mut optim = cfg.optimizer();
+    let members: Vec<usize> = (0..16).collect();
+    let (x, y) = set.batch(&members, &AugmentConfig::NONE, 0, 0, &device);
     let mut losses = Vec::new();
-    for _ in 0..8 {
-        let loss;
-        (net, loss) = step(net, &mut optim, &device);
-        losses.push(loss);
+    for step in 0..25 {
+        let loss = mape_loss(net.forward(x.clone()), y.clone());
+        losses.push(loss.clone().into_scalar::<f32>());
+        let grads = GradientsParams::from_grads(loss.backward(), &net);
+        net = optim.step(cfg.learning_rate_at(step, 1), net, grads);
     }
     assert!(losses.iter().all(|l| l.is_finite()), "{losses:?}");
+    // Over seeds the CPU test's best loss was 0.15–0.48 of the first; the
+    // GPU's generator is shared with the other test here, so its draw varies
+    // too: a margin above that spread.
     let best = losses[1..].iter().copied().fold(f32::INFINITY, f32::min);
-    assert!(best < 0.8 * losses[0], "loss {losses:?}");
+    assert!(best < 0.7 * losses[0], "loss {losses:?}");
 }
 
 #[test]
@@ -56,10 +65,15 @@ fn a_checkpoint_written_on_the_gpu_resumes_on_the_cpu_and_back() {
         let ckpt = Checkpoint::new(dir.path().join("checkpoint"));
         let state = RunState { epochs_done: 1, steps: 1, head: Some(net.scale_head()), ..RunState::default() };
         ckpt.save(&net, &optim, &state).unwrap();
-        // Straight on where it was written, and resumed on the other backend.
+        let saved = read_on_cpu(&net);
+        // Straight on where it was written, and resumed on the other backend:
+        // the same weights, and the same next step (momentum kept) within
+        // what two backends' arithmetic differs by after one step.
         let (straight, _) = step(net, &mut optim, from);
         let (restored, mut restored_optim) = ckpt.load(&ckpt.read_state().unwrap(), &cfg, to).unwrap();
+        read_on_cpu(&restored).assert_approx_eq::<f32>(&saved, Tolerance::relative(1e-6));
         let (resumed, _) = step(restored, &mut restored_optim, to);
-        read_on_cpu(&resumed).assert_approx_eq::<f32>(&read_on_cpu(&straight), Tolerance::relative(1e-3).set_absolute(1e-4));
+        read_on_cpu(&resumed)
+            .assert_approx_eq::<f32>(&read_on_cpu(&straight), Tolerance::relative(1e-2).set_absolute(1e-3));
     }
 }

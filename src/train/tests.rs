@@ -27,7 +27,7 @@ pub(super) fn config() -> TrainConfig {
 }
 
 /// The method's recipe: SGD with time decay on MAPE through a softplus.
-fn method_config() -> TrainConfig {
+pub(super) fn method_config() -> TrainConfig {
     TrainConfig {
         optimizer: OptimizerKind::Sgd,
         schedule: Schedule::TimeDecay,
