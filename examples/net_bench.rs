@@ -241,6 +241,9 @@ fn conv(op: &Op, device: &Device) -> Conv2d {
         .init(device)
 }
 
+// With a GPU backend compiled in a tensor is larger than a layer's weights;
+// a handful of layers, built once, are not worth boxing.
+#[allow(clippy::large_enum_variant)]
 enum Layer {
     Conv(Conv2d),
     Norm(BatchNorm),

@@ -3,7 +3,8 @@
 # which has no network: it runs what was built here and carried along.
 #
 #   scripts/device-gpu.sh build          # here: lise and net_bench with the wgpu and vulkan
-#                                        # backends, into target-gpu/ (git-ignored; carry it)
+#                                        # backends, gzipped into target-gpu/ (git-ignored;
+#                                        # carry it: about 45 MB of the 64 MiB a run may carry)
 #   scripts/device-gpu.sh run [--smoke]  # there, or here on SwiftShader's Vulkan
 #
 # `run` finds which GPU backends start (wgpu, vulkan), then for each, beside
@@ -29,10 +30,12 @@ build() {
   local dir
   dir=$([ "$PROFILE" = dev ] && echo debug || echo "$PROFILE")
   cargo build --profile "$PROFILE" --features "$FEATURES" --bin lise --example net_bench
+  rm -rf "$OUT"
   mkdir -p "$OUT"
   local target=${CARGO_TARGET_DIR:-target}/$dir
-  cp "$target/lise" "$target/examples/net_bench" "$OUT/"
-  strip "$OUT/lise" "$OUT/net_bench" 2>/dev/null || true
+  for bin in "$target/lise" "$target/examples/net_bench"; do
+    gzip -6 -c "$bin" >"$OUT/$(basename "$bin").gz"
+  done
   du -sh "$OUT"
 }
 
@@ -50,14 +53,21 @@ use_swiftshader_if_no_gpu() {
   fi
 }
 
+WORK=
 run() {
   local smoke=0
   [ "${1:-}" = --smoke ] && smoke=1
-  [ -x "$OUT/lise" ] && [ -x "$OUT/net_bench" ] || { echo "no $OUT/lise or $OUT/net_bench: run '$0 build' first" >&2; exit 2; }
+  [ -f "$OUT/lise.gz" ] && [ -f "$OUT/net_bench.gz" ] ||
+    { echo "no $OUT/lise.gz or $OUT/net_bench.gz: run '$0 build' first" >&2; exit 2; }
   use_swiftshader_if_no_gpu
-  local work
-  work=$(mktemp -d)
-  trap 'rm -rf "$work"' EXIT
+  WORK=$(mktemp -d)
+  trap 'rm -rf "$WORK"' EXIT
+  local work=$WORK bin=$WORK/bin
+  mkdir -p "$bin"
+  for name in lise net_bench; do
+    gzip -dc "$OUT/$name.gz" >"$bin/$name"
+    chmod +x "$bin/$name"
+  done
   echo "device: $(nvidia-smi --query-gpu=name --format=csv,noheader 2>/dev/null || echo "no nvidia-smi; Vulkan ICD ${VK_ICD_FILENAMES:-default}")"
   echo "cpu: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //')"
 
@@ -70,7 +80,7 @@ run() {
   fi
   local backends=(cpu)
   for b in wgpu vulkan; do
-    if "$OUT/net_bench" --backend "$b" --cases infer-64-b1-w35 --quick >"$work/probe-$b.json" 2>"$work/probe-$b.err"; then
+    if "$bin/net_bench" --backend "$b" --cases infer-64-b1-w35 --quick >"$work/probe-$b.json" 2>"$work/probe-$b.err"; then
       backends+=("$b")
     else
       echo "backend $b does not start here: $(tail -n 3 "$work/probe-$b.err" | tr '\n' ' ')"
@@ -78,25 +88,25 @@ run() {
   done
   [ ${#backends[@]} -gt 1 ] || { echo "no GPU backend started" >&2; exit 1; }
   for b in "${backends[@]}"; do
-    "$OUT/net_bench" --backend "$b" --cases "$cases" "${quick[@]}" | tee -a "$work/net.jsonl"
+    "$bin/net_bench" --backend "$b" --cases "$cases" "${quick[@]}" | tee -a "$work/net.jsonl"
   done
 
   # One epoch of lise train on each backend, and a GPU checkpoint resumed on the CPU.
   local px=299 width=1 size=1600x1200 scenes=6 per_bin=16
   if [ $smoke = 1 ]; then px=64 width=0.35 size=640x480 scenes=5 per_bin=2; fi
-  "$OUT/lise" synth "$work/survey" --scenes "$scenes" --images-per-scene 2 --size "$size" --px-per-mm 3:6 \
+  "$bin/lise" synth "$work/survey" --scenes "$scenes" --images-per-scene 2 --size "$size" --px-per-mm 3:6 \
     --marker-mm 30 --texture concrete --seed 5 >/dev/null
-  "$OUT/lise" label "$work/survey" --marker-mm 30 --out "$work/labels.csv" >/dev/null
-  "$OUT/lise" patches --labels "$work/labels.csv" --out "$work/patches" --out-px "$px" --train-per-bin "$per_bin" \
+  "$bin/lise" label "$work/survey" --marker-mm 30 --out "$work/labels.csv" >/dev/null
+  "$bin/lise" patches --labels "$work/labels.csv" --out "$work/patches" --out-px "$px" --train-per-bin "$per_bin" \
     --validation-per-bin 4 --test-per-photo 2 >/dev/null
   for b in "${backends[@]}"; do
     local t=$SECONDS
-    "$OUT/lise" train --patches "$work/patches" --out "$work/run-$b" --epochs 1 --width "$width" --batch-size 8 \
+    "$bin/lise" train --patches "$work/patches" --out "$work/run-$b" --epochs 1 --width "$width" --batch-size 8 \
       --backend "$b" >"$work/train-$b.log" 2>&1 || { tail -n 20 "$work/train-$b.log"; exit 1; }
     echo "{\"case\": \"epoch-$px\", \"backend\": \"$b\", \"s\": $((SECONDS - t))}" | tee -a "$work/net.jsonl"
   done
   local gpu=${backends[1]}
-  "$OUT/lise" train --resume --out "$work/run-$gpu" --epochs 2 --backend cpu >"$work/resume.log" 2>&1 ||
+  "$bin/lise" train --resume --out "$work/run-$gpu" --epochs 2 --backend cpu >"$work/resume.log" 2>&1 ||
     { tail -n 20 "$work/resume.log"; exit 1; }
   echo "the $gpu run's checkpoint resumed on the CPU for a second epoch"
 
