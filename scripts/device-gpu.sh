@@ -83,7 +83,7 @@ run() {
     if "$bin/net_bench" --backend "$b" --cases infer-64-b1-w35 --quick >"$work/probe-$b.json" 2>"$work/probe-$b.err"; then
       backends+=("$b")
     else
-      echo "backend $b does not start here: $(tail -n 3 "$work/probe-$b.err" | tr '\n' ' ')"
+      echo "backend $b does not start here: $(grep -m1 -A1 'panicked' "$work/probe-$b.err" | tr '\n' ' ')"
     fi
   done
   [ ${#backends[@]} -gt 1 ] || { echo "no GPU backend started" >&2; exit 1; }
