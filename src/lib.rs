@@ -16,14 +16,13 @@
 //!   the scale across a tilted photo);
 //! - the estimator and its network: [`estimate`] (a photo's scale from its
 //!   background patches through any [`estimate::PatchPredictor`]:
-//!   exclusions, batches, median, interval); [`model`] (MobileNetV2 with the
+//!   exclusions, batches, median, interval); [`site`] (a structure's marker
+//!   photos as labelled examples, and the quick correction of a model's
+//!   output they give, checked on photos left out); [`model`] (MobileNetV2 with the
 //!   scale-regression head, device-agnostic: one such predictor);
 //!   [`model_file`] (weights plus metadata in one checked file);
 //!   [`inference`] (a loaded model on the CPU or WebGPU, and the async
 //!   estimate the app and the browser tests call);
-//! - [`site`] (a structure's marker photos as labelled examples, and the
-//!   quick correction of a model's output they give, checked on photos left
-//!   out);
 //! - [`synth`] (procedural survey scenes with exact ground truth);
 //! - native only: [`survey`] (labelling a folder of photos by their markers);
 //!   [`dataset`] (labels → a balanced, scene-split patch manifest, and
