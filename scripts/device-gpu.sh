@@ -5,7 +5,7 @@
 #   scripts/device-gpu.sh build          # here: lise and net_bench with the wgpu and vulkan
 #                                        # backends, gzipped into target-gpu/ (git-ignored;
 #                                        # carry it: about 45 MB of the 64 MiB a run may carry)
-#   scripts/device-gpu.sh run [--smoke]  # there, or here on SwiftShader's Vulkan
+#   scripts/device-gpu.sh run [--smoke]  # there, or here on a software GPU
 #
 # `run` finds which GPU backends start (wgpu, vulkan), then for each, beside
 # the CPU (flex) on the same machine:
@@ -15,9 +15,10 @@
 #   - one epoch of `lise train` at 299² width 1 on a synthetic dataset made
 #     there (`lise synth`, `lise label`, `lise patches`), on the GPU and on
 #     the CPU, and the checkpoint written on the GPU resumed on the CPU.
-# It prints a Markdown table, as BENCHMARKS.md takes it. --smoke (CI, on
-# SwiftShader): one run a case, batch 1 and 2 only, a 64 px dataset of a
-# few patches; it proves the script and the paths, not their speed.
+# It prints a Markdown table, as BENCHMARKS.md takes it. --smoke (CI, on a
+# machine without a GPU, where wgpu's default adapter is a software one):
+# one run a case, batch 1 and 2 only, a 64 px dataset of a few patches; it
+# proves the script and the paths, not their speed.
 #
 #   PROFILE=dev   build with the dev profile (CI: shares the test build)
 set -euo pipefail
@@ -40,7 +41,10 @@ build() {
 }
 
 # The SwiftShader Vulkan driver that Chromium ships, where no other is set:
-# on a machine without a GPU it is what the Vulkan loader finds.
+# on a machine without a GPU it is what a Vulkan loader finds. (Without a
+# Vulkan loader on the library path, wgpu takes OpenGL instead; Chromium's
+# own loader, LD_LIBRARY_PATH=/usr/lib/chromium, gives it SwiftShader's
+# Vulkan, which runs inference but not the training tests: BENCHMARKS.md.)
 use_swiftshader_if_no_gpu() {
   if [ -z "${VK_ICD_FILENAMES:-}" ] && ! ls /usr/share/vulkan/icd.d/nvidia* >/dev/null 2>&1 &&
     [ -f /usr/lib/chromium/vk_swiftshader_icd.json ]; then

@@ -1,7 +1,8 @@
 //! The training path on a GPU backend (`wgpu` or `vulkan` builds): a few
 //! steps lower the loss there as on the CPU, and a checkpoint written on one
-//! backend resumes on the other. CI runs these on SwiftShader's Vulkan, a
-//! software GPU, so they prove the path, not its speed.
+//! backend resumes on the other. CI runs these where wgpu's default adapter
+//! is a software one (OpenGL, no Vulkan loader on the library path), so they
+//! prove the path, not its speed.
 
 use super::checkpoint::{Checkpoint, RunState};
 use super::tests::{config, method_config, striped_set};
