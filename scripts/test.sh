@@ -28,10 +28,13 @@ scripts/setup.sh
 step "native tests (cargo test)"
 cargo test
 
-step "the GPU paths on SwiftShader's Vulkan (features wgpu and vulkan)"
-# A software GPU (the one Chromium ships): it proves the training path and
-# the device script (scripts/device-gpu.sh), not their speed.
-export VK_ICD_FILENAMES=/usr/lib/chromium/vk_swiftshader_icd.json
+step "the GPU paths on a software GPU (features wgpu and vulkan)"
+# No GPU here: the tests run on wgpu's OpenGL adapter, a software one (Mesa,
+# which Chromium's packages bring). Vulkan is kept out (no driver file): Mesa's
+# lavapipe crashes Burn, and SwiftShader's Vulkan fails the training tests
+# (BENCHMARKS.md). This proves the training path and the device script
+# (scripts/device-gpu.sh), not their speed.
+export VK_ICD_FILENAMES=/nonexistent/no-vulkan-driver.json
 export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-/tmp/lise-xdg-$UID}
 mkdir -p "$XDG_RUNTIME_DIR" && chmod 700 "$XDG_RUNTIME_DIR"
 cargo clippy --features wgpu,vulkan --lib --tests --example net_bench -- -D warnings
