@@ -5,7 +5,7 @@
 //! prove the path, not its speed.
 
 use super::checkpoint::{Checkpoint, RunState};
-use super::tests::{config, method_config, striped_set};
+use super::tests::{config, first_and_best_loss_of_sgd_steps, striped_set};
 use super::*;
 use burn::optim::GradientsParams;
 use burn::tensor::{Distribution, Tolerance};
@@ -29,28 +29,12 @@ fn step(net: ScaleNet, optim: &mut ModuleOptimizer, device: &Device) -> (ScaleNe
 
 #[test]
 fn steps_on_the_gpu_lower_the_loss() {
-    // As `sgd_steps_reduce_the_loss_on_a_tiny_network` does on the CPU.
-    let device = gpu().autodiff();
-    device.seed(3);
-    let set = striped_set(16);
-    let cfg = method_config();
-    let mut net = cfg.network.init(&device).with_scale_head(ScaleHead::Softplus).with_output_bias(set.median_label());
-    let mut optim = cfg.optimizer();
-    let members: Vec<usize> = (0..16).collect();
-    let (x, y) = set.batch(&members, &AugmentConfig::NONE, 0, 0, &device);
-    let mut losses = Vec::new();
-    for step in 0..25 {
-        let loss = mape_loss(net.forward(x.clone()), y.clone());
-        losses.push(loss.clone().into_scalar::<f32>());
-        let grads = GradientsParams::from_grads(loss.backward(), &net);
-        net = optim.step(cfg.learning_rate_at(step, 1), net, grads);
-    }
-    assert!(losses.iter().all(|l| l.is_finite()), "{losses:?}");
-    // Over seeds the CPU test's best loss was 0.15–0.48 of the first; the
-    // GPU's generator is shared with the other test here, so its draw varies
-    // too: a margin above that spread.
-    let best = losses[1..].iter().copied().fold(f32::INFINITY, f32::min);
-    assert!(best < 0.7 * losses[0], "loss {losses:?}");
+    // As `sgd_steps_reduce_the_loss_on_a_tiny_network` does on the CPU. Over
+    // seeds the CPU's best loss was 0.15–0.48 of the first; the GPU's
+    // generator is shared with the other test here, so its draw varies too:
+    // a margin above that spread.
+    let (first, best) = first_and_best_loss_of_sgd_steps(&gpu().autodiff());
+    assert!(best < 0.7 * first, "loss {first} → at best {best}");
 }
 
 #[test]

@@ -114,29 +114,36 @@ fn zoom_in_the_trainer_is_refused() {
     assert!(cfg.validate().unwrap_err().to_string().contains("zoom"));
 }
 
-#[test]
-fn sgd_steps_reduce_the_loss_on_a_tiny_network() {
-    let device = Device::flex().autodiff();
+/// The first loss and the best of 25 SGD steps of the method's recipe on
+/// 16 striped patches, the network seeded on `device` (an autodiff device).
+pub(super) fn first_and_best_loss_of_sgd_steps(device: &Device) -> (f32, f32) {
     device.seed(3);
     let set = striped_set(16);
     let cfg = method_config();
-    let mut net = cfg.network.init(&device).with_scale_head(ScaleHead::Softplus).with_output_bias(set.median_label());
+    let mut net = cfg.network.init(device).with_scale_head(ScaleHead::Softplus).with_output_bias(set.median_label());
     let mut optim = cfg.optimizer();
     let members: Vec<usize> = (0..16).collect();
-    let (x, y) = set.batch(&members, &AugmentConfig::NONE, 0, 0, &device);
+    let (x, y) = set.batch(&members, &AugmentConfig::NONE, 0, 0, device);
     let first = mape_loss(net.forward(x.clone()), y.clone()).into_scalar::<f32>();
+    let mut best = f32::INFINITY;
+    for step in 0..25 {
+        let loss = mape_loss(net.forward(x.clone()), y.clone());
+        let value = loss.clone().into_scalar::<f32>();
+        assert!(value.is_finite(), "loss {value} at step {step}");
+        best = best.min(value);
+        let grads = GradientsParams::from_grads(loss.backward(), &net);
+        net = optim.step(cfg.learning_rate_at(step, 1), net, grads);
+    }
+    (first, best.min(mape_loss(net.forward(x), y).into_scalar::<f32>()))
+}
+
+#[test]
+fn sgd_steps_reduce_the_loss_on_a_tiny_network() {
     // The best loss of the run, not the last: on 16 samples the loss swings
     // from step to step, and the initial weights depend on what other tests
     // running at the same time drew from the device's generator (over 12
     // seeds, the loss after 25 steps was 0.15–0.48 of the first).
-    let mut best = f32::INFINITY;
-    for step in 0..25 {
-        let loss = mape_loss(net.forward(x.clone()), y.clone());
-        best = best.min(loss.clone().into_scalar::<f32>());
-        let grads = GradientsParams::from_grads(loss.backward(), &net);
-        net = optim.step(cfg.learning_rate_at(step, 1), net, grads);
-    }
-    best = best.min(mape_loss(net.forward(x), y).into_scalar::<f32>());
+    let (first, best) = first_and_best_loss_of_sgd_steps(&Device::flex().autodiff());
     assert!(best < 0.5 * first, "loss {first} → at best {best}");
 }
 

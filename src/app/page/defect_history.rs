@@ -40,14 +40,13 @@ impl Kept {
     /// The ids (and save times, so that a change reads them again) of the
     /// kept inspections of `structure` other than `open_id`.
     fn of_structure(&self, structure: &str, open_id: &str) -> Vec<(String, f64)> {
-        if structure_key(structure).is_empty() {
-            return Vec::new();
-        }
-        self.items
-            .iter()
-            .filter(|i| i.id != open_id && structure_key(&i.structure) == structure_key(structure))
-            .map(|i| (i.id.clone(), i.updated_ms))
-            .collect()
+        self.all_of_structure(structure).filter(|i| i.id != open_id).map(|i| (i.id.clone(), i.updated_ms)).collect()
+    }
+
+    /// The kept inspections of `structure` (none for an unnamed one).
+    pub fn all_of_structure<'a>(&'a self, structure: &str) -> impl Iterator<Item = &'a Summary> + 'a {
+        let key = structure_key(structure);
+        self.items.iter().filter(move |i| !key.is_empty() && structure_key(&i.structure) == key)
     }
 }
 

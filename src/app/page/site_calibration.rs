@@ -9,7 +9,6 @@
 use super::defect_history::Kept;
 use super::fold::Fold;
 use crate::app::inspections::Store;
-use crate::app::inspections::record::Summary;
 use crate::app::inspections::site::structure_key;
 use crate::app::inspections::store::InspectionStore;
 use crate::app::protocol::{AppliedCorrection, Ask, CalibrationSet, ModelInfo};
@@ -60,26 +59,26 @@ pub fn SiteCalibration(props: &SiteCalibrationProps) -> Html {
             status.set(Status::Idle);
         });
     }
-    let photos = of_structure(&props.kept.items, &structure).len();
+    let photos = props.kept.all_of_structure(&structure).count();
     let busy = matches!(*status, Status::Cutting { .. } | Status::Reading { .. });
     let on_calibrate = {
         let (status, kept_calibration, on_correction) =
             (status.clone(), kept_calibration.clone(), props.on_correction.clone());
-        let (store, items, analyser, model) =
-            (props.kept.store.clone(), props.kept.items.clone(), props.analyser.clone(), props.model.clone());
+        let (kept, analyser, model) = (props.kept.clone(), props.analyser.clone(), props.model.clone());
         let structure = structure.clone();
         Callback::from(move |_: MouseEvent| {
-            let (Some(store), Some(model)) = (store.clone(), model.clone()) else { return };
+            let (Some(store), Some(model)) = (kept.store.clone(), model.clone()) else { return };
             let (status, kept_calibration, on_correction) =
                 (status.clone(), kept_calibration.clone(), on_correction.clone());
-            let (items, analyser, structure) = (items.clone(), analyser.clone(), structure.clone());
-            status.set(Status::Cutting { photo: 0, photos: of_structure(&items, &structure).len() });
+            let ids: Vec<String> = kept.all_of_structure(&structure).map(|i| i.id.clone()).collect();
+            let (analyser, structure) = (analyser.clone(), structure.clone());
+            status.set(Status::Cutting { photo: 0, photos: ids.len() });
             wasm_bindgen_futures::spawn_local(async move {
                 let report = {
                     let status = status.clone();
                     Callback::from(move |s: Status| status.set(s))
                 };
-                match calibrate(&store, &items, &structure, &model, &analyser, report).await {
+                match calibrate(&store, &ids, &structure, &model, &analyser, report).await {
                     Ok(calibration) => {
                         if !storage::keep_calibration(&structure, &model.url, Some(&calibration)) {
                             web_sys::console::warn_1(
@@ -159,26 +158,16 @@ fn applied(k: &KeptCalibration, model: Option<&ModelInfo>) -> Option<AppliedCorr
     AppliedCorrection::of(&k.correction, &k.structure, &model?.name)
 }
 
-/// The kept inspections of `structure`.
-fn of_structure(items: &[Summary], structure: &str) -> Vec<String> {
-    let key = structure_key(structure);
-    if key.is_empty() {
-        return Vec::new();
-    }
-    items.iter().filter(|i| structure_key(&i.structure) == key).map(|i| i.id.clone()).collect()
-}
-
-/// Cuts (or reads back) the examples of every kept inspection of
+/// Cuts (or reads back) the examples of the kept inspections `ids` of
 /// `structure` and has the worker fit the correction from them.
 async fn calibrate(
     store: &Store,
-    items: &[Summary],
+    ids: &[String],
     structure: &str,
     model: &ModelInfo,
     analyser: &Analyser,
     report: Callback<Status>,
 ) -> Result<KeptCalibration, String> {
-    let ids = of_structure(items, structure);
     let mut sets = Vec::new();
     let mut pixels = js_sys::Array::new();
     let mut left_out = Vec::new();

@@ -244,12 +244,9 @@ async fn calibrate(
 
 /// Posts an answer with `bytes` beside its text, their buffer transferred.
 fn post_bytes(scope: &DedicatedWorkerGlobalScope, id: u32, kind: Answer, text: &str, bytes: Vec<u8>) {
-    let msg = Object::new();
+    let msg = answer(id, kind, text);
     let array = js_sys::Uint8Array::from(bytes.as_slice());
     drop(bytes);
-    let _ = Reflect::set(&msg, &"id".into(), &JsValue::from(id));
-    let _ = Reflect::set(&msg, &"kind".into(), &JsValue::from_str(kind.name()));
-    let _ = Reflect::set(&msg, &"text".into(), &JsValue::from_str(text));
     let _ = Reflect::set(&msg, &"bytes".into(), &array);
     if let Err(e) = scope.post_message_with_transfer(&msg, &Array::of1(&array.buffer())) {
         web_sys::console::error_2(&"lise worker: reply not sent".into(), &e);
@@ -257,11 +254,17 @@ fn post_bytes(scope: &DedicatedWorkerGlobalScope, id: u32, kind: Answer, text: &
     }
 }
 
-fn post(scope: &DedicatedWorkerGlobalScope, id: u32, kind: Answer, text: &str, bitmap: Option<&web_sys::ImageBitmap>) {
+/// The plain object every answer is: `{ id, kind, text }`.
+fn answer(id: u32, kind: Answer, text: &str) -> Object {
     let msg = Object::new();
     let _ = Reflect::set(&msg, &"id".into(), &JsValue::from(id));
     let _ = Reflect::set(&msg, &"kind".into(), &JsValue::from_str(kind.name()));
     let _ = Reflect::set(&msg, &"text".into(), &JsValue::from_str(text));
+    msg
+}
+
+fn post(scope: &DedicatedWorkerGlobalScope, id: u32, kind: Answer, text: &str, bitmap: Option<&web_sys::ImageBitmap>) {
+    let msg = answer(id, kind, text);
     let sent = match bitmap {
         Some(b) => {
             let _ = Reflect::set(&msg, &"bitmap".into(), b.as_ref());

@@ -100,13 +100,13 @@ impl TextureService {
         if let Some(meta) = kept {
             return Ok(meta);
         }
-        let described = self.described.borrow().as_ref().filter(|(u, _)| u == url).map(|(_, b)| b.clone());
-        let bytes = match described {
-            Some(bytes) => bytes,
-            None => model_bytes(url).await?,
-        };
         let name = url.rsplit('/').next().unwrap_or(url);
-        model_file::read_meta(&bytes, name).map_err(|e| e.to_string())
+        let read = |bytes: &[u8]| model_file::read_meta(bytes, name).map_err(|e| e.to_string());
+        // The bytes described last are read where they lie, not copied.
+        if let Some(meta) = self.described.borrow().as_ref().filter(|(u, _)| u == url).map(|(_, b)| read(b)) {
+            return meta;
+        }
+        read(&model_bytes(url).await?)
     }
 
     /// What the model at `model_url` reads from each set's examples (those
