@@ -11,6 +11,9 @@
 #              `lise calibrate --photos --force`, the output correction and the
 #              interval, written whether or not it beat the model on the photos
 #              left out in turn (its log says which)
+#   head-N     a copy whose last layer is tuned on the first N marker photos
+#              (`lise calibrate --photos --tune --force`, as the app tunes it;
+#              its log says whether the check earned it its use)
 #   tuned-N    fine-tuned on the first N marker photos and calibrated on them:
 #              `lise train --init demo.lise --labels` (only with FINE_TUNE=1;
 #              N = each of TUNE_PHOTOS, default 10; the marker survey grows to
@@ -72,6 +75,17 @@ for texture in concrete asphalt masonry; do
       "$LISE" calibrate --model "$texture/$name.lise" --photos "$texture/photos-$n" "${MARKER[@]}" --force \
         > "$texture/$name.log" 2>&1 || { cat "$texture/$name.log"; exit 1; }
       echo "$texture $name: calibrated in $((SECONDS - t)) s" | tee -a results.txt
+    fi
+    score "$name" "$texture/$name.lise" "$texture" | tee -a results.txt
+  done
+  for n in 3 5 10 20; do
+    name="head-$n"
+    if [ ! -s "$texture/$name.jsonl" ]; then
+      cp "$DEMO" "$texture/$name.lise"
+      t=$SECONDS
+      "$LISE" calibrate --model "$texture/$name.lise" --photos "$texture/photos-$n" "${MARKER[@]}" --tune --force \
+        > "$texture/$name.log" 2>&1 || { cat "$texture/$name.log"; exit 1; }
+      echo "$texture $name: last layer tuned in $((SECONDS - t)) s" | tee -a results.txt
     fi
     score "$name" "$texture/$name.lise" "$texture" | tee -a results.txt
   done

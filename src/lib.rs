@@ -20,7 +20,9 @@
 //!   photos as labelled examples, and the quick correction of a model's
 //!   output they give, checked on photos left out); [`model`] (MobileNetV2 with the
 //!   scale-regression head, device-agnostic: one such predictor);
-//!   [`model_file`] (weights plus metadata in one checked file);
+//!   [`model_file`] (weights plus metadata in one checked file); [`tune`]
+//!   (a model's last layer tuned to one structure on its marker photos'
+//!   examples, checked as the correction is);
 //!   [`inference`] (a loaded model on the CPU or WebGPU, and the async
 //!   estimate the app and the browser tests call);
 //! - [`synth`] (procedural survey scenes with exact ground truth);
@@ -56,6 +58,7 @@ pub mod photo;
 pub mod site;
 pub mod stats;
 pub mod synth;
+pub mod tune;
 pub mod view;
 
 #[cfg(all(not(target_arch = "wasm32"), feature = "net"))]

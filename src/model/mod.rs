@@ -31,7 +31,7 @@ pub mod predictor;
 
 pub use block::{ConvUnit, InvertedResidual};
 pub use device::Backend;
-pub use predictor::NetPredictor;
+pub use predictor::{NetPredictor, batch_tensor};
 
 use burn::config::Config;
 use burn::module::{Module, Param};
@@ -144,6 +144,15 @@ impl ScaleHead {
         }
     }
 
+    /// The scales `[batch, 1]` px/mm for last-layer values `z`, before any
+    /// calibration factor.
+    pub fn scale(&self, z: Tensor<2>) -> Tensor<2> {
+        match *self {
+            ScaleHead::LogRelative { centre_px_per_mm } => z.exp().mul_scalar(centre_px_per_mm),
+            ScaleHead::Softplus => softplus(z, 1.0),
+        }
+    }
+
     /// The `z` that gives `scale` px/mm.
     pub fn raw_for(&self, scale: f64) -> f64 {
         match *self {
@@ -191,6 +200,11 @@ fn fold_linear_pair(first: Linear, second: Linear) -> (Linear, Linear) {
     (folded, identity)
 }
 
+/// Mean absolute percentage error, the method's loss: `100 · |ŷ − y| / y`.
+pub fn mape_loss(predicted: Tensor<2>, target: Tensor<2>) -> Tensor<1> {
+    predicted.sub(target.clone()).abs().div(target).mean().mul_scalar(100.0)
+}
+
 /// MobileNetV2 with the scale-regression head.
 #[derive(Module, Debug)]
 pub struct ScaleNet {
@@ -219,8 +233,16 @@ impl ScaleNet {
     /// turns it into a scale (for [`ScaleHead::LogRelative`], the log of the
     /// scale over the centre: what a loss in log units compares).
     pub fn forward_raw(&self, patches: Tensor<4>) -> Tensor<2> {
+        let cpu_kernels = self.is_folded() && kernels::channels_last_on(&patches.device());
+        self.head(self.pooled_features(patches), cpu_kernels)
+    }
+
+    /// Patches → the pooled features `[batch, channels]` the head reads:
+    /// what stays fixed when only the head is tuned (see
+    /// [`crate::tune`]).
+    pub fn pooled_features(&self, patches: Tensor<4>) -> Tensor<2> {
         if self.is_folded() && kernels::channels_last_on(&patches.device()) {
-            return self.head(self.features_channels_last(patches), true);
+            return self.features_channels_last(patches);
         }
         let mut x = self.stem.forward(patches);
         for block in &self.blocks {
@@ -228,15 +250,12 @@ impl ScaleNet {
         }
         let x = self.last.forward(x);
         let [batch, channels, _, _] = x.dims();
-        self.head(self.pool.forward(x).reshape([batch, channels]), false)
+        self.pool.forward(x).reshape([batch, channels])
     }
 
     /// The scale for the last layer's value `z`, calibration included.
     pub fn scale_from_raw(&self, z: Tensor<2>) -> Tensor<2> {
-        let scale = match self.scale_head {
-            ScaleHead::LogRelative { centre_px_per_mm } => z.exp().mul_scalar(centre_px_per_mm),
-            ScaleHead::Softplus => softplus(z, 1.0),
-        };
+        let scale = self.scale_head.scale(z);
         if self.output_scale == 1.0 { scale } else { scale.mul_scalar(self.output_scale) }
     }
 
@@ -261,6 +280,20 @@ impl ScaleNet {
         };
         let x = dense(&self.dense, features);
         dense(&self.output, x)
+    }
+
+    /// The head's two dense layers: the first from the pooled features to
+    /// the head's width, the last to the value `z`. After
+    /// [`ScaleNet::fold_for_inference`] the first is both folded and the
+    /// last the identity.
+    pub fn head_layers(&self) -> (&Linear, &Linear) {
+        (&self.dense, &self.output)
+    }
+
+    /// The same network with another last layer (`head_width → 1`), as
+    /// tuning the head to a structure gives it.
+    pub fn with_output_layer(self, output: Linear) -> Self {
+        ScaleNet { output, ..self }
     }
 
     /// How this network's last layer becomes a scale.

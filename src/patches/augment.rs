@@ -185,6 +185,14 @@ pub fn normalise(img: &GrayImage) -> Vec<f32> {
     img.as_raw().iter().map(|&v| normalise_level(f32::from(v))).collect()
 }
 
+/// A seed for one (run, epoch, item) triple, so streams never overlap.
+pub fn mix(seed: u64, epoch: u64, item: u64) -> u64 {
+    let mut z = seed ^ epoch.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ item.wrapping_mul(0xD1B5_4A32_D192_ED03);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

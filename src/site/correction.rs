@@ -24,6 +24,11 @@ pub struct PhotoReadings {
 }
 
 impl PhotoReadings {
+    /// The photo's error, %: how far its reading is from its truth.
+    pub fn error(&self) -> Option<f64> {
+        self.relative_reading().map(|r| 100.0 * (r - 1.0).abs())
+    }
+
     /// The photo's reading relative to its truth: the median of
     /// prediction / label over its examples (1 when it reads right).
     fn relative_reading(&self) -> Option<f64> {

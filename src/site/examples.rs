@@ -167,7 +167,7 @@ fn plausible_surface(
 
 /// FNV-1a of the name, so a photo's examples follow its name, not its place
 /// among the others.
-fn name_hash(name: &str) -> u64 {
+pub(crate) fn name_hash(name: &str) -> u64 {
     name.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
 }
 

@@ -7,6 +7,7 @@ use super::TrainError;
 use crate::dataset::cut::patch_file;
 use crate::dataset::{Manifest, Split};
 use crate::patches::AugmentConfig;
+pub use crate::patches::augment::mix;
 use burn::tensor::{Device, Tensor, TensorData};
 use image::GrayImage;
 use rand::SeedableRng;
@@ -109,12 +110,4 @@ fn read_patch(path: &Path, side: u32) -> Result<GrayImage, TrainError> {
         return Err(bad(format!("{}×{} px, the manifest says {side}×{side}", img.width(), img.height())));
     }
     Ok(img)
-}
-
-/// A seed for one (run, epoch, item) triple, so streams never overlap.
-pub fn mix(seed: u64, epoch: u64, item: u64) -> u64 {
-    let mut z = seed ^ epoch.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ item.wrapping_mul(0xD1B5_4A32_D192_ED03);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
 }

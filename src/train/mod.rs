@@ -302,10 +302,7 @@ pub struct TrainSummary {
     pub epochs_run: usize,
 }
 
-/// Mean absolute percentage error, the method's loss: `100 · |ŷ − y| / y`.
-pub fn mape_loss(predicted: Tensor<2>, target: Tensor<2>) -> Tensor<1> {
-    predicted.sub(target.clone()).abs().div(target).mean().mul_scalar(100.0)
-}
+pub use crate::model::mape_loss;
 
 /// The loss of `net` on patches `x` with labels `y` (px/mm), and the
 /// batch's MAPE (%), which is reported whatever the loss.

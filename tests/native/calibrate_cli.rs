@@ -1,6 +1,7 @@
 //! `lise calibrate --photos`: the quick correction of a model for one
 //! structure from the inspector's marker photos, without a dataset — the
-//! same correction as the app fits on those photos.
+//! same correction as the app fits on those photos — and, with `--tune`,
+//! its last layer tuned on them as the app tunes it.
 
 use crate::common::{lise, ok};
 use std::path::Path;
@@ -63,10 +64,13 @@ fn output_scale(model: &Path) -> f64 {
     lise::model_file::read_meta(&std::fs::read(model).unwrap(), "model").unwrap().output_scale
 }
 
-/// The correction the app fits for the same photos: the library's examples
-/// and fit, with the photo's file name as the app names it.
-fn correction_as_the_app_fits_it(site: &Path, examples: usize) -> lise::site::Correction {
-    use lise::site::{Correction, ExampleSpec, cut_examples};
+/// The examples the app cuts from the same photos, with the photo's file
+/// name as the app names it, and the model they were cut for.
+fn examples_as_the_app_cuts_them(
+    site: &Path,
+    examples: usize,
+) -> (lise::model_file::LoadedModel, Vec<lise::site::PhotoExamples>) {
+    use lise::site::{ExampleSpec, cut_examples};
     let loaded =
         lise::model_file::from_bytes(&std::fs::read(DEMO).unwrap(), DEMO, &burn::tensor::Device::flex()).unwrap();
     let spec = ExampleSpec {
@@ -78,16 +82,24 @@ fn correction_as_the_app_fits_it(site: &Path, examples: usize) -> lise::site::Co
     let detector = lise::marker::DetectorConfig::with_dictionaries(vec![
         lise::marker::Dictionary::by_name("ARUCO_ORIGINAL").unwrap(),
     ]);
-    let mut predictor = lise::model::NetPredictor::new(&loaded.net, spec.input_px, burn::tensor::Device::flex());
-    let mut readings = Vec::new();
+    let mut all = Vec::new();
     for path in walk_photos(site) {
         let Ok(gray) = lise::photo::decode_gray(&std::fs::read(&path).unwrap()) else { continue };
         let found = lise::marker::detect(&gray, &detector);
         let name = path.file_name().unwrap().to_str().unwrap();
-        let examples = cut_examples(name, &gray, &found, 30.0, &spec).unwrap();
-        readings.push(examples.read_by(&mut predictor, 30.0).unwrap());
+        all.push(cut_examples(name, &gray, &found, 30.0, &spec).unwrap());
     }
-    Correction::fit(&readings).unwrap()
+    (loaded, all)
+}
+
+/// The correction the app fits for the same photos: the library's examples
+/// and fit, with the photo's file name as the app names it.
+fn correction_as_the_app_fits_it(site: &Path, examples: usize) -> lise::site::Correction {
+    let (loaded, all) = examples_as_the_app_cuts_them(site, examples);
+    let input_px = loaded.meta.network.input_px as u32;
+    let mut predictor = lise::model::NetPredictor::new(&loaded.net, input_px, burn::tensor::Device::flex());
+    let readings: Vec<_> = all.iter().map(|e| e.read_by(&mut predictor, 30.0).unwrap()).collect();
+    lise::site::Correction::fit(&readings).unwrap()
 }
 
 #[test]
@@ -165,4 +177,64 @@ fn photos_without_a_readable_marker_are_refused_by_name() {
     let both = lise(&["calibrate", "--model", m, "--photos", s, "--marker-mm", "30", "--patches", "p"]);
     assert!(!both.status.success());
     assert!(String::from_utf8_lossy(&both.stderr).contains("--patches"), "{:?}", both);
+}
+
+#[test]
+fn marker_photos_tune_a_models_last_layer_as_the_app_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let site = site_photos(dir.path());
+    let model = dir.path().join("tuned.lise");
+    std::fs::copy(DEMO, &model).unwrap();
+    let args = [
+        "calibrate",
+        "--model",
+        model.to_str().unwrap(),
+        "--photos",
+        site.to_str().unwrap(),
+        "--marker-mm",
+        "30",
+        "-d",
+        "ARUCO_ORIGINAL",
+        "--examples",
+        "12",
+        "--photo-patches",
+        "12",
+        "--tune",
+        "--force",
+    ];
+    let stdout = ok(lise(&args), "calibrate --photos --tune");
+    assert!(stdout.contains("features of 72 examples in 4 views"), "{stdout}");
+
+    // The app's tuning of the same photos, through the library as its worker calls it.
+    let (loaded, examples) = examples_as_the_app_cuts_them(&site, 12);
+    let device = burn::tensor::Device::flex();
+    let head = lise::tune::Head::of_model(&std::fs::read(DEMO).unwrap(), DEMO, &device).unwrap();
+    let spec = lise::tune::TuneSpec::default();
+    let features: Vec<_> =
+        examples.iter().map(|e| head.features(&loaded.net, e, 30.0, &spec, &device).unwrap()).collect();
+    let app = head.tune(&features, &spec, &device, &mut |_, _| true).unwrap();
+    assert_eq!((app.summary.photos, app.summary.examples), (6, 72), "{:?}", app.summary);
+    assert!(stdout.contains(&app.summary.sentence()), "the CLI says what the app says: {stdout}");
+
+    // Written with --force: a model file whose note says what it was tuned on, which reads the
+    // examples as the app's tuned model does, and better than the model did.
+    let tuned = lise::model_file::from_bytes(&std::fs::read(&model).unwrap(), "tuned", &device).unwrap();
+    assert!(tuned.meta.note.starts_with("last layer tuned to"), "{}", tuned.meta.note);
+    assert!(tuned.meta.note.contains("on 6 photos (72 examples)"), "{}", tuned.meta.note);
+    let app_bytes = lise::tune::tuned_model_bytes(&std::fs::read(DEMO).unwrap(), DEMO, &app, "site").unwrap();
+    let app_model = lise::model_file::from_bytes(&app_bytes, "app", &device).unwrap();
+    let input_px = loaded.meta.network.input_px as u32;
+    let read = |net: &lise::model::ScaleNet, e: &lise::site::PhotoExamples| {
+        e.read_by(&mut lise::model::NetPredictor::new(net, input_px, burn::tensor::Device::flex()), 30.0).unwrap()
+    };
+    let mean_error = |net: &lise::model::ScaleNet| {
+        examples.iter().map(|e| read(net, e).error().unwrap()).sum::<f64>() / examples.len() as f64
+    };
+    for e in &examples {
+        let (cli, app) = (read(&tuned.net, e).predicted, read(&app_model.net, e).predicted);
+        assert!(cli.iter().zip(&app).all(|(a, b)| (a / b - 1.0).abs() < 1e-6), "{cli:?} against {app:?}");
+    }
+    let (before, after) = (mean_error(&loaded.net), mean_error(&tuned.net));
+    assert!((before - app.summary.error_before).abs() < 1e-3, "{before} against {:?}", app.summary);
+    assert!(after < before, "the tuned model reads its photos {after:.2} % off, the model {before:.2} %");
 }

@@ -8,7 +8,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 /// `src/lib.rs`'s modules, lowest first: the order its doc gives.
-const LAYERS: [&str; 20] = [
+const LAYERS: [&str; 21] = [
     "geometry",
     "fsutil",
     "photo",
@@ -21,6 +21,7 @@ const LAYERS: [&str; 20] = [
     "site",
     "model",
     "model_file",
+    "tune",
     "inference",
     "synth",
     "survey",

@@ -18,6 +18,7 @@ use lise::model_file::{self, calibration_factor};
 use lise::site::{Correction, ExampleSpec, PhotoExamples, cut_examples};
 use lise::survey::{SurveyPhoto, list_survey};
 use lise::train::{PatchSet, predict};
+use lise::tune::{Head, TuneSpec, tuned_model_bytes};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -46,9 +47,26 @@ pub struct Args {
     /// With --photos: examples (patches) cut from each photo (1–1000), as the app cuts them.
     #[arg(long, default_value_t = ExampleSpec::DEFAULT_COUNT, value_name = "N", value_parser = within(1usize, 1000))]
     pub examples: usize,
-    /// With --photos: write the correction even where it did not beat the model on the photos left out in turn.
+    /// With --photos: write the correction (or tuning) even where it did not beat the model on the photos left
+    /// out in turn.
     #[arg(long, requires = "photos")]
     pub force: bool,
+    /// With --photos: tune the model's last layer on the examples instead of correcting its output, as the app's
+    /// "tune the model" does (`lise::tune`); checked and written as the correction is.
+    #[arg(long, requires = "photos")]
+    pub tune: bool,
+    /// With --tune: views of each example (the example, then augmented copies; 1–16).
+    #[arg(long, default_value_t = TuneSpec::default().views, value_name = "N", value_parser = within(1usize, 16), requires = "tune")]
+    pub views: usize,
+    /// With --tune: full-batch Adam steps per fit (1–10000).
+    #[arg(long, default_value_t = TuneSpec::default().steps, value_name = "N", value_parser = within(1usize, 10_000), requires = "tune")]
+    pub steps: usize,
+    /// With --tune: the learning rate.
+    #[arg(long, default_value_t = TuneSpec::default().learning_rate, value_name = "RATE", value_parser = within(1e-6, 1.0), requires = "tune")]
+    pub learning_rate: f64,
+    /// With --tune: the pull toward the starting weights (MAPE % per unit of squared change; 0: none).
+    #[arg(long, default_value_t = TuneSpec::default().anchor, value_name = "W", value_parser = within(0.0, 1e9), requires = "tune")]
+    pub anchor: f64,
     /// Patches per validation photo, as `lise estimate --patches` will take (1–1000).
     #[arg(long, default_value_t = 50, value_name = "N", value_parser = within(1usize, 1000))]
     pub photo_patches: usize,
@@ -106,6 +124,9 @@ fn calibrate_on_photos(dir: &Path, args: Args, device: burn::tensor::Device) -> 
         );
     }
     println!("{} of {} photos in {} labelled by their markers", examples.len(), photos.len(), dir.display());
+    if args.tune {
+        return tune_on_photos(&bytes, &loaded, &examples, marker_mm, dir, args, device);
+    }
     let mut predictor = NetPredictor::new(&loaded.net, spec.input_px, device.clone());
     let readings = examples
         .iter()
@@ -129,6 +150,60 @@ fn calibrate_on_photos(dir: &Path, args: Args, device: burn::tensor::Device) -> 
     let rewritten = model_file::replace_meta(&bytes, &name, &meta)?;
     lise::fsutil::write_atomically(&args.model, &rewritten).with_context(|| format!("cannot write {name}"))?;
     println!("{name}: output scale {was:.4} → {:.4}", meta.output_scale);
+    Ok(())
+}
+
+/// The model's last layer tuned on the examples (`lise::tune`, as the
+/// app tunes it), written only when it beats the model on each photo left
+/// out in turn, and the interval refitted on those photos' estimates.
+fn tune_on_photos(
+    bytes: &[u8],
+    loaded: &model_file::LoadedModel,
+    examples: &[(PathBuf, PhotoExamples)],
+    marker_mm: f64,
+    dir: &Path,
+    args: Args,
+    device: burn::tensor::Device,
+) -> Result<()> {
+    let name = args.model.display().to_string();
+    let spec = TuneSpec {
+        views: args.views,
+        steps: args.steps,
+        learning_rate: args.learning_rate,
+        anchor: args.anchor,
+        ..TuneSpec::default()
+    };
+    let head = Head::of_model(bytes, &name, &device)?;
+    let started = std::time::Instant::now();
+    let features = examples
+        .iter()
+        .map(|(_, e)| head.features(&loaded.net, e, marker_mm, &spec, &device))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| anyhow::anyhow!("{name} could not read the examples: {}", e.0))?;
+    let features_s = started.elapsed().as_secs_f64();
+    let tuning = head
+        .tune(&features, &spec, &device, &mut |_, _| true)
+        .with_context(|| format!("{name} cannot be tuned on {}", dir.display()))?;
+    println!(
+        "features of {} examples in {} views: {features_s:.1} s; fits: {:.1} s",
+        tuning.summary.examples,
+        spec.views,
+        started.elapsed().as_secs_f64() - features_s
+    );
+    println!("{}", tuning.summary.sentence());
+    if !tuning.summary.is_used() && !args.force {
+        println!("{name} is left as it was (--force writes the tuning anyway)");
+        return Ok(());
+    }
+    let tuned = tuned_model_bytes(bytes, &name, &tuning, &dir.display().to_string())?;
+    let tuned_model = model_file::from_bytes(&tuned, &name, &device)?;
+    let how = Calibration { photos_from: None, photo_patches: args.photo_patches, estimate: args.estimate };
+    let truths: Vec<(PathBuf, f64)> = examples.iter().map(|(path, e)| (path.clone(), e.marker_px_per_mm)).collect();
+    let mut meta = tuned_model.meta;
+    meta.reliability = fit_reliability(&how, &truths, &tuned_model.net, &meta, device)?;
+    let rewritten = model_file::replace_meta(&tuned, &name, &meta)?;
+    lise::fsutil::write_atomically(&args.model, &rewritten).with_context(|| format!("cannot write {name}"))?;
+    println!("{name}: last layer tuned");
     Ok(())
 }
 
