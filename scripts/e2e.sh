@@ -52,7 +52,7 @@ site site --scenes 3 --seed 31
 site site-blank --scenes 1 --markers 0 --seed 32
 
 echo "[e2e] running the browser tests"
-args=(--dist "$OUT/dist" --fixtures "$FIX" --report "$OUT/report.json")
+args=(--dist "$OUT/dist" --fixtures "$FIX" --lise "$LISE" --report "$OUT/report.json")
 [ -n "${E2E_SCREENSHOTS:-}" ] && args+=(--screenshots "$E2E_SCREENSHOTS")
 [ -n "${E2E_ONLY:-}" ] && args+=(--only "$E2E_ONLY")
 node tests/e2e/run.mjs "${args[@]}" &

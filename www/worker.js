@@ -9,7 +9,10 @@ self.onmessage = (event) => queued.push(event);
 
 let started = false;
 try {
-  await init({ module_or_path: new URL('lise-worker_bg.wasm', import.meta.url) });
+  const wasm = await init({ module_or_path: new URL('lise-worker_bg.wasm', import.meta.url) });
+  // The module's memory, which only grows: its size is the worker's peak
+  // (the e2e tests report it after a tuning).
+  self.liseMemory = wasm.memory;
   started = true;
 } catch (err) {
   // An uncaught error becomes an `error` event on the page's Worker object,

@@ -1,5 +1,7 @@
-//! Imported model files kept on the device, in the browser's Cache Storage
-//! under a same-origin URL of their own (named by a hash of their content).
+//! Imported and tuned model files kept on the device, in the browser's
+//! Cache Storage under a same-origin URL of their own (named by a hash of
+//! their content): the one imported model, and one tuned model per
+//! structure.
 //! The worker stores a file there once it has checked it, and reads it back
 //! to estimate, offline too; the page only remembers which one is in use
 //! (see `model_store`).
@@ -17,11 +19,29 @@ pub fn imported_path(bytes: &[u8]) -> String {
     format!("models/imported/{:016x}.lise", fnv1a(bytes))
 }
 
-/// Keeps `bytes` under `url` as the one imported model: older ones go.
+/// The path a model tuned to `structure` (its key) with these bytes is kept at.
+pub fn tuned_path(structure: &str, bytes: &[u8]) -> String {
+    format!("models/tuned/{:016x}-{:016x}.lise", fnv1a(structure.as_bytes()), fnv1a(bytes))
+}
+
+/// What the URLs of the files a file at `url` replaces start with: the
+/// folder of an imported one, the folder and structure of a tuned one.
+fn replaces(url: &str) -> &str {
+    let folder = url.rfind('/').map_or(0, |i| i + 1);
+    let cut = url[folder..].rfind('-').map_or(folder, |i| folder + i + 1);
+    &url[..cut]
+}
+
+/// Keeps `bytes` under `url`: the file it replaces (the imported model
+/// before, the structure's tuned model before) goes.
 pub async fn keep(url: &str, bytes: &[u8]) -> Result<(), String> {
     let cache = open_cache().await?;
+    let family = replaces(url);
     for key in js_array(call(&cache, "keys", &[]).await?) {
-        let _ = call(&cache, "delete", &[key]).await;
+        let key_url = Reflect::get(&key, &"url".into()).ok().and_then(|u| u.as_string()).unwrap_or_default();
+        if key_url.starts_with(family) {
+            let _ = call(&cache, "delete", &[key]).await;
+        }
     }
     let body = js_sys::Uint8Array::from(bytes);
     let response = Reflect::construct(&global_fn("Response")?, &js_sys::Array::of1(&body)).map_err(|e| describe(&e))?;

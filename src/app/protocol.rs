@@ -34,6 +34,18 @@
 //! `"calibrate-progress"` (text: `done/total` examples), then `"calibrated"`
 //! (text: a [`Correction`](crate::site::Correction) as JSON) or
 //! `"calibrate-failed"`.
+//!
+//! Tuning a model to a structure: `{ id, kind: "features", model, set,
+//! pixels }` (`set`: one [`CalibrationSet`] as JSON, `pixels`: its pixels)
+//! computes what the model's last layer reads of that photo's examples:
+//! `"features"` (text: a [`PhotoFeatures`](crate::tune::PhotoFeatures)
+//! as JSON, `bytes`: its rows, transferred) or `"features-failed"`. `{ id,
+//! kind: "tune", model, name, structure, features, rows }` (`features`: the
+//! photos' features as a JSON array, `rows`: an array of their rows' bytes)
+//! fits the layer, checked on each photo left out in turn:
+//! `"tune-progress"` (text: `done/total` fits), then `"tuned"` (text: a
+//! [`TuneSummary`](crate::tune::TuneSummary) as JSON, `bytes`: the
+//! tuned model file when it earned its use) or `"tune-failed"`.
 
 use crate::geometry::Point;
 use serde::{Deserialize, Serialize};
@@ -83,6 +95,10 @@ kinds! {
         Examples = "examples",
         /// Read a structure's examples with a model and fit its correction.
         Calibrate = "calibrate",
+        /// Compute the features of one photo's examples for tuning a model.
+        Features = "features",
+        /// Tune a model's last layer on a structure's features.
+        Tune = "tune",
     }
 }
 
@@ -104,6 +120,11 @@ kinds! {
         CalibrateProgress = "calibrate-progress",
         Calibrated = "calibrated",
         CalibrateFailed = "calibrate-failed",
+        Features = "features",
+        FeaturesFailed = "features-failed",
+        TuneProgress = "tune-progress",
+        Tuned = "tuned",
+        TuneFailed = "tune-failed",
     }
 }
 

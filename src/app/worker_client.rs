@@ -308,19 +308,29 @@ impl Analyser {
         let text = get("text").and_then(|v| v.as_string()).unwrap_or_default();
         let Some(kind) = kind else { return };
         let reply = match kind {
-            Answer::Examples | Answer::Calibrated => {
+            Answer::Examples | Answer::Calibrated | Answer::Features | Answer::Tuned => {
                 if let Some(asked) = self.take_asked(id) {
                     let _ = asked.resolve.call1(&JsValue::NULL, &data);
                 }
                 return;
             }
-            Answer::ExamplesFailed | Answer::CalibrateFailed => {
+            Answer::ExamplesFailed | Answer::CalibrateFailed | Answer::FeaturesFailed | Answer::TuneFailed => {
                 if let Some(asked) = self.take_asked(id) {
                     let _ = asked.reject.call1(&JsValue::NULL, &JsValue::from_str(&text));
                 }
                 return;
             }
-            Answer::CalibrateProgress => {
+            // A model checked for a promise (a tuned model kept), not for the page's state.
+            Answer::Model | Answer::ModelFailed if self.inner.borrow().asked.iter().any(|a| a.id == id) => {
+                if let Some(asked) = self.take_asked(id) {
+                    let _ = match kind {
+                        Answer::Model => asked.resolve.call1(&JsValue::NULL, &data),
+                        _ => asked.reject.call1(&JsValue::NULL, &JsValue::from_str(&text)),
+                    };
+                }
+                return;
+            }
+            Answer::CalibrateProgress | Answer::TuneProgress => {
                 let on_progress =
                     self.inner.borrow().asked.iter().find(|a| a.id == id).and_then(|a| a.on_progress.clone());
                 let mut parts = text.split('/').map(|n| n.parse::<usize>().unwrap_or(0));

@@ -1,15 +1,19 @@
 // End-to-end tests of the built web app in headless Chromium (playwright-core).
 //
-//   node tests/e2e/run.mjs --dist DIR --fixtures DIR [--screenshots DIR] [--report FILE] [--only REGEX]
+//   node tests/e2e/run.mjs --dist DIR --fixtures DIR --lise BIN [--screenshots DIR] [--report FILE] [--only REGEX]
 //
 // The fixtures folder holds synthetic photos made by `lise synth` (scripts/e2e.sh
 // makes them): marker/ (one marker, 1600×1200), big/ (20 MP), blank/ (no marker), site/ and
 // site-blank/ (three photos with a marker and one without of one structure),
-// each an image with its ground-truth JSON beside it. Prints one line per test
+// each an image with its ground-truth JSON beside it. BIN is the native `lise`,
+// which reads a model file the app exported. Prints one line per test
 // and closes with "N passed, N failed"; exits non-zero if any failed.
 import { chromium } from 'playwright-core';
 import { mkdir, readdir, readFile, writeFile } from 'node:fs/promises';
 import { join, resolve } from 'node:path';
+import { execFile } from 'node:child_process';
+import { promisify } from 'node:util';
+import { tmpdir } from 'node:os';
 import { startServer } from './server.mjs';
 import { pwaTests } from './pwa.mjs';
 
@@ -20,6 +24,7 @@ const dist = resolve(args.dist ?? 'dist');
 const fixtures = resolve(args.fixtures ?? 'target/e2e/fixtures');
 const shots = args.screenshots ? resolve(args.screenshots) : null;
 const reportFile = args.report ? resolve(args.report) : null;
+const liseBin = args.lise ? resolve(args.lise) : null;
 // --only REGEX: run just the tests whose names match.
 const only = args.only ? new RegExp(args.only) : null;
 
@@ -1505,6 +1510,121 @@ test('calibrated on three marker photos of a structure the model reads high, a m
   assert((await examplesKept(page)) === 2, `examples after a delete: ${await examplesKept(page)}`);
   console.log(`   ${said}`);
   console.log(`   marker-free photo: truth ${truth.toFixed(3)} px/mm, model ${raw.toFixed(3)} (${err(raw).toFixed(1)} %), corrected ${correctedValue.toFixed(3)} (${err(correctedValue).toFixed(1)} %); ${corrected.backend}`);
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await page.close();
+});
+
+/** Uploads the three site photos as inspections of `structure`. */
+async function siteInspections(page, structure, count = 3) {
+  const photos = await fixtures_of('site');
+  for (const [i, photo] of photos.slice(0, count).entries()) {
+    await upload(page, `${structure}-${i + 1}.jpg`, 'image/jpeg', photo.bytes);
+    await openedAs(page, `${structure}-${i + 1}`);
+    await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+    if (i === 0) await page.getByTestId('site-structure').fill(structure);
+    await page.waitForFunction(([s, n]) => document.querySelector(`[data-testid="structure-group"][data-structure="${s}"]`)
+      ?.querySelectorAll('[data-testid="inspection-item"]').length === n, [structure, i + 1]);
+  }
+}
+
+/** How many rows of features the device keeps. */
+async function featuresKept(page) {
+  return page.evaluate(() => new Promise((resolve, reject) => {
+    const open = indexedDB.open('lise');
+    open.onerror = () => reject(open.error);
+    open.onsuccess = () => {
+      const db = open.result;
+      const count = db.transaction('features').objectStore('features').count();
+      count.onsuccess = () => { resolve(count.result); db.close(); };
+      count.onerror = () => reject(count.error);
+    };
+  }));
+}
+
+test('tuned to a structure on three marker photos, resumed after a reload in the middle: a marker-free photo reads closer, named by the tuned model, and the exported model reads the same natively', async ({ context, url }) => {
+  assert(liseBin, 'run.mjs needs --lise BIN to read the exported model natively');
+  const { page, errors } = await openApp(context, `${url}?backend=cpu`);
+  await page.getByTestId('marker-mm-input').fill('40');
+  // Every photo of the site fixture (three in CI; a bigger set measures the time to tune).
+  const n = (await fixtures_of('site')).length;
+  await siteInspections(page, 'Car park T', n);
+  const [bare] = await fixtures_of('site-blank');
+  const started = Date.now();
+  await page.getByTestId('tune').click();
+  // The first photo's features kept, the second under way: a reload now.
+  await page.waitForFunction((n) => new RegExp(`Reading the examples of photo 2 of ${n}`).test(document.querySelector('[data-testid="tune-status"]')?.textContent ?? ''), n, { timeout: 180_000 });
+  assert((await featuresKept(page)) >= 1, 'features kept before the reload');
+  await page.reload();
+  const result = page.getByTestId('tune-result');
+  await result.waitFor({ timeout: 600_000 });
+  const seconds = (Date.now() - started) / 1000;
+  const said = await result.textContent();
+  assert(parseInt(await result.getAttribute('data-reused'), 10) >= 1, `resumed from the kept features: ${await page.getByTestId('tuning').textContent()}`);
+  assert((await result.getAttribute('data-used')) === 'true', `the tuning is earned: ${said}`);
+  assert(new RegExp(`^Tuned to this structure on ${n} photos \\(\\d+ examples\\): on each photo left out in turn the error falls from [\\d.]+ % to [\\d.]+ %\\.$`).test(said), said);
+  assert((await featuresKept(page)) === n, `features kept for each photo: ${await featuresKept(page)}`);
+  const tunedName = await result.getAttribute('data-model');
+  assert(tunedName === 'demo-Car-park-T.lise', tunedName);
+
+  // A marker-free photo of the structure: read by the tuned model, and closer to the truth.
+  await upload(page, 'bare.jpg', 'image/jpeg', bare.bytes);
+  await openedAs(page, 'bare');
+  await page.getByTestId('no-marker').waitFor({ timeout: 60_000 });
+  await page.getByTestId('site-structure').fill('Car park T');
+  await page.getByTestId('tune-result').waitFor({ timeout: 30_000 });
+  await textureEstimate(page);
+  const tuned = parseFloat(await page.getByTestId('texture-value').getAttribute('data-value'));
+  assert((await page.getByTestId('texture-model').textContent()) === `Read by ${tunedName}.`, await page.getByTestId('texture-model').textContent());
+
+  // Exported: the native estimator reads the same file to the same scale.
+  const download = page.waitForEvent('download');
+  await page.getByTestId('tune-export').click();
+  const file = join(tmpdir(), `lise-e2e-${process.pid}-${tunedName}`);
+  await (await download).saveAs(file);
+  const photoFile = join(tmpdir(), `lise-e2e-${process.pid}-bare.jpg`);
+  await writeFile(photoFile, bare.bytes);
+  const { stdout } = await promisify(execFile)(liseBin, ['estimate', '--json', '--model', file, photoFile]);
+  const native = JSON.parse(stdout.trim().split('\n').pop()).px_per_mm;
+  assert(Math.abs(native / tuned - 1) < 1e-3, `native ${native} against the browser's ${tuned}`);
+
+  // Set aside: the model as it is, again, and farther from the truth.
+  await page.getByTestId('tune-undo').click();
+  await page.getByTestId('tune-status').waitFor();
+  await textureEstimate(page);
+  const raw = parseFloat(await page.getByTestId('texture-value').getAttribute('data-value'));
+  assert((await page.getByTestId('texture-model').textContent()) === 'Read by demo.lise.', 'the model in use again');
+  const truth = bare.truth.px_per_mm;
+  const err = (v) => Math.abs(v / truth - 1) * 100;
+  assert(err(tuned) < err(raw), `tuned ${tuned.toFixed(3)} against the model's ${raw.toFixed(3)}, truth ${truth.toFixed(3)}`);
+  const workerMb = await Promise.all(page.workers().map((w) => w.evaluate(() => self.liseMemory?.buffer.byteLength ?? 0)))
+    .then((sizes) => Math.max(0, ...sizes) / 2 ** 20);
+  console.log(`   ${said} (${seconds.toFixed(0)} s with a reload; the worker's wasm memory ${workerMb.toFixed(0)} MiB at the end)`);
+  console.log(`   marker-free photo: truth ${truth.toFixed(3)} px/mm, model ${raw.toFixed(3)} (${err(raw).toFixed(1)} %), tuned ${tuned.toFixed(3)} (${err(tuned).toFixed(1)} %), native ${native.toFixed(4)}`);
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await page.close();
+});
+
+test('a cancelled tuning, and one from a single photo, leave the model in use as it is', async ({ context, url }) => {
+  const { page, errors } = await openApp(context, `${url}?backend=cpu`);
+  await page.getByTestId('marker-mm-input').fill('40');
+  await siteInspections(page, 'Pier K', 2);
+  await page.getByTestId('tune').click();
+  await page.getByTestId('tune-cancel').click();
+  await page.waitForFunction(() => /Tuning cancelled: the model in use is unchanged\./.test(document.querySelector('[data-testid="tune-status"]')?.textContent ?? ''), null, { timeout: 180_000 });
+  assert((await page.getByTestId('tune-result').count()) === 0, 'no tuning kept');
+  await textureEstimate(page);
+  assert((await page.getByTestId('texture-model').textContent()) === 'Read by demo.lise.', 'the model in use');
+
+  // One photo of another structure: nothing to check a tuning on.
+  await siteInspections(page, 'Pier L', 1);
+  await page.getByTestId('tune').click();
+  const result = page.getByTestId('tune-result');
+  await result.waitFor({ timeout: 180_000 });
+  assert((await result.getAttribute('data-used')) === 'false', 'not used');
+  assert(/^Tuning needs at least 2 photos with the marker/.test(await result.textContent()), await result.textContent());
+  assert((await page.getByTestId('tune-export').count()) === 0, 'nothing to export');
+  await textureEstimate(page);
+  assert((await page.getByTestId('texture-model').textContent()) === 'Read by demo.lise.', 'the model in use');
   assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
   await page.close();
 });

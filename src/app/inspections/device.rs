@@ -91,4 +91,21 @@ impl InspectionStore for Store {
             Backend::Memory(s) => s.load_examples(id).await,
         }
     }
+
+    async fn save_features(&self, id: &str, kept: &KeptExamples) -> Result<(), String> {
+        if self.deleted.borrow().contains(id) {
+            return Ok(());
+        }
+        match &self.backend {
+            Backend::Idb(s) => s.save_features(id, kept).await,
+            Backend::Memory(s) => s.save_features(id, kept).await,
+        }
+    }
+
+    async fn load_features(&self, id: &str) -> Result<Option<KeptExamples>, String> {
+        match &self.backend {
+            Backend::Idb(s) => s.load_features(id).await,
+            Backend::Memory(s) => s.load_features(id).await,
+        }
+    }
 }

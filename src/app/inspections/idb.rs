@@ -2,13 +2,17 @@
 //! keeps them across reloads, crashes and offline visits, and holds photos
 //! as `Blob`s without copying them into text.
 //!
-//! Database `lise`, version 2, three object stores keyed by the inspection's
+//! Database `lise`, version 3, four object stores keyed by the inspection's
 //! id (out-of-line keys): `inspections` holds each record's JSON
-//! ([`Inspection::to_json`]), `photos` its photo `Blob`, and `examples`
+//! ([`Inspection::to_json`]), `photos` its photo `Blob`, `examples`
 //! (from version 2) the examples cut from its photo to calibrate a model to
 //! the structure (`{ model, json, pixels }`: the model they were cut for,
-//! their JSON and a `Uint8Array`). Each save or delete of a record is one
-//! transaction over all three, so a record never lands without its photo;
+//! their JSON and a `Uint8Array`), and `features` (from version 3) what a
+//! model's last layer reads of them, kept as each photo's are computed so
+//! that a tuning resumes after a reload (`{ model, json, pixels }` again,
+//! `pixels` holding the rows). A record is saved with its photo in one
+//! transaction, and deleted with everything of it in one, so a record never
+//! lands without its photo;
 //! a write counts as done only when its transaction commits, which is where
 //! a full quota shows (the transaction aborts with `QuotaExceededError`).
 //!
@@ -22,10 +26,13 @@ use wasm_bindgen::{JsCast, JsValue};
 use web_sys::Blob;
 
 const DATABASE: &str = "lise";
-const DB_VERSION: u32 = 2;
+const DB_VERSION: u32 = 3;
 const RECORDS: &str = "inspections";
 const PHOTOS: &str = "photos";
 const EXAMPLES: &str = "examples";
+const FEATURES: &str = "features";
+/// Every store, and so everything a deleted inspection leaves.
+const STORES: [&str; 4] = [RECORDS, PHOTOS, EXAMPLES, FEATURES];
 
 /// An open connection to the database.
 pub struct IdbStore {
@@ -56,10 +63,10 @@ impl IdbStore {
 }
 
 /// The stores, made on the first visit (and on any later upgrade that
-/// finds them missing: a version 1 database gains `examples`).
+/// finds them missing: an older database gains `examples` and `features`).
 fn create_stores(db: &Database) {
     let existing = db.store_names();
-    for name in [RECORDS, PHOTOS, EXAMPLES] {
+    for name in STORES {
         if !existing.iter().any(|n| n == name) {
             let _ = db.create_object_store(name, ObjectStoreParams::new());
         }
@@ -115,30 +122,50 @@ impl InspectionStore for IdbStore {
     }
 
     async fn delete(&self, id: &str) -> Result<(), String> {
-        let tx = self.db.transaction(&[RECORDS, PHOTOS, EXAMPLES], TransactionMode::ReadWrite).map_err(text)?;
+        let tx = self.db.transaction(&STORES, TransactionMode::ReadWrite).map_err(text)?;
         let records = tx.object_store(RECORDS).map_err(text)?;
-        for name in [RECORDS, PHOTOS, EXAMPLES] {
+        for name in STORES {
             tx.object_store(name).map_err(text)?.delete(JsValue::from_str(id)).map_err(text)?.await.map_err(text)?;
         }
         commit(tx, &records).await
     }
 
     async fn save_examples(&self, id: &str, model: &str, json: &str, pixels: &[u8]) -> Result<(), String> {
-        let tx = self.db.transaction(&[EXAMPLES], TransactionMode::ReadWrite).map_err(text)?;
-        let store = tx.object_store(EXAMPLES).map_err(text)?;
+        self.put_kept(EXAMPLES, id, &KeptExamples { model: model.into(), json: json.into(), pixels: pixels.to_vec() })
+            .await
+    }
+
+    async fn load_examples(&self, id: &str) -> Result<Option<KeptExamples>, String> {
+        self.get_kept(EXAMPLES, id).await
+    }
+
+    async fn save_features(&self, id: &str, kept: &KeptExamples) -> Result<(), String> {
+        self.put_kept(FEATURES, id, kept).await
+    }
+
+    async fn load_features(&self, id: &str) -> Result<Option<KeptExamples>, String> {
+        self.get_kept(FEATURES, id).await
+    }
+}
+
+impl IdbStore {
+    /// Keeps `kept` as `{ model, json, pixels }` under `id` in store `name`.
+    async fn put_kept(&self, name: &str, id: &str, kept: &KeptExamples) -> Result<(), String> {
+        let tx = self.db.transaction(&[name], TransactionMode::ReadWrite).map_err(text)?;
+        let store = tx.object_store(name).map_err(text)?;
         let value = js_sys::Object::new();
         let set = |k: &str, v: &JsValue| js_sys::Reflect::set(&value, &k.into(), v).map(drop);
-        set("model", &model.into())
-            .and(set("json", &json.into()))
-            .and(set("pixels", &js_sys::Uint8Array::from(pixels)))
-            .map_err(|_| "the examples could not be prepared for storage".to_string())?;
+        set("model", &kept.model.as_str().into())
+            .and(set("json", &kept.json.as_str().into()))
+            .and(set("pixels", &js_sys::Uint8Array::from(kept.pixels.as_slice())))
+            .map_err(|_| format!("the {name} could not be prepared for storage"))?;
         store.put(&value, Some(&JsValue::from_str(id))).map_err(text)?.await.map_err(text)?;
         commit(tx, &store).await
     }
 
-    async fn load_examples(&self, id: &str) -> Result<Option<KeptExamples>, String> {
-        let tx = self.db.transaction(&[EXAMPLES], TransactionMode::ReadOnly).map_err(text)?;
-        let store = tx.object_store(EXAMPLES).map_err(text)?;
+    async fn get_kept(&self, name: &str, id: &str) -> Result<Option<KeptExamples>, String> {
+        let tx = self.db.transaction(&[name], TransactionMode::ReadOnly).map_err(text)?;
+        let store = tx.object_store(name).map_err(text)?;
         let Some(value) = store.get(JsValue::from_str(id)).map_err(text)?.await.map_err(text)? else { return Ok(None) };
         let field = |k: &str| js_sys::Reflect::get(&value, &k.into()).ok();
         let text_of = |k: &str| field(k).and_then(|v| v.as_string());

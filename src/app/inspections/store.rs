@@ -32,9 +32,14 @@ pub trait InspectionStore {
     /// The examples kept for inspection `id`: the model they were cut for,
     /// their JSON and pixels.
     async fn load_examples(&self, id: &str) -> Result<Option<KeptExamples>, String>;
+    /// Keeps what a model's last layer reads of inspection `id`'s examples
+    /// (`model`: the model and the features' tag, `pixels`: the rows).
+    async fn save_features(&self, id: &str, kept: &KeptExamples) -> Result<(), String>;
+    /// The features kept for inspection `id`.
+    async fn load_features(&self, id: &str) -> Result<Option<KeptExamples>, String>;
 }
 
-/// Examples as a store keeps them.
+/// Examples (or their features) as a store keeps them.
 #[derive(Debug, Clone, PartialEq)]
 pub struct KeptExamples {
     pub model: String,
@@ -54,6 +59,7 @@ pub fn newest_first(mut items: Vec<Summary>) -> Vec<Summary> {
 pub struct MemoryStore {
     records: RefCell<BTreeMap<String, (String, Option<Blob>)>>,
     examples: RefCell<BTreeMap<String, KeptExamples>>,
+    features: RefCell<BTreeMap<String, KeptExamples>>,
     /// Set to make every call fail with this message (tests of the errors).
     pub fail_with: RefCell<Option<String>>,
 }
@@ -91,6 +97,7 @@ impl InspectionStore for MemoryStore {
         self.check()?;
         self.records.borrow_mut().remove(id);
         self.examples.borrow_mut().remove(id);
+        self.features.borrow_mut().remove(id);
         Ok(())
     }
 
@@ -104,5 +111,16 @@ impl InspectionStore for MemoryStore {
     async fn load_examples(&self, id: &str) -> Result<Option<KeptExamples>, String> {
         self.check()?;
         Ok(self.examples.borrow().get(id).cloned())
+    }
+
+    async fn save_features(&self, id: &str, kept: &KeptExamples) -> Result<(), String> {
+        self.check()?;
+        self.features.borrow_mut().insert(id.into(), kept.clone());
+        Ok(())
+    }
+
+    async fn load_features(&self, id: &str) -> Result<Option<KeptExamples>, String> {
+        self.check()?;
+        Ok(self.features.borrow().get(id).cloned())
     }
 }

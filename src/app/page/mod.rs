@@ -22,6 +22,7 @@ pub mod roi_table;
 pub mod root;
 pub mod scale_readout;
 pub mod site_calibration;
+pub mod site_tuning;
 pub mod texture_readout;
 pub mod toolbar;
 

@@ -11,6 +11,7 @@ use super::progress::Progress;
 use super::roi_table::RoiTable;
 use super::scale_readout::ScaleReadout;
 use super::site_calibration::SiteCalibration;
+use super::site_tuning::SiteTuning;
 use super::texture_readout::TextureReadout;
 use super::toolbar::{Toolbar, ZOOM_STEP};
 use crate::app::inspections::backup_panel::BackupPanel;
@@ -116,7 +117,7 @@ pub fn App() -> Html {
         let photo_id = state.photo_id;
         // The URL is resolved on the click, not on every render: resolving
         // it against the page's base costs more than the rest of a render.
-        let model_url = state.model.as_ref().map(|m| m.url.clone());
+        let model_url = state.estimate_model().map(|m| m.url.clone());
         Callback::from(move |()| {
             let id = {
                 let mut n = next_id.borrow_mut();
@@ -203,6 +204,7 @@ pub fn App() -> Html {
     let on_dismiss = Callback::from(state.dispatcher()).reform(|_: ()| Action::DismissError);
     let history_kept = Kept { store: kept.store.clone(), items: kept.items.clone() };
     let on_correction = Callback::from(state.dispatcher()).reform(Action::Correction);
+    let on_tuned = Callback::from(state.dispatcher()).reform(Action::Tuned);
 
     html! {
         <>
@@ -248,6 +250,9 @@ pub fn App() -> Html {
                                 <SiteCalibration structure={AttrValue::from(current.site.structure.clone())}
                                     kept={history_kept.clone()} model={state.model.clone()} analyser={analyser.clone()}
                                     {on_correction} />
+                                <SiteTuning structure={AttrValue::from(current.site.structure.clone())}
+                                    kept={history_kept.clone()} model={state.model.clone()} analyser={analyser.clone()}
+                                    {on_tuned} />
                             }
                         </div>
                     </div>

@@ -168,21 +168,56 @@ async fn calibrate(
     analyser: &Analyser,
     report: Callback<Status>,
 ) -> Result<KeptCalibration, String> {
+    let cutting = report.reform(|(photo, photos)| Status::Cutting { photo, photos });
+    let (sets, left_out) = structure_sets(store, ids, structure, model, analyser, &cutting).await?;
+    let pixels = js_sys::Array::new();
+    let sets: Vec<CalibrationSet> = sets
+        .into_iter()
+        .map(|(_, mut set)| {
+            pixels.push(&js_sys::Uint8Array::from(std::mem::take(&mut set.examples.pixels).as_slice()));
+            set
+        })
+        .collect();
+    let sets_json = serde_json::to_string(&sets).map_err(|e| e.to_string())?;
+    let progress = report.reform(|(done, total)| Status::Reading { done, total });
+    let fields = [
+        ("model", JsValue::from_str(&model.url)),
+        ("prefer", backend_setting().into()),
+        ("sets", sets_json.into()),
+        ("pixels", pixels.into()),
+    ];
+    let answer = analyser.ask(Ask::Calibrate, &fields, Some(progress)).await?;
+    let correction: Correction =
+        serde_json::from_str(&answer.text).map_err(|e| format!("the calibration answered nonsense ({e})"))?;
+    Ok(KeptCalibration { structure: structure.to_owned(), correction, left_out })
+}
+
+/// The examples of the kept inspections `ids` of `structure` for `model`,
+/// cut now or read back, each with its inspection's id, the marker side it
+/// uses now and its ROIs; and the photos that gave none, each with why.
+/// `cutting` hears (photo, photos) before each.
+pub(super) async fn structure_sets(
+    store: &Store,
+    ids: &[String],
+    structure: &str,
+    model: &ModelInfo,
+    analyser: &Analyser,
+    cutting: &Callback<(usize, usize)>,
+) -> Result<(Vec<(String, CalibrationSet)>, Vec<String>), String> {
     let mut sets = Vec::new();
-    let mut pixels = js_sys::Array::new();
     let mut left_out = Vec::new();
     for (i, id) in ids.iter().enumerate() {
-        report.emit(Status::Cutting { photo: i + 1, photos: ids.len() });
+        cutting.emit((i + 1, ids.len()));
         let Some((record, photo)) = store.load(id).await? else { continue };
         if record.analysis.markers.is_empty() {
             left_out.push(format!("{}: no marker was found on it", record.name));
             continue;
         }
         match examples_of(store, id, &record, photo, model, analyser).await {
-            Ok(mut examples) => {
-                pixels.push(&js_sys::Uint8Array::from(std::mem::take(&mut examples.pixels).as_slice()));
-                sets.push(CalibrationSet { examples, marker_mm: record.marker_mm, rois: record.rois.clone() });
-            }
+            Ok(examples) => sets.push((
+                id.clone(),
+                CalibrationSet { examples, marker_mm: record.marker_mm, rois: record.rois.clone() },
+            )),
             Err(why) => left_out.push(format!("{}: {why}", record.name)),
         }
     }
@@ -190,18 +225,7 @@ async fn calibrate(
         let why = if left_out.is_empty() { "none of them is kept yet".to_string() } else { left_out.join("; ") };
         return Err(format!("no photo of “{structure}” gives examples ({why})"));
     }
-    let sets_json = serde_json::to_string(&sets).map_err(|e| e.to_string())?;
-    let progress = report.reform(|(done, total)| Status::Reading { done, total });
-    let fields = [
-        ("model", JsValue::from_str(&model.url)),
-        ("prefer", backend_setting().into()),
-        ("sets", sets_json.into()),
-        ("pixels", std::mem::take(&mut pixels).into()),
-    ];
-    let answer = analyser.ask(Ask::Calibrate, &fields, Some(progress)).await?;
-    let correction: Correction =
-        serde_json::from_str(&answer.text).map_err(|e| format!("the calibration answered nonsense ({e})"))?;
-    Ok(KeptCalibration { structure: structure.to_owned(), correction, left_out })
+    Ok((sets, left_out))
 }
 
 /// The examples of inspection `id` for `model`: as kept, or cut now from

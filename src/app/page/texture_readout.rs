@@ -52,6 +52,9 @@ pub fn TextureReadout(props: &TextureReadoutProps) -> Html {
                         <span data-testid="texture-range">{format!("{}–{} px/mm", format_sig(e.p25, 3), format_sig(e.p75, 3))}</span>
                         {" (middle half of the patches)"}
                     </p>
+                    if let Some(m) = &e.model {
+                        <p class="detail" data-testid="texture-model">{format!("Read by {}.", m.name)}</p>
+                    }
                     if let Some(c) = &e.correction {
                         <p class="detail" data-testid="texture-correction">
                             {format!("{}: the model read {} px/mm.", capitalised(&c.describe()), format_sig(e.px_per_mm / c.factor, 4))}

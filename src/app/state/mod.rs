@@ -90,6 +90,9 @@ pub struct AppState {
     /// The open inspection's structure's correction for the model in use,
     /// applied to its texture estimates.
     pub correction: Option<AppliedCorrection>,
+    /// The open inspection's structure's tuned model, when it has one for
+    /// the model in use: texture estimates use it instead.
+    pub tuned: Option<ModelInfo>,
 }
 
 impl AppState {
@@ -111,7 +114,14 @@ impl AppState {
             pending_photo: None,
             reopening: None,
             correction: None,
+            tuned: None,
         }
+    }
+
+    /// The model texture estimates use now: the structure's tuned model if
+    /// there is one, else the model in use.
+    pub fn estimate_model(&self) -> Option<&ModelInfo> {
+        self.tuned.as_ref().or(self.model.as_ref())
     }
 
     pub fn marker_mm_valid(&self) -> bool {
@@ -168,6 +178,9 @@ pub enum Action {
     /// use (`None`: there is none, or it was undone); the texture estimate
     /// shown is corrected or restored at once.
     Correction(Option<AppliedCorrection>),
+    /// The tuned model of the open inspection's structure (`None`: none,
+    /// or it was set aside): later texture estimates use it.
+    Tuned(Option<ModelInfo>),
     /// Picks a drawing tool (`None`: stop drawing); drops an unfinished shape.
     Tool(Option<Tool>),
     /// A point clicked on the photo, in photo pixels.
@@ -286,7 +299,7 @@ impl AppState {
             },
             Action::EstimateDone { id, mut estimate } => match s.texture {
                 Texture::Running { id: running, .. } if running == id => {
-                    estimate.model = estimate.model.or_else(|| s.model.as_ref().map(UsedModel::from));
+                    estimate.model = estimate.model.or_else(|| s.estimate_model().map(UsedModel::from));
                     let estimate = match s.correction.clone() {
                         Some(c) if estimate.model.as_ref().is_some_and(|m| m.name == c.model) => estimate.corrected(c),
                         _ => *estimate,
@@ -308,6 +321,12 @@ impl AppState {
                     s.texture = Texture::Done { id: *id, estimate: Rc::new(estimate) };
                 }
                 s.correction = correction;
+            }
+            Action::Tuned(tuned) => {
+                if s.tuned == tuned {
+                    return self;
+                }
+                s.tuned = tuned;
             }
             Action::EstimateFailed { id, message } => match s.texture {
                 Texture::Running { id: running, .. } if running == id => s.texture = Texture::Failed(message),

@@ -3,6 +3,7 @@
 //! (see [`crate::app::protocol`]).
 
 pub mod texture;
+pub mod tuning;
 
 use crate::app::photo_analysis::{self, now_ms};
 use crate::app::protocol::{Answer, Ask, CalibrationSet, FoundMarker, ModelInfo, Stage};
@@ -66,7 +67,9 @@ pub fn serve(scope: DedicatedWorkerGlobalScope) {
                         return post(&scope, id, Answer::ExamplesFailed, "the page sent no photo", None);
                     };
                     match examples_of(&file, &markers, mm, &model, &name).await {
-                        Ok((json, pixels)) => post_bytes(&scope, id, Answer::Examples, &json, pixels),
+                        Ok((json, pixels)) => {
+                            post_bytes(&scope, id, Answer::Examples, &json, pixels, Answer::ExamplesFailed)
+                        }
                         Err(message) => post(&scope, id, Answer::ExamplesFailed, &message, None),
                     }
                 });
@@ -82,6 +85,38 @@ pub fn serve(scope: DedicatedWorkerGlobalScope) {
                     match calibrate(&scope, id, &model, prefer, &sets, pixels).await {
                         Ok(json) => post(&scope, id, Answer::Calibrated, &json, None),
                         Err(message) => post(&scope, id, Answer::CalibrateFailed, &message, None),
+                    }
+                });
+            }
+            Some(Ask::Features) => {
+                let text = |k: &str| get(k).and_then(|v| v.as_string()).unwrap_or_default();
+                let (model, set) = (text("model"), text("set"));
+                let pixels = get("pixels").map(|p| js_sys::Uint8Array::new(&p).to_vec()).unwrap_or_default();
+                wasm_bindgen_futures::spawn_local(async move {
+                    match tuning::features_of(&model, &set, pixels).await {
+                        Ok((json, rows)) => {
+                            post_bytes(&scope, id, Answer::Features, &json, rows, Answer::FeaturesFailed)
+                        }
+                        Err(message) => post(&scope, id, Answer::FeaturesFailed, &message, None),
+                    }
+                });
+            }
+            Some(Ask::Tune) => {
+                let text = |k: &str| get(k).and_then(|v| v.as_string()).unwrap_or_default();
+                let (model, name, structure, features) =
+                    (text("model"), text("name"), text("structure"), text("features"));
+                let rows: Vec<Vec<u8>> = get("rows")
+                    .map(|v| Array::from(&v).iter().map(|p| js_sys::Uint8Array::new(&p).to_vec()).collect())
+                    .unwrap_or_default();
+                wasm_bindgen_futures::spawn_local(async move {
+                    let mut progress =
+                        |done, total| post(&scope, id, Answer::TuneProgress, &format!("{done}/{total}"), None);
+                    match tuning::tune_model(&model, &name, &structure, &features, rows, &mut progress).await {
+                        Ok((json, Some(bytes))) => {
+                            post_bytes(&scope, id, Answer::Tuned, &json, bytes, Answer::TuneFailed)
+                        }
+                        Ok((json, None)) => post(&scope, id, Answer::Tuned, &json, None),
+                        Err(message) => post(&scope, id, Answer::TuneFailed, &message, None),
                     }
                 });
             }
@@ -242,15 +277,16 @@ async fn calibrate(
     serde_json::to_string(&correction).map_err(|e| e.to_string())
 }
 
-/// Posts an answer with `bytes` beside its text, their buffer transferred.
-fn post_bytes(scope: &DedicatedWorkerGlobalScope, id: u32, kind: Answer, text: &str, bytes: Vec<u8>) {
+/// Posts an answer with `bytes` beside its text, their buffer transferred;
+/// `failed` says it could not be sent.
+fn post_bytes(scope: &DedicatedWorkerGlobalScope, id: u32, kind: Answer, text: &str, bytes: Vec<u8>, failed: Answer) {
     let msg = answer(id, kind, text);
     let array = js_sys::Uint8Array::from(bytes.as_slice());
     drop(bytes);
     let _ = Reflect::set(&msg, &"bytes".into(), &array);
     if let Err(e) = scope.post_message_with_transfer(&msg, &Array::of1(&array.buffer())) {
         web_sys::console::error_2(&"lise worker: reply not sent".into(), &e);
-        post(scope, id, Answer::ExamplesFailed, "the examples could not be sent back to the page", None);
+        post(scope, id, failed, "the result could not be sent back to the page", None);
     }
 }
 
