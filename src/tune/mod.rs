@@ -147,3 +147,34 @@ pub fn rows_from_bytes(bytes: &[u8]) -> Option<Vec<f32>> {
     let values = bytes.chunks_exact(4);
     values.remainder().is_empty().then(|| values.map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect())
 }
+
+#[cfg(test)]
+mod rows_tests {
+    use super::*;
+
+    #[test]
+    fn rows_go_to_bytes_and_back_and_cut_bytes_are_refused() {
+        let rows = [1.5f32, -0.25, f32::MAX, 0.0];
+        let bytes = rows_to_bytes(&rows);
+        assert_eq!(bytes.len(), 16);
+        assert_eq!(rows_from_bytes(&bytes).unwrap(), rows);
+        assert_eq!(rows_from_bytes(&bytes[..15]), None);
+    }
+
+    #[test]
+    fn a_tuning_that_did_not_beat_the_model_says_so() {
+        let s = TuneSummary {
+            photos: 4,
+            examples: 200,
+            error_before: 12.0,
+            error_after: Some(14.5),
+            verdict: Verdict::NotBetter,
+        };
+        assert!(!s.is_used());
+        assert_eq!(
+            s.sentence(),
+            "Tuning on 4 photos did not read the photos left out in turn better (14.5 % against the model's 12.0 %): \
+             the model is used as it is."
+        );
+    }
+}

@@ -1429,19 +1429,22 @@ async function fixtures_of(name) {
   return out;
 }
 
-/** How many examples rows the device keeps. */
-async function examplesKept(page) {
-  return page.evaluate(() => new Promise((resolve, reject) => {
+/** How many rows the device keeps in IndexedDB store `store`. */
+async function rowsKept(page, store) {
+  return page.evaluate((store) => new Promise((resolve, reject) => {
     const open = indexedDB.open('lise');
     open.onerror = () => reject(open.error);
     open.onsuccess = () => {
       const db = open.result;
-      const count = db.transaction('examples').objectStore('examples').count();
+      const count = db.transaction(store).objectStore(store).count();
       count.onsuccess = () => { resolve(count.result); db.close(); };
       count.onerror = () => reject(count.error);
     };
-  }));
+  }), store);
 }
+
+const examplesKept = (page) => rowsKept(page, 'examples');
+const featuresKept = (page) => rowsKept(page, 'features');
 
 test('calibrated on three marker photos of a structure the model reads high, a marker-free photo of it reads closer to the truth; undone at a tap; kept through a reload; the examples go with their photos', async ({ context, url }) => {
   const { page, errors } = await openApp(context, `${url}?backend=cpu`);
@@ -1525,20 +1528,6 @@ async function siteInspections(page, structure, count = 3) {
     await page.waitForFunction(([s, n]) => document.querySelector(`[data-testid="structure-group"][data-structure="${s}"]`)
       ?.querySelectorAll('[data-testid="inspection-item"]').length === n, [structure, i + 1]);
   }
-}
-
-/** How many rows of features the device keeps. */
-async function featuresKept(page) {
-  return page.evaluate(() => new Promise((resolve, reject) => {
-    const open = indexedDB.open('lise');
-    open.onerror = () => reject(open.error);
-    open.onsuccess = () => {
-      const db = open.result;
-      const count = db.transaction('features').objectStore('features').count();
-      count.onsuccess = () => { resolve(count.result); db.close(); };
-      count.onerror = () => reject(count.error);
-    };
-  }));
 }
 
 test('tuned to a structure on three marker photos, resumed after a reload in the middle: a marker-free photo reads closer, named by the tuned model, and the exported model reads the same natively', async ({ context, url }) => {

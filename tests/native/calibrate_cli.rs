@@ -60,6 +60,15 @@ fn walk_photos(dir: &Path) -> Vec<std::path::PathBuf> {
     out
 }
 
+/// `lise calibrate` of `model` on the marker photos in `site` (30 mm
+/// markers, 12 examples and 12 patches a photo), then `more`.
+fn photo_calibration<'a>(model: &'a Path, site: &'a Path, more: &[&'a str]) -> Vec<&'a str> {
+    let mut args = vec!["calibrate", "--model", model.to_str().unwrap(), "--photos", site.to_str().unwrap()];
+    args.extend(["--marker-mm", "30", "-d", "ARUCO_ORIGINAL", "--examples", "12", "--photo-patches", "12"]);
+    args.extend_from_slice(more);
+    args
+}
+
 fn output_scale(model: &Path) -> f64 {
     lise::model_file::read_meta(&std::fs::read(model).unwrap(), "model").unwrap().output_scale
 }
@@ -108,22 +117,7 @@ fn marker_photos_calibrate_a_model_as_the_app_does() {
     let site = site_photos(dir.path());
     let model = dir.path().join("site.lise");
     std::fs::copy(DEMO, &model).unwrap();
-    let args = [
-        "calibrate",
-        "--model",
-        model.to_str().unwrap(),
-        "--photos",
-        site.to_str().unwrap(),
-        "--marker-mm",
-        "30",
-        "-d",
-        "ARUCO_ORIGINAL",
-        "--examples",
-        "12",
-        "--photo-patches",
-        "12",
-        "--force",
-    ];
+    let args = photo_calibration(&model, &site, &["--force"]);
     let out = lise(&args);
     let stdout = ok(out.clone(), "calibrate --photos");
     let stderr = String::from_utf8_lossy(&out.stderr);
@@ -143,9 +137,7 @@ fn marker_photos_calibrate_a_model_as_the_app_does() {
     // Without --force, a correction is written only when it beat the model on the photos left out.
     let again = dir.path().join("again.lise");
     std::fs::copy(DEMO, &again).unwrap();
-    let mut plain: Vec<&str> = args.iter().copied().filter(|a| *a != "--force").collect();
-    plain[2] = again.to_str().unwrap();
-    let stdout = ok(lise(&plain), "calibrate --photos without --force");
+    let stdout = ok(lise(&photo_calibration(&again, &site, &[])), "calibrate --photos without --force");
     if app.is_used() {
         assert!((output_scale(&again) - fitted).abs() < 1e-12, "{stdout}");
     } else {
@@ -185,24 +177,7 @@ fn marker_photos_tune_a_models_last_layer_as_the_app_does() {
     let site = site_photos(dir.path());
     let model = dir.path().join("tuned.lise");
     std::fs::copy(DEMO, &model).unwrap();
-    let args = [
-        "calibrate",
-        "--model",
-        model.to_str().unwrap(),
-        "--photos",
-        site.to_str().unwrap(),
-        "--marker-mm",
-        "30",
-        "-d",
-        "ARUCO_ORIGINAL",
-        "--examples",
-        "12",
-        "--photo-patches",
-        "12",
-        "--tune",
-        "--force",
-    ];
-    let stdout = ok(lise(&args), "calibrate --photos --tune");
+    let stdout = ok(lise(&photo_calibration(&model, &site, &["--tune", "--force"])), "calibrate --photos --tune");
     assert!(stdout.contains("features of 72 examples in 4 views"), "{stdout}");
 
     // The app's tuning of the same photos, through the library as its worker calls it.

@@ -607,6 +607,42 @@ fn a_structure_correction_applies_to_its_models_estimates_and_is_undone_whole() 
 }
 
 #[test]
+fn a_structures_tuned_model_reads_its_estimates_names_them_and_takes_no_correction_on_top() {
+    use crate::app::protocol::{AppliedCorrection, ModelInfo};
+    use crate::app::state::Texture;
+    let model = |name: &str| ModelInfo {
+        name: name.into(),
+        url: format!("blob:{name}"),
+        imported: name != "demo.lise",
+        summary: String::new(),
+        accuracy: String::new(),
+    };
+    let correction = AppliedCorrection {
+        factor: 0.8,
+        structure: "Bridge A12".into(),
+        model: "demo.lise".into(),
+        photos: 4,
+        error_before: 25.0,
+        error_after: 3.0,
+    };
+    let s = measured_inspection()
+        .apply(Action::Model(model("demo.lise")))
+        .apply(Action::Correction(Some(correction)))
+        .apply(Action::Tuned(Some(model("demo-Bridge-A12.lise"))));
+    assert_eq!(s.estimate_model().map(|m| m.url.as_str()), Some("blob:demo-Bridge-A12.lise"));
+    assert_eq!(s.model.as_ref().map(|m| m.name.as_str()), Some("demo.lise"), "the model in use stays");
+    let s = s
+        .apply(Action::EstimateStarted { id: 6 })
+        .apply(Action::EstimateDone { id: 6, estimate: Box::new(texture_estimate()) });
+    let Texture::Done { estimate, .. } = &s.texture else { panic!("no estimate") };
+    assert_eq!(estimate.model.as_ref().map(|m| m.name.as_str()), Some("demo-Bridge-A12.lise"));
+    assert!(estimate.correction.is_none() && (estimate.px_per_mm - 3.0).abs() < 1e-12, "{estimate:?}");
+    // Set aside: estimates come from the model in use again.
+    let s = s.apply(Action::Tuned(None));
+    assert_eq!(s.estimate_model().map(|m| m.name.as_str()), Some("demo.lise"));
+}
+
+#[test]
 fn the_png_footer_names_the_scale_its_source_and_any_downscaling() {
     let s = measured_inspection();
     let lines = s.png_footer(1.0);

@@ -111,7 +111,7 @@ pub fn serve(scope: DedicatedWorkerGlobalScope) {
                 wasm_bindgen_futures::spawn_local(async move {
                     let mut progress =
                         |done, total| post(&scope, id, Answer::TuneProgress, &format!("{done}/{total}"), None);
-                    match tuning::tune_model(&model, &name, &structure, &features, rows, &mut progress).await {
+                    match tuning::tune(&model, &name, &structure, &features, rows, &mut progress).await {
                         Ok((json, Some(bytes))) => {
                             post_bytes(&scope, id, Answer::Tuned, &json, bytes, Answer::TuneFailed)
                         }

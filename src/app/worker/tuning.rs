@@ -70,8 +70,8 @@ pub async fn features_of(model_url: &str, set: &str, pixels: Vec<u8>) -> Result<
 /// the photos' features (`features`: their JSON array, `rows`: each one's
 /// rows); progress in fits. The summary's JSON, and the tuned model file
 /// when the tuning earned its use.
-fn tune(
-    model: &Tunable,
+pub async fn tune(
+    model_url: &str,
     name: &str,
     structure: &str,
     features: &str,
@@ -86,6 +86,7 @@ fn tune(
     for (photo, bytes) in photos.iter_mut().zip(rows) {
         photo.rows = rows_from_bytes(&bytes).unwrap_or_default();
     }
+    let model = tunable(model_url).await?;
     let tuning = model
         .head
         .tune(&photos, &TuneSpec::default(), &Device::flex(), &mut |done, total| {
@@ -99,17 +100,4 @@ fn tune(
     }
     let bytes = tuned_model_bytes(&model.bytes, name, &tuning, structure).map_err(|e| e.to_string())?;
     Ok((json, Some(bytes)))
-}
-
-/// [`tune`] with the model at `model_url`, fetched or kept.
-pub async fn tune_model(
-    model_url: &str,
-    name: &str,
-    structure: &str,
-    features: &str,
-    rows: Vec<Vec<u8>>,
-    on_progress: &mut dyn FnMut(usize, usize),
-) -> Result<(String, Option<Vec<u8>>), String> {
-    let model = tunable(model_url).await?;
-    tune(&model, name, structure, features, rows, on_progress)
 }
