@@ -296,6 +296,25 @@ impl ScaleNet {
         ScaleNet { output, ..self }
     }
 
+    /// Bottleneck blocks in the network (17 in MobileNetV2).
+    pub fn block_count(&self) -> usize {
+        self.blocks.len()
+    }
+
+    /// The same network with its first convolution and first `blocks`
+    /// bottleneck blocks frozen (no gradients; batch norm on its running
+    /// statistics), so that training moves only the layers after them: a
+    /// model tuned to one structure on few photos keeps the general
+    /// features it learnt from many.
+    pub fn freeze_first_blocks(self, blocks: usize) -> Self {
+        if blocks == 0 {
+            return self;
+        }
+        let (frozen, rest): (Vec<_>, Vec<_>) = self.blocks.into_iter().enumerate().partition(|(i, _)| *i < blocks);
+        let blocks = frozen.into_iter().map(|(_, b)| b.freeze()).chain(rest.into_iter().map(|(_, b)| b)).collect();
+        ScaleNet { stem: self.stem.freeze(), blocks, ..self }
+    }
+
     /// How this network's last layer becomes a scale.
     pub fn scale_head(&self) -> ScaleHead {
         self.scale_head

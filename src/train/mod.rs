@@ -80,6 +80,10 @@ pub struct TrainConfig {
     /// (see [`replicas`]); 1: the whole batch in one.
     #[serde(default = "one")]
     pub replicas: usize,
+    /// Bottleneck blocks (with the first convolution before them) left as
+    /// they start, for fine-tuning only the last layers; 0: all train.
+    #[serde(default)]
+    pub frozen_blocks: usize,
     /// Seeds initialisation, epoch order and augmentation.
     pub seed: u64,
     /// Per-epoch augmentation of training patches. Zoom is not redrawn here:
@@ -115,6 +119,7 @@ impl TrainConfig {
             loss: LossKind::LogL1,
             log_output: true,
             replicas: 1,
+            frozen_blocks: 0,
             seed: 1,
             augment: AugmentConfig { zoom: None, ..AugmentConfig::default() },
             half_precision: false,
@@ -128,6 +133,10 @@ impl TrainConfig {
         self.network.check().map_err(TrainError::Config)?;
         if self.epochs == 0 || self.batch_size == 0 {
             return bad("epochs and batch size must be at least 1".into());
+        }
+        let blocks: usize = crate::model::STAGES.iter().map(|(_, _, n, _)| n).sum();
+        if self.frozen_blocks > blocks {
+            return bad(format!("the network has {blocks} bottleneck blocks: {} cannot be frozen", self.frozen_blocks));
         }
         if self.replicas == 0 || self.replicas > self.batch_size {
             return bad(format!(
@@ -376,7 +385,7 @@ pub fn train(
     }
 
     let autodiff = device.clone().autodiff();
-    let (mut net, mut optim, mut state) = if resume {
+    let (net, mut optim, mut state) = if resume {
         let state = ckpt.read_state()?;
         let (net, optim) = ckpt.load(&state, &cfg, &autodiff)?;
         (net, optim, state)
@@ -399,6 +408,7 @@ pub fn train(
         checkpoint::start_run(run_dir, &run_file, &cfg, &ckpt)?;
         (net.clone(), cfg.optimizer(), RunState { head: Some(net.scale_head()), ..RunState::default() })
     };
+    let mut net = net.freeze_first_blocks(cfg.frozen_blocks);
     let steps_per_epoch = train_set.len().div_ceil(cfg.batch_size);
 
     let meta_base = ModelMeta {

@@ -1,5 +1,6 @@
 use super::checkpoint::{Checkpoint, RunState};
 use super::*;
+use burn::module::{ModuleVisitor, Param};
 use burn::optim::GradientsParams;
 use burn::tensor::{Distribution, TensorData, Tolerance};
 use image::{GrayImage, Luma};
@@ -250,4 +251,44 @@ fn a_warm_start_takes_the_model_files_weights_and_refuses_another_shape() {
     let wider = tiny_network().with_width(0.5);
     let err = warm_start(&path, &wider, &device).unwrap_err().to_string();
     assert!(err.contains("width 0.35") && err.contains("width 0.5"), "{err}");
+}
+
+/// Every float parameter of a network, in order: its id, whether it
+/// trains, and its values.
+#[derive(Default)]
+struct Params(Vec<(String, bool, TensorData)>);
+
+impl ModuleVisitor for Params {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        let value = param.val();
+        self.0.push((format!("{:?}", param.id), value.is_require_grad(), value.into_data()));
+    }
+}
+
+fn params(net: &ScaleNet) -> Vec<(String, bool, TensorData)> {
+    let mut all = Params::default();
+    net.visit(&mut all);
+    all.0
+}
+
+#[test]
+fn frozen_blocks_stay_as_they_started_while_the_layers_after_them_train() {
+    let device = Device::flex().autodiff();
+    device.seed(5);
+    let set = striped_set(8);
+    let net = tiny_network().init(&device).with_output_bias(set.median_label()).freeze_first_blocks(3);
+    let members: Vec<usize> = (0..8).collect();
+    let (x, y) = set.batch(&members, &AugmentConfig::NONE, 0, 0, &device);
+    let before = params(&net);
+    let grads = GradientsParams::from_grads(mape_loss(net.forward(x), y).backward(), &net);
+    let after = params(&SgdConfig::new().init().step(0.05, net, grads));
+    let frozen = before.iter().filter(|(_, trains, _)| !trains).count();
+    assert!(frozen > 0 && frozen < before.len(), "{frozen} of {} parameters frozen", before.len());
+    for ((id, trains, was), (same, _, now)) in before.iter().zip(&after) {
+        assert_eq!(id, same);
+        assert!(*trains || was == now, "frozen {id} moved");
+    }
+    assert!(before.iter().zip(&after).any(|((_, trains, was), (_, _, now))| *trains && was != now), "nothing trained");
+    let too_many = TrainConfig { frozen_blocks: 18, ..TrainConfig::new("m".into(), "p".into(), tiny_network()) };
+    assert!(too_many.validate().unwrap_err().to_string().contains("17 bottleneck blocks"));
 }

@@ -91,6 +91,10 @@ pub struct Args {
     /// cores one copy leaves idle. Batch norm then sees batch-size / replicas patches at a time (1–64).
     #[arg(long, default_value_t = 1, value_name = "N", value_parser = within(1usize, 64))]
     pub replicas: usize,
+    /// Leave the first convolution and the first N of the 17 bottleneck blocks as they start, and train only the
+    /// layers after them (with --init: tuning a model to a structure on few photos; 0–17).
+    #[arg(long, default_value_t = 0, value_name = "N", value_parser = within(0usize, 17))]
+    pub freeze: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Switch off the brightness ×[0.8, 1.2] augmentation.
@@ -200,6 +204,7 @@ fn config(args: &Args, patches: &Path, network: ScaleNetConfig) -> Result<TrainC
     cfg.optimizer = args.optimizer;
     cfg.seed = args.seed;
     cfg.replicas = args.replicas;
+    cfg.frozen_blocks = args.freeze;
     cfg.half_precision = args.half;
     cfg.trained_on = args.trained_on.clone();
     cfg.init_from = args.init.clone();
