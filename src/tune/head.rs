@@ -19,16 +19,10 @@ use image::GrayImage;
 pub enum TuneError {
     #[error("no examples to tune on: take photos of the structure with the marker in them")]
     NoExamples,
-    #[error(
-        "the examples of {photo} were computed for another model or tuning (rows of {found} values, {expected} expected)"
-    )]
+    #[error("the examples of {photo} were computed for another model or tuning ({found} values, {expected} expected)")]
     Mismatch { photo: String, found: usize, expected: usize },
     #[error("the tuning was cancelled")]
     Cancelled,
-    #[error(transparent)]
-    Predict(#[from] PredictError),
-    #[error(transparent)]
-    Model(#[from] ModelFileError),
 }
 
 /// A model's last layer as tuning starts it, with the layer before it
@@ -114,7 +108,8 @@ impl Head {
             return Err(TuneError::NoExamples);
         }
         if let Some(p) = photos.iter().find(|p| p.width != self.width() || !p.is_whole()) {
-            return Err(TuneError::Mismatch { photo: p.photo.clone(), found: p.width, expected: self.width() });
+            let expected = p.views * p.labels.len() * self.width();
+            return Err(TuneError::Mismatch { photo: p.photo.clone(), found: p.rows.len(), expected });
         }
         let checked = photos.len() >= MIN_PHOTOS;
         let fits = if checked { photos.len() + 1 } else { 1 };

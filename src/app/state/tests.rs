@@ -560,26 +560,35 @@ fn a_texture_estimate_keeps_the_name_of_the_model_that_made_it() {
     assert_eq!(old.model, None);
 }
 
-#[test]
-fn a_structure_correction_applies_to_its_models_estimates_and_is_undone_whole() {
-    use crate::app::inspections::record::ScaleChoice;
-    use crate::app::protocol::{AppliedCorrection, ModelInfo};
-    use crate::app::state::Texture;
-    let model = |name: &str| ModelInfo {
+/// A model as the worker describes it, at `blob:<name>`; imported unless it is the demo model.
+fn model(name: &str) -> crate::app::protocol::ModelInfo {
+    crate::app::protocol::ModelInfo {
         name: name.into(),
         url: format!("blob:{name}"),
-        imported: false,
+        imported: name != "demo.lise",
         summary: String::new(),
         accuracy: String::new(),
-    };
-    let correction = AppliedCorrection {
+    }
+}
+
+/// Bridge A12's correction of the demo model: ×0.8, earned on 4 photos.
+fn demo_correction() -> crate::app::protocol::AppliedCorrection {
+    crate::app::protocol::AppliedCorrection {
         factor: 0.8,
         structure: "Bridge A12".into(),
         model: "demo.lise".into(),
         photos: 4,
         error_before: 25.0,
         error_after: 3.0,
-    };
+    }
+}
+
+#[test]
+fn a_structure_correction_applies_to_its_models_estimates_and_is_undone_whole() {
+    use crate::app::inspections::record::ScaleChoice;
+    use crate::app::protocol::AppliedCorrection;
+    use crate::app::state::Texture;
+    let correction = demo_correction();
     let s = measured_inspection()
         .apply(Action::Model(model("demo.lise")))
         .apply(Action::Correction(Some(correction.clone())));
@@ -608,23 +617,8 @@ fn a_structure_correction_applies_to_its_models_estimates_and_is_undone_whole() 
 
 #[test]
 fn a_structures_tuned_model_reads_its_estimates_names_them_and_takes_no_correction_on_top() {
-    use crate::app::protocol::{AppliedCorrection, ModelInfo};
     use crate::app::state::Texture;
-    let model = |name: &str| ModelInfo {
-        name: name.into(),
-        url: format!("blob:{name}"),
-        imported: name != "demo.lise",
-        summary: String::new(),
-        accuracy: String::new(),
-    };
-    let correction = AppliedCorrection {
-        factor: 0.8,
-        structure: "Bridge A12".into(),
-        model: "demo.lise".into(),
-        photos: 4,
-        error_before: 25.0,
-        error_after: 3.0,
-    };
+    let correction = demo_correction();
     let s = measured_inspection()
         .apply(Action::Model(model("demo.lise")))
         .apply(Action::Correction(Some(correction)))
