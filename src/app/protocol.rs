@@ -15,7 +15,10 @@
 //! id; `model`: the model file's URL; `prefer`: `"auto"`, `"webgpu"` or `"cpu"`) and
 //! stopped with `{ id, kind: "cancel" }`. Its answers are
 //! `"estimate-progress"` (text: `done/total` patches), `"estimate-done"`
-//! (text: a [`TextureEstimate`] as JSON) and `"estimate-failed"`.
+//! (text: a [`TextureEstimate`] as JSON) and `"estimate-failed"`. `{ id,
+//! kind: "warm", model, prefer }`, sent when a photo is shown, starts that
+//! model before the button is pressed (or finds it started): `"warmed"`
+//! (text: an [`EngineReady`] as JSON) or `"warm-failed"`.
 //!
 //! Models: `{ id, kind: "model-info", model, name, imported }` asks what the
 //! model file at URL `model` is; `{ id, kind: "model-import", model, name,
@@ -87,6 +90,8 @@ kinds! {
         Estimate = "estimate",
         /// Stop the estimate under way.
         Cancel = "cancel",
+        /// Start a model for the estimates to come, if it is not started.
+        Warm = "warm",
         /// Describe the model file at a URL.
         ModelInfo = "model-info",
         /// Check an imported model file in full and keep it.
@@ -113,6 +118,8 @@ kinds! {
         EstimateProgress = "estimate-progress",
         EstimateDone = "estimate-done",
         EstimateFailed = "estimate-failed",
+        Warmed = "warmed",
+        WarmFailed = "warm-failed",
         Model = "model",
         ModelFailed = "model-failed",
         Examples = "examples",
@@ -301,6 +308,20 @@ pub struct CalibrationSet {
     pub examples: crate::site::PhotoExamples,
     pub marker_mm: f64,
     pub rois: Vec<crate::measure::Roi>,
+}
+
+/// A model started in the worker ahead of an estimate, for the photo shown.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EngineReady {
+    /// The analysis id of the photo it was started for.
+    pub photo: u32,
+    /// The model file's URL.
+    pub model: String,
+    /// Where the estimates will run: "cpu" or "webgpu".
+    pub backend: String,
+    /// How long starting it took (reading the file, loading and checking
+    /// it, the WebGPU warm-up); `None`: it was started already.
+    pub started_ms: Option<f64>,
 }
 
 /// The model a texture estimate came from, kept with the estimate.

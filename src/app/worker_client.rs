@@ -4,7 +4,7 @@
 //! freeze the page, and the page's own module stays small.
 
 use super::photo_analysis::describe;
-use super::protocol::{Analysis, Answer, Ask, ModelInfo, Stage, TextureEstimate};
+use super::protocol::{Analysis, Answer, Ask, EngineReady, ModelInfo, Stage, TextureEstimate};
 use js_sys::Reflect;
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -221,7 +221,7 @@ impl Analyser {
     /// from its texture with the model at the absolute URL `model`; replies
     /// carry `id`.
     pub fn estimate(&self, id: u32, photo: u32, model: String) {
-        let prefer = if self.inner.borrow().gpu_failed { "cpu".to_string() } else { backend_setting() };
+        let prefer = self.prefer();
         let msg = message(&[
             ("id", id.into()),
             ("kind", Ask::Estimate.name().into()),
@@ -233,6 +233,20 @@ impl Analyser {
             Ok(()) => self.inner.borrow_mut().estimating = Some(id),
             Err(why) => self.reply(Reply::EstimateFailed(id, why)),
         }
+    }
+
+    /// Has the worker start the model at the absolute URL `model` for photo
+    /// `photo`'s estimates (or find it started), so that the button does
+    /// not wait for it.
+    pub async fn warm(&self, photo: u32, model: &str) -> Result<EngineReady, String> {
+        let fields = [("photo", photo.into()), ("model", model.into()), ("prefer", self.prefer().into())];
+        let answered = self.ask(Ask::Warm, &fields, None).await?;
+        serde_json::from_str(&answered.text).map_err(|e| format!("the warm-up answered nonsense ({e})"))
+    }
+
+    /// The backend the page's address asks for, unless the GPU failed here.
+    fn prefer(&self) -> String {
+        if self.inner.borrow().gpu_failed { "cpu".to_string() } else { backend_setting() }
     }
 
     /// Stops estimate `id` after its current batch.
@@ -308,13 +322,17 @@ impl Analyser {
         let text = get("text").and_then(|v| v.as_string()).unwrap_or_default();
         let Some(kind) = kind else { return };
         let reply = match kind {
-            Answer::Examples | Answer::Calibrated | Answer::Features | Answer::Tuned => {
+            Answer::Examples | Answer::Calibrated | Answer::Features | Answer::Tuned | Answer::Warmed => {
                 if let Some(asked) = self.take_asked(id) {
                     let _ = asked.resolve.call1(&JsValue::NULL, &data);
                 }
                 return;
             }
-            Answer::ExamplesFailed | Answer::CalibrateFailed | Answer::FeaturesFailed | Answer::TuneFailed => {
+            Answer::ExamplesFailed
+            | Answer::CalibrateFailed
+            | Answer::FeaturesFailed
+            | Answer::TuneFailed
+            | Answer::WarmFailed => {
                 if let Some(asked) = self.take_asked(id) {
                     let _ = asked.reject.call1(&JsValue::NULL, &JsValue::from_str(&text));
                 }

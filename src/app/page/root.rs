@@ -129,6 +129,29 @@ pub fn App() -> Html {
             analyser.estimate(id, photo_id, url);
         })
     };
+    {
+        // The model started as soon as a photo is shown (and again when the
+        // structure's model changes), so that the button finds it ready.
+        let shown_photo = state.photo.is_some().then_some(state.photo_id);
+        let model_url = state.estimate_model().map(|m| m.url.clone());
+        let analyser = analyser.clone();
+        let dispatcher = state.dispatcher();
+        use_effect_with((shown_photo, model_url), move |(photo, url)| {
+            if let Some(photo) = *photo {
+                let url = url.clone().unwrap_or_else(|| model_store::app_url(BUNDLED_MODEL));
+                wasm_bindgen_futures::spawn_local(async move {
+                    // A failed start is reported by the estimate that needs it.
+                    if let Ok(ready) = analyser.warm(photo, &url).await {
+                        dispatcher.dispatch(Action::EngineReady(ready));
+                    }
+                });
+            }
+        });
+    }
+    let engine = state
+        .estimate_model()
+        .and_then(|m| state.engine_ready(&m.url))
+        .map(|e| (AttrValue::from(e.backend.clone()), e.started_ms));
     let on_cancel = {
         let analyser = analyser.clone();
         Callback::from(move |id: u32| analyser.cancel_estimate(id))
@@ -239,7 +262,7 @@ pub fn App() -> Html {
                         </div>
                         <div class="readouts">
                             <ScaleReadout photo={photo.clone()} marker_mm={state.marker_mm} />
-                            <TextureReadout texture={state.texture.clone()} {marker_px_per_mm} {tilt} {on_estimate} {on_cancel} />
+                            <TextureReadout texture={state.texture.clone()} {marker_px_per_mm} {tilt} {engine} {on_estimate} {on_cancel} />
                             <RoiTable state={state.clone()} photo_file={source} {preview} kept={history_kept.clone()} {on_choose} {on_reference_mm}
                                 {on_delete} {on_select} />
                             <DefectHistory state={state.clone()} kept={history_kept.clone()} />

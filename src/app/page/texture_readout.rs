@@ -16,6 +16,9 @@ pub struct TextureReadoutProps {
     pub marker_px_per_mm: Option<f64>,
     /// The scale field across the photo, when the patches show a tilt.
     pub tilt: Option<TextureTilt>,
+    /// The model already started for this photo: its backend, and how long
+    /// starting it took (`None`: it was started for an earlier photo).
+    pub engine: Option<(AttrValue, Option<f64>)>,
     pub on_estimate: Callback<()>,
     pub on_cancel: Callback<u32>,
 }
@@ -107,12 +110,15 @@ pub fn TextureReadout(props: &TextureReadoutProps) -> Html {
         },
     };
     let running = matches!(props.texture, Texture::Running { .. });
+    let engine_backend = props.engine.as_ref().map(|(backend, _)| backend.clone());
+    let engine_ms = props.engine.as_ref().and_then(|(_, ms)| *ms).map(|ms| AttrValue::from(format!("{ms:.0}")));
     html! {
         <section class="card readout" aria-labelledby="texture-heading">
             <h2 id="texture-heading">{"Scale from texture"}</h2>
             {body}
             if !running {
-                <button type="button" class="button primary" data-testid="estimate-button" onclick={start}>
+                <button type="button" class="button primary" data-testid="estimate-button" onclick={start}
+                    data-engine={engine_backend} data-engine-ms={engine_ms}>
                     {if matches!(props.texture, Texture::NotRun) { "Estimate from texture" } else { "Estimate again" }}
                 </button>
             }

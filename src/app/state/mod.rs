@@ -17,7 +17,7 @@ use super::inspections::record::{
     new_id,
 };
 use super::inspections::site::{Site, SiteEdit};
-use super::protocol::{Analysis, AppliedCorrection, ModelInfo, Stage, TextureEstimate, UsedModel};
+use super::protocol::{Analysis, AppliedCorrection, EngineReady, ModelInfo, Stage, TextureEstimate, UsedModel};
 use crate::geometry::Point;
 use crate::marker::MarkerScale;
 use crate::measure::ScaleField;
@@ -93,6 +93,8 @@ pub struct AppState {
     /// The open inspection's structure's tuned model, when it has one for
     /// the model in use: texture estimates use it instead.
     pub tuned: Option<ModelInfo>,
+    /// The model the worker started last, ahead of an estimate.
+    pub engine: Option<EngineReady>,
 }
 
 impl AppState {
@@ -115,7 +117,14 @@ impl AppState {
             reopening: None,
             correction: None,
             tuned: None,
+            engine: None,
         }
+    }
+
+    /// The worker's started model, if it is the one the shown photo's next
+    /// estimate uses (`model_url`: its absolute URL).
+    pub fn engine_ready(&self, model_url: &str) -> Option<&EngineReady> {
+        self.engine.as_ref().filter(|e| self.photo.is_some() && e.photo == self.photo_id && e.model == model_url)
     }
 
     /// The model texture estimates use now: the structure's tuned model if
@@ -221,6 +230,8 @@ pub enum Action {
     FitView,
     ReferenceMm(String),
     ChooseScale(ScaleChoice),
+    /// The model to estimate with was started in the worker for a photo.
+    EngineReady(EngineReady),
     /// The model to estimate with from now on.
     Model(ModelInfo),
     /// Back to the bundled model, whose description follows.
@@ -390,6 +401,7 @@ impl AppState {
                 return self;
             }
             Action::UseBundled => s.model = None,
+            Action::EngineReady(ready) => s.engine = Some(ready),
             Action::Model(model) => {
                 if model.imported {
                     // A good import replaces the message of a refused one.

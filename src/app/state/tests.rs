@@ -661,3 +661,26 @@ fn the_committed_example_record_is_what_the_state_makes() {
     let kept = std::fs::read_to_string(path).expect("tests/fixtures/inspection.json");
     assert_eq!(crate::app::inspections::record::Inspection::from_json(&kept).unwrap(), made);
 }
+
+#[test]
+fn a_started_model_counts_only_for_the_photo_shown_and_the_model_its_estimates_use() {
+    use crate::app::protocol::EngineReady;
+    let ready =
+        |photo, model: &str| EngineReady { photo, model: model.into(), backend: "cpu".into(), started_ms: Some(120.0) };
+    let s = after(vec![
+        Action::Model(model("demo.lise")),
+        Action::Started { id: 4, name: "a.jpg".into(), at_ms: 0.0 },
+        Action::Done { id: 4, analysis: analysis(vec![]) },
+    ]);
+    assert!(s.engine_ready("blob:demo.lise").is_none(), "nothing started yet");
+    let s = s.apply(Action::EngineReady(ready(4, "blob:demo.lise")));
+    assert_eq!(s.engine_ready("blob:demo.lise").and_then(|e| e.started_ms), Some(120.0));
+    assert!(s.engine_ready("blob:demo-Bridge-A12.lise").is_none(), "another model's estimates wait for theirs");
+    // The next photo: what was started for the one before does not count.
+    let s = s
+        .apply(Action::Started { id: 5, name: "b.jpg".into(), at_ms: 0.0 })
+        .apply(Action::Done { id: 5, analysis: analysis(vec![]) });
+    assert!(s.engine_ready("blob:demo.lise").is_none());
+    let s = s.apply(Action::EngineReady(EngineReady { started_ms: None, ..ready(5, "blob:demo.lise") }));
+    assert!(s.engine_ready("blob:demo.lise").is_some_and(|e| e.started_ms.is_none()), "found started");
+}

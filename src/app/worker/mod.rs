@@ -24,8 +24,8 @@ thread_local! {
 }
 
 /// Answers every photo (an [`Ask::Analyse`]) with progress and then a result,
-/// every estimate request with progress and then an estimate, and every
-/// model request with what the model is.
+/// every estimate request with progress and then an estimate, every warm-up
+/// with the started model, and every model request with what the model is.
 pub fn serve(scope: DedicatedWorkerGlobalScope) {
     let reply_scope = scope.clone();
     let handler = Closure::<dyn FnMut(MessageEvent)>::new(move |event: MessageEvent| {
@@ -42,6 +42,18 @@ pub fn serve(scope: DedicatedWorkerGlobalScope) {
                 let prefer = Prefer::from_setting(&get("prefer").and_then(|v| v.as_string()).unwrap_or_default());
                 wasm_bindgen_futures::spawn_local(async move {
                     estimate(&scope, id, photo, &model, prefer).await;
+                });
+            }
+            Some(Ask::Warm) => {
+                let photo = get("photo").and_then(|v| v.as_f64()).unwrap_or(0.0) as u32;
+                let model = get("model").and_then(|v| v.as_string()).unwrap_or_default();
+                let prefer = Prefer::from_setting(&get("prefer").and_then(|v| v.as_string()).unwrap_or_default());
+                wasm_bindgen_futures::spawn_local(async move {
+                    let ready = TEXTURE.with(Rc::clone).warm(photo, &model, prefer).await;
+                    match ready.and_then(|r| serde_json::to_string(&r).map_err(|e| e.to_string())) {
+                        Ok(json) => post(&scope, id, Answer::Warmed, &json, None),
+                        Err(message) => post(&scope, id, Answer::WarmFailed, &message, None),
+                    }
                 });
             }
             Some(ask @ (Ask::ModelInfo | Ask::ModelImport)) => {

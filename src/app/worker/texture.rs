@@ -1,10 +1,11 @@
 //! The texture estimate as the analysis worker runs it: the model fetched
-//! and started once (WebGPU if it works, else the CPU), the last photo kept
-//! as one grayscale copy with its markers, and one estimate at a time,
+//! and started once (WebGPU if it works, else the CPU), as soon as a photo
+//! is shown rather than when the button is pressed; the last photo kept as
+//! one grayscale copy with its markers; and one estimate at a time,
 //! cancellable between batches.
 
-use crate::app::photo_analysis::describe;
-use crate::app::protocol::{CalibrationSet, TextureEstimate};
+use crate::app::photo_analysis::{describe, now_ms};
+use crate::app::protocol::{CalibrationSet, EngineReady, TextureEstimate};
 use crate::estimate::{EstimateOptions, Progress};
 use crate::inference::{self, BackendName, Engine, Prefer};
 use crate::marker::Detection;
@@ -34,6 +35,9 @@ pub struct TextureService {
     /// The started model with the URL it came from and the backend asked
     /// for; out of its cell while an estimate runs.
     engine: RefCell<Option<(String, Prefer, Engine)>>,
+    /// Whether the engine is out of its cell (starting, or in use): a second
+    /// request waits for it rather than starting a model of its own.
+    engine_busy: Cell<bool>,
     /// The bytes of the model file described last, with its URL, so that
     /// starting that model does not read the file a second time.
     described: RefCell<Option<(String, Vec<u8>)>>,
@@ -73,7 +77,7 @@ impl TextureService {
             .clone()
             .filter(|p| p.id == photo_id)
             .ok_or("the photo is no longer loaded: choose it again")?;
-        let mut engine = self.take_engine(model_url, prefer).await?;
+        let (mut engine, _) = self.take_engine(model_url, prefer).await?;
         // Ids are unique per estimate: a Cancel pressed while the model was
         // starting still counts, an older one never matches.
         let cancelled = || self.cancelled.get() == Some(id);
@@ -89,7 +93,7 @@ impl TextureService {
             },
         )
         .await;
-        *self.engine.borrow_mut() = Some((model_url.to_owned(), prefer, engine));
+        self.put_engine(model_url, prefer, engine);
         let estimate = result.map_err(|e| e.to_string())?;
         Ok(TextureEstimate::from(&estimate))
     }
@@ -119,23 +123,54 @@ impl TextureService {
         sets: &[CalibrationSet],
         mut on_progress: impl FnMut(usize, usize),
     ) -> Result<Vec<PhotoReadings>, String> {
-        let mut engine = self.take_engine(model_url, prefer).await?;
+        let (mut engine, _) = self.take_engine(model_url, prefer).await?;
         let result = read_sets(&mut engine, sets, &mut on_progress).await;
-        *self.engine.borrow_mut() = Some((model_url.to_owned(), prefer, engine));
+        self.put_engine(model_url, prefer, engine);
         result
     }
 
-    /// The engine for `model_url`, started now if it is not the one kept.
-    async fn take_engine(&self, model_url: &str, prefer: Prefer) -> Result<Engine, String> {
+    /// Starts the model at `model_url` for the estimates to come, unless it
+    /// is the one kept: the first estimate of a photo then spends no time
+    /// on it. Asked when a photo is shown, so it overlaps with the user
+    /// looking at the photo rather than with the wait after the button.
+    pub async fn warm(&self, photo: u32, model_url: &str, prefer: Prefer) -> Result<EngineReady, String> {
+        let (engine, started_ms) = self.take_engine(model_url, prefer).await?;
+        let ready =
+            EngineReady { photo, model: model_url.to_owned(), backend: engine.backend().to_string(), started_ms };
+        self.put_engine(model_url, prefer, engine);
+        Ok(ready)
+    }
+
+    /// The engine for `model_url`, started now if it is not the one kept
+    /// (with the time that took), once any other request has put it back.
+    /// The caller must hand it back with [`TextureService::put_engine`].
+    async fn take_engine(&self, model_url: &str, prefer: Prefer) -> Result<(Engine, Option<f64>), String> {
+        while self.engine_busy.replace(true) {
+            crate::inference::yield_now().await;
+        }
+        let taken = self.kept_or_started(model_url, prefer).await;
+        if taken.is_err() {
+            self.engine_busy.set(false);
+        }
+        taken
+    }
+
+    fn put_engine(&self, model_url: &str, prefer: Prefer, engine: Engine) {
+        *self.engine.borrow_mut() = Some((model_url.to_owned(), prefer, engine));
+        self.engine_busy.set(false);
+    }
+
+    async fn kept_or_started(&self, model_url: &str, prefer: Prefer) -> Result<(Engine, Option<f64>), String> {
         let kept = self.engine.borrow_mut().take();
         match kept {
             Some((url, asked, engine))
                 if url == model_url
                     && (asked == prefer || (prefer == Prefer::Cpu && engine.backend() == BackendName::Cpu)) =>
             {
-                Ok(engine)
+                Ok((engine, None))
             }
             _ => {
+                let t0 = now_ms();
                 let described = self.described.borrow_mut().take();
                 let bytes = match described {
                     Some((url, bytes)) if url == model_url => bytes,
@@ -143,7 +178,8 @@ impl TextureService {
                 };
                 let name = model_url.rsplit('/').next().unwrap_or(model_url);
                 let model = model_file::from_bytes(&bytes, name, &Device::flex()).map_err(|e| e.to_string())?;
-                Ok(Engine::start(model, prefer).await)
+                let engine = Engine::start(model, prefer).await;
+                Ok((engine, Some(now_ms() - t0)))
             }
         }
     }
