@@ -43,13 +43,15 @@ synth marker --size 1600x1200 --px-per-mm 2:5 --tilt-deg 0:15 --seed 11
 synth blank --size 1200x900 --px-per-mm 2:5 --markers 0 --seed 12
 synth big --size 5472x3648 --px-per-mm 3:8 --tilt-deg 0:15 --seed 13
 # A structure the demo model was not made for (docs/site-calibration.md): three photos with a
-# 40 mm marker to calibrate on, and one without to measure.
+# 40 mm marker to calibrate on, one without to measure, and ten more with it to evaluate on.
 site() {
   "$LISE" synth "$FIX/$1" --structures 1 --structure-seed 9137 --texture asphalt --images-per-scene 1 \
     --size 1200x900 --px-per-mm 3:6 --marker-mm 40 "${@:2}" >/dev/null || fail "lise synth $1 failed"
 }
 site site --scenes 3 --seed 31
 site site-blank --scenes 1 --markers 0 --seed 32
+# Other marker photos of it, for `lise evaluate` of the model tuned on the three.
+site site-check --scenes 10 --seed 33
 
 echo "[e2e] running the browser tests"
 args=(--dist "$OUT/dist" --fixtures "$FIX" --lise "$LISE" --report "$OUT/report.json")

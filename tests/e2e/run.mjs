@@ -361,6 +361,50 @@ test('by default the estimate runs on the faster backend and says why it is not 
   await page.close();
 });
 
+test('the model starts when a photo is shown, so the button does not wait for it; the next photo finds it started; the same answer cold or warm', async ({ context, url }) => {
+  const { bytes } = await fixture('blank');
+  // Cold: the button pressed the moment the photo shows, while its model starts.
+  const cold = await openApp(context, url);
+  await upload(cold.page, 'blank.jpg', 'image/jpeg', bytes);
+  await cold.page.getByTestId('no-marker').waitFor({ timeout: 60_000 });
+  let t0 = Date.now();
+  const first = await textureEstimate(cold.page);
+  const coldMs = Date.now() - t0;
+  assert(cold.errors.length === 0, `page errors: ${cold.errors.join(' | ')}`);
+  await cold.page.close();
+
+  // Warm: the model started while the user looks at the photo.
+  const { page, errors } = await openApp(context, url);
+  await upload(page, 'blank.jpg', 'image/jpeg', bytes);
+  const button = page.locator('[data-testid="estimate-button"][data-engine]');
+  await button.waitFor({ timeout: 120_000 });
+  const startedMs = parseFloat(await button.getAttribute('data-engine-ms'));
+  assert(Number.isFinite(startedMs), `the start is timed: ${await button.getAttribute('data-engine-ms')}`);
+  assert((await button.getAttribute('data-engine')) === (first.backend === 'WebGPU' ? 'webgpu' : 'cpu'), 'started on the backend the estimate runs on');
+  t0 = Date.now();
+  const warm = await textureEstimate(page);
+  const warmMs = Date.now() - t0;
+  t0 = Date.now();
+  const again = await textureEstimate(page);
+  const againMs = Date.now() - t0;
+  assert(warm.backend === first.backend && Math.abs(warm.value / first.value - 1) < 1e-3, `warm ${warm.value} (${warm.backend}) against cold ${first.value} (${first.backend})`);
+  assert(again.value === warm.value, `again ${again.value} against ${warm.value}`);
+
+  // The next photo: the model is there already, not started a second time.
+  const { bytes: other } = await fixture('marker');
+  await upload(page, 'marker.jpg', 'image/jpeg', other);
+  await page.getByTestId('scale-value').waitFor({ timeout: 60_000 });
+  await page.waitForFunction(() => document.querySelector('[data-testid="estimate-button"]')?.dataset.engine, null, { timeout: 60_000 });
+  assert((await page.getByTestId('estimate-button').getAttribute('data-engine-ms')) === null, 'the model kept from the photo before');
+  t0 = Date.now();
+  const next = await textureEstimate(page);
+  const nextMs = Date.now() - t0;
+  report.warmStart = { coldMs, startedMs, warmMs, againMs, nextMs, backend: warm.backend };
+  console.log(`   from the button to the result (${warm.backend}): cold ${coldMs} ms; warm ${warmMs} ms (the model started in ${startedMs.toFixed(0)} ms when the photo was shown), again ${againMs} ms, next photo ${nextMs} ms (${next.timing})`);
+  assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+  await page.close();
+});
+
 test('without a WebGPU adapter the texture estimate runs on the CPU and says so', async ({ url }) => {
   // Chromium without --enable-unsafe-webgpu has navigator.gpu but finds no adapter here.
   const plain = await chromium.launch({
@@ -1443,6 +1487,28 @@ async function rowsKept(page, store) {
   }), store);
 }
 
+/**
+ * Each model's per-photo error (`lise evaluate`, patches aggregated by their
+ * median) on the held-out scenes of fixture survey `name` (one 40 mm marker a
+ * photo), labelled and cut as the demo model's patches are.
+ */
+async function evaluatedOnOtherPhotos(name, models) {
+  const run = promisify(execFile);
+  const dir = join(tmpdir(), `lise-e2e-${process.pid}-${name}`);
+  await mkdir(dir, { recursive: true });
+  const labels = join(dir, 'labels.csv');
+  await run(liseBin, ['label', join(fixtures, name), '--marker-mm', '40', '--out', labels]);
+  await run(liseBin, ['patches', '--labels', labels, '--out', join(dir, 'patches'), '--patch-px', '300', '--out-px', '128',
+    '--train-per-bin', '2', '--validation-per-bin', '1', '--test-per-photo', '30']);
+  const out = [];
+  for (const [i, model] of models.entries()) {
+    const reportDir = join(dir, `report-${i}`);
+    await run(liseBin, ['evaluate', '--model', model, '--patches', join(dir, 'patches'), '--out', reportDir]);
+    out.push(JSON.parse(await readFile(join(reportDir, 'accuracy.json'), 'utf8')).model.per_image_median);
+  }
+  return out;
+}
+
 const examplesKept = (page) => rowsKept(page, 'examples');
 const featuresKept = (page) => rowsKept(page, 'features');
 
@@ -1530,7 +1596,7 @@ async function siteInspections(page, structure, count = 3) {
   }
 }
 
-test('tuned to a structure on three marker photos, resumed after a reload in the middle: a marker-free photo reads closer, named by the tuned model, and the exported model reads the same natively', async ({ context, url }) => {
+test('tuned to a structure on three marker photos, resumed after a reload in the middle: a marker-free photo reads closer, named by the tuned model, and the exported model reads the same natively and passes lise evaluate', async ({ context, url }) => {
   assert(liseBin, 'run.mjs needs --lise BIN to read the exported model natively');
   const { page, errors } = await openApp(context, `${url}?backend=cpu`);
   await page.getByTestId('marker-mm-input').fill('40');
@@ -1575,6 +1641,11 @@ test('tuned to a structure on three marker photos, resumed after a reload in the
   const { stdout } = await promisify(execFile)(liseBin, ['estimate', '--json', '--model', file, photoFile]);
   const native = JSON.parse(stdout.trim().split('\n').pop()).px_per_mm;
   assert(Math.abs(native / tuned - 1) < 1e-3, `native ${native} against the browser's ${tuned}`);
+  // `lise evaluate` takes it too: on other marker photos of the structure it reads closer than the model it came from.
+  const [tunedCheck, demoCheck] = await evaluatedOnOtherPhotos('site-check', [file, join(dist, 'models', 'demo.lise')]);
+  assert(tunedCheck.count >= 1 && tunedCheck.count === demoCheck.count, `photos evaluated: ${tunedCheck.count}, ${demoCheck.count}`);
+  assert(tunedCheck.mean_abs_pct < demoCheck.mean_abs_pct, `lise evaluate: tuned ${tunedCheck.mean_abs_pct} % against the model's ${demoCheck.mean_abs_pct} %`);
+  console.log(`   lise evaluate of the exported model on ${tunedCheck.count} other marker photos: ${tunedCheck.mean_abs_pct.toFixed(1)} % per photo, the model it came from ${demoCheck.mean_abs_pct.toFixed(1)} %`);
 
   // Set aside: the model as it is, again, and farther from the truth.
   await page.getByTestId('tune-undo').click();
