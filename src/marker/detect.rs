@@ -62,6 +62,17 @@ pub fn detect(img: &GrayImage, cfg: &DetectorConfig) -> Vec<Detection> {
 const ERROR_CORRECTION_RATE: f64 = 0.6;
 /// Grids fitting the candidate worse than this are not read.
 const MIN_GRID_FIT: f64 = 0.75;
+/// A dictionary that random cells match with more than this chance
+/// ([`Dictionary::chance_of_random_match`]) is loose: texture decodes as one
+/// of its codes too often for a weak read to count as a marker.
+const LOOSE_DICTIONARY_CHANCE: f64 = 0.01;
+/// The quality a match from a loose dictionary must reach, its corners
+/// refined. On 450 marker-free `lise synth` photos (concrete, asphalt,
+/// masonry; 1–10 px/mm) the default search found 6 `4X4_1000` markers of
+/// 19–24 px that were texture, all with edges that no refinement could fit
+/// (quality halved, to 0.40–0.48); real `4X4_1000` markers of 16–40 px read
+/// at 0.86 and above, and at 0.61 and above under a blur of 1.5–3 px.
+const LOOSE_MIN_QUALITY: f64 = 0.55;
 
 /// The best dictionary match of a candidate, with its corners refined and
 /// put in the printed marker's order.
@@ -78,7 +89,7 @@ fn decode_candidate(img: &GrayImage, candidate: &Candidate, cfg: &DetectorConfig
     let refined =
         if cfg.refine_corners { refine_corners(img, &candidate.corners, finest_grid, initial_error) } else { None };
     let corners = refined.unwrap_or(candidate.corners);
-    let mut best: Option<(Detection, usize, f64)> = None;
+    let mut best: Option<(Detection, usize, f64, bool)> = None;
     for (n, reading) in plausible_grids(img, &corners, cfg) {
         if reading.border_errors > cfg.max_border_errors {
             continue;
@@ -87,18 +98,19 @@ fn decode_candidate(img: &GrayImage, candidate: &Candidate, cfg: &DetectorConfig
             let allowed = (ERROR_CORRECTION_RATE * f64::from(dict.max_correction_bits)).floor() as u32;
             let Some(m) = dict.identify_within(reading.bits, allowed) else { continue };
             let better =
-                best.as_ref().is_none_or(|(b, _, fit)| (m.distance, -reading.grid_fit) < (b.corrected_bits, -fit));
+                best.as_ref().is_none_or(|(b, _, fit, _)| (m.distance, -reading.grid_fit) < (b.corrected_bits, -fit));
             if better {
                 let quality =
                     quality(reading.contrast_margin, m.distance, dict.max_correction_bits, reading.border_errors);
                 let corners = printed_order(&corners, m.rotation);
                 let detection =
                     Detection { id: m.id, dictionary: dict.name, corners, quality, corrected_bits: m.distance };
-                best = Some((detection, n, reading.grid_fit));
+                let loose = dict.chance_of_random_match(allowed) > LOOSE_DICTIONARY_CHANCE;
+                best = Some((detection, n, reading.grid_fit, loose));
             }
         }
     }
-    let (mut detection, n, _) = best?;
+    let (mut detection, n, _, loose) = best?;
     if cfg.refine_corners {
         // Once more with the marker's own cell size, which sets how far the
         // edges are searched; kept only if the marker still reads the same.
@@ -110,7 +122,7 @@ fn decode_candidate(img: &GrayImage, candidate: &Candidate, cfg: &DetectorConfig
             None => detection.quality *= 0.5,
         }
     }
-    Some(detection)
+    (!loose || detection.quality >= LOOSE_MIN_QUALITY).then_some(detection)
 }
 
 /// Grid fits within this of a neighbouring size's are taken as equally good:

@@ -295,6 +295,17 @@ impl Dictionary {
         self.identify_within(bits, self.max_correction_bits)
     }
 
+    /// The chance, at most, that a grid of random cells reads as one of the
+    /// codes (in any rotation) within `max_distance` bits: `4 × len ×
+    /// Σ_{d ≤ max_distance} C(n², d) / 2^(n²)`, capped at 1. Texture that
+    /// happens to form a dark square reads as such a grid; for `4X4_1000` the
+    /// chance is 6 %, for the 5×5 to 7×7 tables below 0.5 %.
+    pub fn chance_of_random_match(&self, max_distance: u32) -> f64 {
+        let cells = (self.marker_size * self.marker_size) as u64;
+        let within: f64 = (0..=u64::from(max_distance)).map(|k| binomial(cells, k)).sum();
+        (4.0 * self.count as f64 * within / 2f64.powi(cells as i32)).min(1.0)
+    }
+
     /// As [`Dictionary::identify`], with a caller's limit on corrected bits
     /// (OpenCV's detector, for one, allows `errorCorrectionRate ×
     /// maxCorrectionBits`, 0.6 × by default).
@@ -302,6 +313,11 @@ impl Dictionary {
         let m = self.nearest(bits);
         (m.distance <= max_distance).then_some(m)
     }
+}
+
+/// C(n, k), as a float (the counts overflow no f64 here).
+fn binomial(n: u64, k: u64) -> f64 {
+    (0..k).fold(1.0, |acc, i| acc * (n - i) as f64 / (i + 1) as f64)
 }
 
 /// The best match of `bits` (an `n × n` grid) among those `dictionaries` whose
@@ -499,8 +515,20 @@ mod tests {
         assert_eq!((m.id, m.rotation, m.distance), (17, 0, 0));
     }
 
-    fn binomial(n: u64, k: u64) -> f64 {
-        (0..k).fold(1.0, |acc, i| acc * (n - i) as f64 / (i + 1) as f64)
+    #[test]
+    fn of_the_common_tables_only_the_4x4_one_matches_random_cells_often() {
+        let exact: Vec<(&str, f64)> =
+            Dictionary::common().iter().map(|d| (d.name, d.chance_of_random_match(0))).collect();
+        for (name, chance) in &exact {
+            if *name == "4X4_1000" {
+                assert!((chance - 4000.0 / 65536.0).abs() < 1e-12, "{name}: {chance}");
+            } else {
+                assert!(*chance < 2e-4, "{name}: {chance}");
+            }
+        }
+        let five = Dictionary::by_name("5X5_1000").unwrap();
+        assert!((five.chance_of_random_match(1) - 4000.0 * 26.0 / 2f64.powi(25)).abs() < 1e-12);
+        assert_eq!(Dictionary::by_name("4X4_1000").unwrap().chance_of_random_match(3), 1.0);
     }
 
     #[test]
@@ -511,9 +539,7 @@ mod tests {
         let mut rng = SplitMix(0x5eed);
         let trials = 20_000;
         for d in Dictionary::common() {
-            let nn = (d.marker_size * d.marker_size) as u64;
-            let ball: f64 = (0..=d.max_correction_bits as u64).map(|k| binomial(nn, k)).sum();
-            let bound = (4.0 * d.len() as f64 * ball / 2f64.powi(nn as i32)).min(1.0);
+            let bound = d.chance_of_random_match(d.max_correction_bits);
             let hits = (0..trials).filter(|_| d.identify(rng.next()).is_some()).count();
             let rate = hits as f64 / trials as f64;
             assert!(rate <= bound * 1.2 + 0.002, "{}: {rate} of random grids identify (bound {bound})", d.name);

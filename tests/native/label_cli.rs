@@ -161,3 +161,48 @@ fn patches_cuts_a_labelled_survey_into_a_balanced_split_dataset() {
         assert_eq!((img.width(), img.height()), (64, 64));
     }
 }
+
+/// `lise label` of a fresh survey: its printed summary line.
+fn label_summary(root: &Path, marker_mm: &str) -> String {
+    let csv_path = root.with_extension("csv");
+    let run = lise(&["label", root.to_str().unwrap(), "--marker-mm", marker_mm, "--out", csv_path.to_str().unwrap()]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    String::from_utf8_lossy(&run.stdout).lines().last().unwrap_or_default().to_string()
+}
+
+fn synth_photos(root: &Path, args: &[&str]) {
+    let mut all = vec!["synth", root.to_str().unwrap(), "--images-per-scene", "1", "--size", "1600x1200"];
+    all.extend_from_slice(args);
+    let run = lise(&all);
+    assert!(run.status.success(), "synth failed: {}", String::from_utf8_lossy(&run.stderr));
+}
+
+#[test]
+fn texture_is_not_taken_for_a_small_4x4_marker_and_real_ones_still_are() {
+    // Surfaces on which the default search once read the texture as
+    // `4X4_1000` markers of 19–24 px: a false scale on a marker-free photo
+    // (asphalt scene 41), and two too oblique to use (concrete scenes 7, 23).
+    let dir = tempfile::tempdir().unwrap();
+    for (texture, scenes) in [("asphalt", "42"), ("concrete", "24")] {
+        let root = dir.path().join(texture);
+        synth_photos(
+            &root,
+            &["--texture", texture, "--scenes", scenes, "--px-per-mm", "2:10", "--markers", "0", "--seed", "71"],
+        );
+        let summary = label_summary(&root, "40");
+        let expected = format!("{scenes} photos in {scenes} scenes: 0 labelled, {scenes} no marker, 0 several markers");
+        assert!(summary.starts_with(&expected), "{summary}");
+    }
+    // Real ones of 16–40 px: scenes 1 and 29 once showed a second, false,
+    // marker beside the real one.
+    let small = dir.path().join("small");
+    let marker = ["--dictionary", "4X4_1000", "--marker-side-px", "16:40", "--px-per-mm", "1:10"];
+    synth_photos(&small, &[&marker[..], &["--scenes", "30", "--seed", "73"]].concat());
+    assert!(label_summary(&small, "40").starts_with("30 photos in 30 scenes: 30 labelled"), "small markers");
+    // Blurred by 1.5–3 px, where the real markers' cells read least surely.
+    let blurred = dir.path().join("blurred");
+    let blur = ["--blur-px", "1.5:3", "--noise", "2:6", "--scenes", "30", "--seed", "74"];
+    synth_photos(&blurred, &[&marker[..], &blur[..]].concat());
+    let summary = label_summary(&blurred, "40");
+    assert!(summary.starts_with("30 photos in 30 scenes: 17 labelled"), "{summary}");
+}
