@@ -79,6 +79,9 @@ struct ModelRequest {
     name: String,
     url: String,
     imported: bool,
+    /// The message as posted, to post again to a worker that replaces the
+    /// one that was asked.
+    msg: js_sys::Object,
 }
 
 impl ModelRequest {
@@ -155,10 +158,14 @@ impl Analyser {
             inner.next_model_id += 1;
             inner.next_model_id
         };
-        let request = ModelRequest { id, name: name.into(), url: url.into(), imported };
         let mut all = vec![("id", JsValue::from(id)), ("name", name.into()), ("model", url.into())];
         all.extend(fields.iter().cloned());
-        match self.send(&message(&all)) {
+        let request = ModelRequest { id, name: name.into(), url: url.into(), imported, msg: message(&all) };
+        self.send_model_request(request);
+    }
+
+    fn send_model_request(&self, request: ModelRequest) {
+        match self.send(&request.msg) {
             Ok(()) => self.inner.borrow_mut().models.push(request),
             Err(why) => self.reply(request.failed(why)),
         }
@@ -266,10 +273,18 @@ impl Analyser {
         for a in std::mem::take(&mut inner.asked) {
             let _ = a.reject.call1(&JsValue::NULL, &"stopped: another photo was chosen".into());
         }
-        if let Some(id) = inner.estimating.take() {
-            let on_reply = inner.on_reply.clone();
-            drop(inner);
-            on_reply.emit(Reply::EstimateFailed(id, "stopped: another photo was chosen".into()));
+        // A model's description asked of the stopped worker would never
+        // come, and the model card would wait for it for good (a photo
+        // chosen while the last visit's inspection still loads): the next
+        // worker is asked instead.
+        let models = std::mem::take(&mut inner.models);
+        let estimating = inner.estimating.take();
+        drop(inner);
+        for request in models {
+            self.send_model_request(request);
+        }
+        if let Some(id) = estimating {
+            self.reply(Reply::EstimateFailed(id, "stopped: another photo was chosen".into()));
         }
     }
 

@@ -111,13 +111,18 @@ pub fn App() -> Html {
         let objects = objects.clone();
         use_effect_with(shown, move |shown| objects.borrow_mut().show(*shown));
     }
+    // The absolute URL of the model the texture estimates use: the bundled
+    // one until a model is described. Resolved once per model, not on every
+    // render: resolving it against the page's base costs more than the rest
+    // of a render.
+    let estimate_url = use_memo(state.estimate_model().map(|m| m.url.clone()), |url| {
+        url.clone().unwrap_or_else(|| model_store::app_url(BUNDLED_MODEL))
+    });
     let on_estimate = {
         let dispatcher = state.dispatcher();
         let analyser = analyser.clone();
         let photo_id = state.photo_id;
-        // The URL is resolved on the click, not on every render: resolving
-        // it against the page's base costs more than the rest of a render.
-        let model_url = state.estimate_model().map(|m| m.url.clone());
+        let model_url = (*estimate_url).clone();
         Callback::from(move |()| {
             let id = {
                 let mut n = next_id.borrow_mut();
@@ -125,20 +130,18 @@ pub fn App() -> Html {
                 *n
             };
             dispatcher.dispatch(Action::EstimateStarted { id });
-            let url = model_url.clone().unwrap_or_else(|| model_store::app_url(BUNDLED_MODEL));
-            analyser.estimate(id, photo_id, url);
+            analyser.estimate(id, photo_id, model_url.clone());
         })
     };
     {
         // The model started as soon as a photo is shown (and again when the
         // structure's model changes), so that the button finds it ready.
         let shown_photo = state.photo.is_some().then_some(state.photo_id);
-        let model_url = state.estimate_model().map(|m| m.url.clone());
         let analyser = analyser.clone();
         let dispatcher = state.dispatcher();
-        use_effect_with((shown_photo, model_url), move |(photo, url)| {
+        use_effect_with((shown_photo, (*estimate_url).clone()), move |(photo, url)| {
             if let Some(photo) = *photo {
-                let url = url.clone().unwrap_or_else(|| model_store::app_url(BUNDLED_MODEL));
+                let url = url.clone();
                 wasm_bindgen_futures::spawn_local(async move {
                     // A failed start is reported by the estimate that needs it.
                     if let Ok(ready) = analyser.warm(photo, &url).await {
@@ -148,10 +151,7 @@ pub fn App() -> Html {
             }
         });
     }
-    let engine = state
-        .estimate_model()
-        .and_then(|m| state.engine_ready(&m.url))
-        .map(|e| (AttrValue::from(e.backend.clone()), e.started_ms));
+    let engine = state.engine_ready(&estimate_url).map(|e| (AttrValue::from(e.backend.clone()), e.started_ms));
     let on_cancel = {
         let analyser = analyser.clone();
         Callback::from(move |id: u32| analyser.cancel_estimate(id))
