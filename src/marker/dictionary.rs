@@ -298,8 +298,9 @@ impl Dictionary {
     /// The chance, at most, that a grid of random cells reads as one of the
     /// codes (in any rotation) within `max_distance` bits: `4 × len ×
     /// Σ_{d ≤ max_distance} C(n², d) / 2^(n²)`, capped at 1. Texture that
-    /// happens to form a dark square reads as such a grid; for `4X4_1000` the
-    /// chance is 6 %, for the 5×5 to 7×7 tables below 0.5 %.
+    /// happens to form a dark square reads as such a grid; for an exact read
+    /// (`max_distance` 0) of `4X4_1000` the chance is 6 %, for the 5×5 to 7×7
+    /// tables below 0.02 % (unit test below).
     pub fn chance_of_random_match(&self, max_distance: u32) -> f64 {
         let cells = (self.marker_size * self.marker_size) as u64;
         let within: f64 = (0..=u64::from(max_distance)).map(|k| binomial(cells, k)).sum();
