@@ -11,12 +11,14 @@
 //! (`www/worker.js`) posts `{ kind: "ready" }` once the module runs.
 //!
 //! A texture estimate of the photo analysed last is asked for with
-//! `{ id, kind: "estimate", photo, model, prefer }` (`photo`: the analysis's
-//! id; `model`: the model file's URL; `prefer`: `"auto"`, `"webgpu"` or `"cpu"`) and
+//! `{ id, kind: "estimate", photo, model, prefer, workers }` (`photo`: the analysis's
+//! id; `model`: the model file's URL; `prefer`: `"auto"`, `"webgpu"` or `"cpu"`;
+//! `workers`: `"auto"` or how many workers' copies of the network may read
+//! its patches, this one included: see [`crate::inference::spread`]) and
 //! stopped with `{ id, kind: "cancel" }`. Its answers are
 //! `"estimate-progress"` (text: `done/total` patches), `"estimate-done"`
 //! (text: a [`TextureEstimate`] as JSON) and `"estimate-failed"`. `{ id,
-//! kind: "warm", model, prefer }`, sent when a photo is shown, starts that
+//! kind: "warm", model, prefer, workers }`, sent when a photo is shown, starts that
 //! model before the button is pressed (or finds it started): `"warmed"`
 //! (text: an [`EngineReady`] as JSON) or `"warm-failed"`.
 //!
@@ -104,6 +106,13 @@ kinds! {
         Features = "features",
         /// Tune a model's last layer on a structure's features.
         Tune = "tune",
+        /// (To a helper worker, from the analysis worker.) Load a model and
+        /// read batches of it from now on.
+        HelperStart = "helper-start",
+        /// (To a helper worker.) Keep this photo for the batches to come.
+        HelperPhoto = "helper-photo",
+        /// (To a helper worker.) Cut one batch of patches from the kept photo and read them.
+        Predict = "predict",
     }
 }
 
@@ -132,6 +141,10 @@ kinds! {
         TuneProgress = "tune-progress",
         Tuned = "tuned",
         TuneFailed = "tune-failed",
+        HelperReady = "helper-ready",
+        HelperFailed = "helper-failed",
+        Predicted = "predicted",
+        PredictFailed = "predict-failed",
     }
 }
 
@@ -220,6 +233,10 @@ pub struct TextureEstimate {
     pub backend: String,
     /// Why the CPU ran although WebGPU was preferred.
     pub fallback: Option<String>,
+    /// Workers whose copy of the network read patches (0 in estimates kept
+    /// from before it was recorded).
+    #[serde(default)]
+    pub workers: usize,
     /// Wall time of the estimate, ms.
     pub ms: f64,
     /// The model that made it, as the page knew it when the estimate came
@@ -360,6 +377,7 @@ impl From<&crate::inference::ScaleEstimate> for TextureEstimate {
                 .collect(),
             backend: s.backend.to_string(),
             fallback: s.fallback.clone(),
+            workers: s.workers,
             ms: s.ms,
             model: None,
             correction: None,

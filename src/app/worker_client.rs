@@ -235,6 +235,7 @@ impl Analyser {
             ("photo", photo.into()),
             ("model", model.as_str().into()),
             ("prefer", prefer.into()),
+            ("workers", url_setting("workers").unwrap_or_else(|| "auto".into()).into()),
         ]);
         match self.send(&msg) {
             Ok(()) => self.inner.borrow_mut().estimating = Some(id),
@@ -246,7 +247,13 @@ impl Analyser {
     /// `photo`'s estimates (or find it started), so that the button does
     /// not wait for it.
     pub async fn warm(&self, photo: u32, model: &str) -> Result<EngineReady, String> {
-        let fields = [("photo", photo.into()), ("model", model.into()), ("prefer", self.prefer().into())];
+        let workers = url_setting("workers").unwrap_or_else(|| "auto".into());
+        let fields = [
+            ("photo", photo.into()),
+            ("model", model.into()),
+            ("prefer", self.prefer().into()),
+            ("workers", workers.into()),
+        ];
         let answered = self.ask(Ask::Warm, &fields, None).await?;
         serde_json::from_str(&answered.text).map_err(|e| format!("the warm-up answered nonsense ({e})"))
     }
@@ -372,6 +379,8 @@ impl Analyser {
                 }
                 return;
             }
+            // Between the analysis worker and its helpers only.
+            Answer::HelperReady | Answer::HelperFailed | Answer::Predicted | Answer::PredictFailed => return,
             Answer::Ready => {
                 if let Some(run) = self.inner.borrow_mut().worker.as_mut() {
                     run.ready = true;
@@ -500,11 +509,17 @@ fn message(fields: &[(&str, JsValue)]) -> js_sys::Object {
 /// The backend asked for in the page's address: `?backend=webgpu`, `cpu`
 /// or `auto`, the default (the faster of the two in a warm-up).
 pub fn backend_setting() -> String {
+    url_setting("backend").unwrap_or_else(|| "auto".into())
+}
+
+/// The value of the page address's query parameter `name`, if it has one:
+/// settings for testing and benchmarking (`backend`, `workers`) that the
+/// app has no control for.
+fn url_setting(name: &str) -> Option<String> {
     let search = web_sys::window()
         .and_then(|w| Reflect::get(&w, &"location".into()).ok())
         .and_then(|l| Reflect::get(&l, &"search".into()).ok())
         .and_then(|s| s.as_string())
         .unwrap_or_default();
-    let value = web_sys::UrlSearchParams::new_with_str(&search).ok().and_then(|p| p.get("backend"));
-    value.unwrap_or_else(|| "auto".into())
+    web_sys::UrlSearchParams::new_with_str(&search).ok().and_then(|p| p.get(name))
 }

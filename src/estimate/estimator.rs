@@ -21,10 +21,11 @@ use crate::measure::Roi;
 use crate::patches::{Patch, PatchSpec, cut_patch, normalise, sample_patches_partial};
 use crate::stats::spread;
 use image::GrayImage;
+use serde::{Deserialize, Serialize};
 use std::ops::{ControlFlow, Range};
 
 /// Which patches a batch holds: `len` of them from patch `first`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct BatchId {
     pub first: usize,
     pub len: usize,
@@ -43,6 +44,37 @@ impl BatchId {
 pub struct Batch {
     pub id: BatchId,
     pub inputs: Vec<Vec<f32>>,
+}
+
+/// One view of a patch as the network reads it: the square to cut (its
+/// size already that of the view) and whether it is mirrored.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct View {
+    pub patch: Patch,
+    pub mirrored: bool,
+}
+
+/// A batch not yet cut: what a copy of the network that holds the photo
+/// itself (another worker) needs to cut and read it ([`cut_views`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BatchPlan {
+    pub id: BatchId,
+    pub views: Vec<View>,
+}
+
+/// The network inputs of `views` of `photo`, each `out_px²` levels: cut
+/// and normalised as in training (8-bit levels, then [`normalise`]).
+pub fn cut_views(photo: &GrayImage, views: &[View], out_px: u32) -> Vec<Vec<f32>> {
+    views
+        .iter()
+        .map(|view| {
+            let mut cut = cut_patch(photo, &view.patch, out_px);
+            if view.mirrored {
+                image::imageops::flip_horizontal_in_place(&mut cut);
+            }
+            normalise(&cut)
+        })
+        .collect()
 }
 
 /// How far an estimate has got.
@@ -148,10 +180,24 @@ impl<'a> Estimator<'a> {
     /// in training (8-bit levels, then [`normalise`]), or `None` when all
     /// have been. Several may be out at once, for backends that pipeline.
     pub fn next_batch(&mut self) -> Option<Batch> {
+        let plan = self.next_plan()?;
+        let inputs = cut_views(self.photo, &plan.views, self.spec.out_px);
+        Some(Batch { id: plan.id, inputs })
+    }
+
+    /// The next batch not yet handed out, as what to cut rather than cut,
+    /// or `None` when all have been. It counts as handed out.
+    pub fn next_plan(&mut self) -> Option<BatchPlan> {
         let id = self.batch_at(self.next)?;
         self.next = id.range().end;
-        let inputs = id.range().map(|v| self.network_input(v)).collect();
-        Some(Batch { id, inputs })
+        let views = id
+            .range()
+            .map(|v| {
+                let (patch, _, mirrored) = self.view(v);
+                View { patch, mirrored }
+            })
+            .collect();
+        Some(BatchPlan { id, views })
     }
 
     /// The batch that starts at view `first`, if one does.
@@ -167,15 +213,6 @@ impl<'a> Estimator<'a> {
         let patch = self.patches[v / per_patch];
         let (factor, mirrored) = self.views.view(v % per_patch);
         (Patch { size_px: patch.size_px * factor, ..patch }, factor, mirrored)
-    }
-
-    fn network_input(&self, v: usize) -> Vec<f32> {
-        let (patch, _, mirrored) = self.view(v);
-        let mut cut = cut_patch(self.photo, &patch, self.spec.out_px);
-        if mirrored {
-            image::imageops::flip_horizontal_in_place(&mut cut);
-        }
-        normalise(&cut)
     }
 
     /// Takes the scales the model gave a batch handed out by

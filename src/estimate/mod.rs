@@ -30,7 +30,7 @@ pub mod estimator;
 pub mod exclusion;
 
 pub use confidence::{Confidence, ModelLimits, Reliability, judge};
-pub use estimator::{Batch, BatchId, Estimator, Progress};
+pub use estimator::{Batch, BatchId, BatchPlan, Estimator, Progress, View, cut_views};
 pub use exclusion::{exclusions, marker_exclusion, roi_exclusion};
 
 use crate::marker::Detection;

@@ -4,7 +4,7 @@
 //! [`Engine`] owns the network twice over: on the CPU (`flex`), which always
 //! works, and, in the browser, on WebGPU when the page has an adapter whose
 //! results agree with the CPU's ([`webgpu`]). [`estimate`] drives the
-//! step-wise [`Estimator`] batch by batch, awaiting every read back (WebGPU
+//! step-wise [`Estimator`](crate::estimate::Estimator) batch by batch, awaiting every read back (WebGPU
 //! can only read asynchronously), yielding to the event loop between
 //! batches, and reporting progress. When the GPU fails during an estimate
 //! the engine falls back to the CPU for the rest of it: the photo, the ROIs
@@ -13,10 +13,11 @@
 //! The same code runs natively (where every read completes at once), so the
 //! browser and `lise estimate` give the same patches and the same answer.
 
+pub mod spread;
 #[cfg(target_arch = "wasm32")]
 pub mod webgpu;
 
-use crate::estimate::{Confidence, Estimate, EstimateError, EstimateOptions, Estimator, PredictError, Progress, judge};
+use crate::estimate::{Confidence, Estimate, EstimateError, EstimateOptions, PredictError, Progress};
 use crate::marker::Detection;
 use crate::measure::Roi;
 use crate::model::ScaleNet;
@@ -213,6 +214,9 @@ pub struct ScaleEstimate {
     pub backend: BackendName,
     /// Why that is the CPU, when a GPU was preferred.
     pub fallback: Option<String>,
+    /// Copies of the network that read its batches (1: this engine alone;
+    /// more with [`spread::estimate_spread`]'s helpers).
+    pub workers: usize,
     /// Wall time from sampling to the median, ms.
     pub ms: f64,
 }
@@ -228,27 +232,9 @@ pub async fn estimate(
     markers: &[Detection],
     engine: &mut Engine,
     options: &EstimateOptions,
-    mut on_batch: impl FnMut(Progress) -> ControlFlow<()>,
+    on_batch: impl FnMut(Progress) -> ControlFlow<()>,
 ) -> Result<ScaleEstimate, EstimateError> {
-    let started = now_ms();
-    let options = engine.options(options);
-    let mut estimator = Estimator::new(photo, rois, markers, &options)?;
-    while let Some(batch) = estimator.next_batch() {
-        let scales = engine.predict(&batch.inputs).await?;
-        let progress = estimator.accept(batch.id, &scales)?;
-        if on_batch(progress).is_break() {
-            return Err(EstimateError::Cancelled { done: progress.done, total: progress.total });
-        }
-        yield_now().await;
-    }
-    let estimate = estimator.finish()?;
-    Ok(ScaleEstimate {
-        confidence: judge(&estimate, engine.meta().limits(), options.patches),
-        estimate,
-        backend: engine.backend(),
-        fallback: engine.fallback().map(str::to_owned),
-        ms: now_ms() - started,
-    })
+    spread::estimate_spread(photo, rois, markers, engine, &[], options, on_batch).await
 }
 
 /// Milliseconds on a monotonic clock: `performance.now()` in a page or a
@@ -287,31 +273,34 @@ pub async fn yield_now() {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::model::ScaleNetConfig;
     use burn::module::Module;
     use image::Luma;
 
-    fn tiny_engine() -> Engine {
+    pub(crate) fn tiny_engine() -> Engine {
         let network = ScaleNetConfig::new().with_width(0.25).with_input_px(32).with_head_width(8);
         let meta = ModelMeta::new(network.clone(), 120.0, [2.0, 10.0], "unit test");
         let net = network.init(&Device::flex()).with_output_bias(4.0).valid().fold_for_inference();
         Engine::cpu(LoadedModel { net, meta, integrity: crate::model_file::Integrity::Verified })
     }
 
-    fn photo() -> GrayImage {
+    pub(crate) fn photo() -> GrayImage {
         GrayImage::from_fn(600, 400, |x, y| Luma([((x * 7 + y * 13) % 251) as u8]))
     }
 
-    fn block_on<F: std::future::Future>(f: F) -> F::Output {
-        // Every future here completes without waiting: poll it once.
+    /// Polls `f` until it is done: every future here is ready or wakes
+    /// itself at once (there is no event loop to wait on natively).
+    pub(crate) fn block_on<F: std::future::Future>(f: F) -> F::Output {
         let mut f = std::pin::pin!(f);
-        let waker = std::task::Waker::noop();
-        match f.as_mut().poll(&mut std::task::Context::from_waker(waker)) {
-            std::task::Poll::Ready(v) => v,
-            std::task::Poll::Pending => panic!("a CPU estimate never waits"),
+        let mut cx = std::task::Context::from_waker(std::task::Waker::noop());
+        for _ in 0..1_000_000 {
+            if let std::task::Poll::Ready(v) = f.as_mut().poll(&mut cx) {
+                return v;
+            }
         }
+        panic!("the future never finished")
     }
 
     #[test]

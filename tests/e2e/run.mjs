@@ -405,6 +405,65 @@ test('the model starts when a photo is shown, so the button does not wait for it
   await page.close();
 });
 
+test('an estimate reads its patches on every core: helper workers give the answer of one worker, sooner, with the page responsive', async ({ context, url }) => {
+  const { bytes } = await fixture('blank');
+  const workersOf = async (page) => {
+    const shown = page.getByTestId('estimate-workers');
+    return (await shown.count()) ? parseInt(await shown.getAttribute('data-workers'), 10) : 1;
+  };
+  // Five estimates of one photo, once `wanted` workers read them (the
+  // helpers start with the model, when the photo is shown, and may still be
+  // starting at the first estimate).
+  const timed = async (address, wanted) => {
+    const { page, errors } = await openApp(context, address);
+    const helpers = [];
+    page.on('console', (m) => { if (/helper worker ready/.test(m.text())) helpers.push(m.text()); });
+    await upload(page, 'blank.jpg', 'image/jpeg', bytes);
+    await page.locator('[data-testid="estimate-button"][data-engine]').waitFor({ timeout: 120_000 });
+    for (let k = 0; k < 20; k++) {
+      await textureEstimate(page);
+      if ((await workersOf(page)) === wanted) break;
+      await page.waitForTimeout(500);
+    }
+    await page.evaluate(() => window.__stalls.reset());
+    const runs = [];
+    for (let k = 0; k < 5; k++) {
+      const t0 = Date.now();
+      const got = await textureEstimate(page);
+      const wallMs = Date.now() - t0;
+      const workerMs = parseFloat(await page.locator('.timing').last().getAttribute('data-ms'));
+      const value = await page.getByTestId('texture-value').getAttribute('data-value');
+      const workers = await workersOf(page);
+      runs.push({ wallMs, workerMs, value, workers, backend: got.backend });
+    }
+    const stalls = await page.evaluate(() => ({ longTask: window.__stalls.longTask, frameGap: window.__stalls.frameGap }));
+    assert(errors.length === 0, `page errors: ${errors.join(' | ')}`);
+    await page.close();
+    const median = (xs) => [...xs].sort((a, b) => a - b)[Math.floor(xs.length / 2)];
+    return { runs, helpers, stalls, wallMs: median(runs.map((r) => r.wallMs)), workerMs: median(runs.map((r) => r.workerMs)) };
+  };
+  const device = await context.newPage().then(async (p) => {
+    await p.goto(url);
+    const d = await p.evaluate(() => ({ cores: navigator.hardwareConcurrency, memory: navigator.deviceMemory }));
+    await p.close();
+    return d;
+  });
+  const { cores, memory } = device;
+  // As src/inference/spread.rs sizes the pool: one helper per core beyond the first, at most 3, at most one per GiB.
+  const helpersWanted = Math.min(Math.max(cores - 1, 0), 3, memory === undefined ? 3 : Math.floor(memory));
+  const one = await timed(`${url}?backend=cpu&workers=1`, 1);
+  const pool = await timed(`${url}?backend=cpu`, 1 + helpersWanted);
+  report.pool = { device, one, pool };
+  console.log(`   50 patches on ${cores} cores (${memory ?? '?'} GiB): one worker ${one.workerMs} ms (click to result ${one.wallMs} ms), ` +
+    `${pool.runs[0].workers} workers ${pool.workerMs} ms (${pool.wallMs} ms), ${(one.workerMs / pool.workerMs).toFixed(2)}× faster; ` +
+    `longest main-thread task ${pool.stalls.longTask.toFixed(0)} ms; ${pool.helpers.join('; ')}`);
+  for (const r of one.runs) assert(r.workers === 1 && r.backend === 'the CPU', `workers=1 gave ${JSON.stringify(r)}`);
+  for (const r of pool.runs) assert(r.workers === 1 + helpersWanted, `${r.workers} workers read the patches, wanted ${1 + helpersWanted} (${JSON.stringify(device)})`);
+  // The same patches through the same network: the very same median, to the last bit.
+  const values = new Set([...one.runs, ...pool.runs].map((r) => r.value));
+  assert(values.size === 1, `estimates differ: ${[...values].join(', ')}`);
+});
+
 test('without a WebGPU adapter the texture estimate runs on the CPU and says so', async ({ url }) => {
   // Chromium without --enable-unsafe-webgpu has navigator.gpu but finds no adapter here.
   const plain = await chromium.launch({

@@ -95,9 +95,14 @@ pub fn TextureReadout(props: &TextureReadoutProps) -> Html {
                         </p>
                     }
                     { patch_histogram(e) }
-                    <p class="timing">
+                    <p class="timing" data-ms={format!("{:.1}", e.ms)}>
                         {format!("{} patches in {} s on ", e.patches, format_sig(e.ms / 1000.0, 2))}
                         <span data-testid="backend-name">{if e.backend == "webgpu" { "WebGPU" } else { "the CPU" }}</span>
+                        if e.workers > 1 {
+                            <span data-testid="estimate-workers" data-workers={e.workers.to_string()}>
+                                {format!(", {} workers", e.workers)}
+                            </span>
+                        }
                     </p>
                     if let Some(why) = &e.fallback {
                         <p class="detail" data-testid="backend-fallback">{format!("Not on the GPU: {why}.")}</p>

@@ -523,6 +523,7 @@ fn texture_estimate() -> crate::app::protocol::TextureEstimate {
         per_patch: vec![[1.0, 2.0, 3.0, 4.0]],
         backend: "cpu".into(),
         fallback: None,
+        workers: 2,
         ms: 12.0,
         model: None,
         correction: None,

@@ -2,6 +2,7 @@
 //! `www/worker.js` inside a dedicated worker, answers the page's requests
 //! (see [`crate::app::protocol`]).
 
+pub mod helpers;
 pub mod texture;
 pub mod tuning;
 
@@ -36,20 +37,25 @@ pub fn serve(scope: DedicatedWorkerGlobalScope) {
         let scope = reply_scope.clone();
         match Ask::from_name(&kind) {
             Some(Ask::Cancel) => TEXTURE.with(|t| t.cancel(id)),
+            Some(ask @ (Ask::HelperStart | Ask::HelperPhoto | Ask::Predict)) => {
+                helpers::serve_helper(&scope, ask, &data)
+            }
             Some(Ask::Estimate) => {
                 let photo = get("photo").and_then(|v| v.as_f64()).unwrap_or(0.0) as u32;
                 let model = get("model").and_then(|v| v.as_string()).unwrap_or_default();
                 let prefer = Prefer::from_setting(&get("prefer").and_then(|v| v.as_string()).unwrap_or_default());
+                let workers = get("workers").and_then(|v| v.as_string()).unwrap_or_default();
                 wasm_bindgen_futures::spawn_local(async move {
-                    estimate(&scope, id, photo, &model, prefer).await;
+                    estimate(&scope, id, photo, &model, prefer, &workers).await;
                 });
             }
             Some(Ask::Warm) => {
                 let photo = get("photo").and_then(|v| v.as_f64()).unwrap_or(0.0) as u32;
                 let model = get("model").and_then(|v| v.as_string()).unwrap_or_default();
                 let prefer = Prefer::from_setting(&get("prefer").and_then(|v| v.as_string()).unwrap_or_default());
+                let workers = get("workers").and_then(|v| v.as_string()).unwrap_or_default();
                 wasm_bindgen_futures::spawn_local(async move {
-                    let ready = TEXTURE.with(Rc::clone).warm(photo, &model, prefer).await;
+                    let ready = TEXTURE.with(Rc::clone).warm(photo, &model, prefer, &workers).await;
                     match ready.and_then(|r| serde_json::to_string(&r).map_err(|e| e.to_string())) {
                         Ok(json) => post(&scope, id, Answer::Warmed, &json, None),
                         Err(message) => post(&scope, id, Answer::WarmFailed, &message, None),
@@ -210,11 +216,21 @@ async fn describe_model(url: &str, name: &str, imported: bool, bytes: Option<Vec
     Ok(info)
 }
 
-async fn estimate(scope: &DedicatedWorkerGlobalScope, id: u32, photo: u32, model: &str, prefer: Prefer) {
+/// The shortest time between two progress answers of an estimate, ms:
+/// each one re-renders the page, whose thread shares the cores with this
+/// worker and its helpers (on two cores, rendering the progress of every
+/// batch made an estimate on two workers slower than on one).
+const PROGRESS_EVERY_MS: f64 = 100.0;
+
+async fn estimate(scope: &DedicatedWorkerGlobalScope, id: u32, photo: u32, model: &str, prefer: Prefer, workers: &str) {
     let texture = TEXTURE.with(Rc::clone);
+    let mut last_progress = now_ms();
     let result = texture
-        .estimate(id, photo, model, prefer, |p| {
-            post(scope, id, Answer::EstimateProgress, &format!("{}/{}", p.done, p.total), None)
+        .estimate(id, photo, model, prefer, workers, |p| {
+            if p.done < p.total && now_ms() - last_progress >= PROGRESS_EVERY_MS {
+                last_progress = now_ms();
+                post(scope, id, Answer::EstimateProgress, &format!("{}/{}", p.done, p.total), None)
+            }
         })
         .await
         .and_then(|e| serde_json::to_string(&e).map_err(|e| e.to_string()));

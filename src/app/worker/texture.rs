@@ -4,10 +4,12 @@
 //! one grayscale copy with its markers; and one estimate at a time,
 //! cancellable between batches.
 
+use super::helpers::HelperPool;
 use crate::app::photo_analysis::{describe, now_ms};
 use crate::app::protocol::{CalibrationSet, EngineReady, TextureEstimate};
 use crate::estimate::{EstimateOptions, Progress};
-use crate::inference::{self, BackendName, Engine, Prefer};
+use crate::inference::spread::{SPREAD_BATCH, estimate_spread, helpers_for};
+use crate::inference::{BackendName, Engine, Prefer};
 use crate::marker::Detection;
 use crate::model_file;
 use crate::site::examples::READ_BATCH;
@@ -43,6 +45,11 @@ pub struct TextureService {
     described: RefCell<Option<(String, Vec<u8>)>>,
     /// The estimate that should stop at its next batch.
     cancelled: Cell<Option<u32>>,
+    /// The started model's file as a JS array, for starting helpers
+    /// without reading the file again, with its URL.
+    started_bytes: RefCell<Option<(String, js_sys::Uint8Array)>>,
+    /// Other workers with copies of the started model, for the estimates.
+    pool: RefCell<Option<Rc<HelperPool>>>,
 }
 
 impl TextureService {
@@ -69,6 +76,7 @@ impl TextureService {
         photo_id: u32,
         model_url: &str,
         prefer: Prefer,
+        workers: &str,
         mut on_progress: impl FnMut(Progress),
     ) -> Result<TextureEstimate, String> {
         let photo = self
@@ -78,15 +86,21 @@ impl TextureService {
             .filter(|p| p.id == photo_id)
             .ok_or("the photo is no longer loaded: choose it again")?;
         let (mut engine, _) = self.take_engine(model_url, prefer).await?;
+        let pool = self.pool_for(model_url, &engine, workers);
+        if let Some(pool) = &pool {
+            pool.show_photo(photo.id, &photo.gray);
+        }
+        let helpers = pool.as_deref().map(HelperPool::helpers).unwrap_or_default();
         // Ids are unique per estimate: a Cancel pressed while the model was
         // starting still counts, an older one never matches.
         let cancelled = || self.cancelled.get() == Some(id);
-        let result = inference::estimate(
+        let result = estimate_spread(
             &photo.gray,
             &[],
             &photo.markers,
             &mut engine,
-            &EstimateOptions::default(),
+            &helpers,
+            &EstimateOptions { batch: SPREAD_BATCH, ..EstimateOptions::default() },
             |progress| {
                 on_progress(progress);
                 if cancelled() { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }
@@ -133,12 +147,41 @@ impl TextureService {
     /// is the one kept: the first estimate of a photo then spends no time
     /// on it. Asked when a photo is shown, so it overlaps with the user
     /// looking at the photo rather than with the wait after the button.
-    pub async fn warm(&self, photo: u32, model_url: &str, prefer: Prefer) -> Result<EngineReady, String> {
+    pub async fn warm(
+        &self,
+        photo: u32,
+        model_url: &str,
+        prefer: Prefer,
+        workers: &str,
+    ) -> Result<EngineReady, String> {
         let (engine, started_ms) = self.take_engine(model_url, prefer).await?;
+        // The helpers start and get the photo while the user looks at it.
+        let shown = self.photo.borrow().clone().filter(|p| p.id == photo);
+        if let (Some(pool), Some(shown)) = (self.pool_for(model_url, &engine, workers), shown) {
+            pool.show_photo(shown.id, &shown.gray);
+        }
         let ready =
             EngineReady { photo, model: model_url.to_owned(), backend: engine.backend().to_string(), started_ms };
         self.put_engine(model_url, prefer, engine);
         Ok(ready)
+    }
+
+    /// The helpers for estimates of `engine` (the model at `model_url`),
+    /// started if they are not: none where the engine runs on a GPU or the
+    /// `workers` setting (see [`helper_count`]) asks for none.
+    fn pool_for(&self, model_url: &str, engine: &Engine, workers: &str) -> Option<Rc<HelperPool>> {
+        let count = if engine.backend() == BackendName::Cpu { helper_count(workers) } else { 0 };
+        let mut pool = self.pool.borrow_mut();
+        if count == 0 {
+            *pool = None;
+            return None;
+        }
+        if !pool.as_ref().is_some_and(|p| p.is_for(model_url, count)) {
+            let started = self.started_bytes.borrow();
+            let bytes = started.as_ref().filter(|(url, _)| url == model_url).map(|(_, b)| b)?;
+            *pool = Some(Rc::new(HelperPool::start(model_url, bytes, count)));
+        }
+        pool.clone()
     }
 
     /// The engine for `model_url`, started now if it is not the one kept
@@ -178,11 +221,25 @@ impl TextureService {
                 };
                 let name = model_url.rsplit('/').next().unwrap_or(model_url);
                 let model = model_file::from_bytes(&bytes, name, &Device::flex()).map_err(|e| e.to_string())?;
+                *self.started_bytes.borrow_mut() = Some((model_url.to_owned(), js_sys::Uint8Array::from(&bytes[..])));
                 let engine = Engine::start(model, prefer).await;
                 Ok((engine, Some(now_ms() - t0)))
             }
         }
     }
+}
+
+/// Helper workers for an estimate by the `workers` setting: `"auto"` (or
+/// anything not a number) sizes the pool from the browser's cores and
+/// memory ([`helpers_for`]); a number is the workers wanted in all, this
+/// one included, so `"1"` reads every patch here.
+pub fn helper_count(workers: &str) -> usize {
+    if let Ok(wanted) = workers.trim().parse::<usize>() {
+        return wanted.saturating_sub(1).min(crate::inference::spread::MAX_HELPERS);
+    }
+    let navigator = Reflect::get(&js_sys::global(), &"navigator".into()).unwrap_or_default();
+    let number = |key: &str| Reflect::get(&navigator, &key.into()).ok().and_then(|v| v.as_f64());
+    helpers_for(number("hardwareConcurrency").unwrap_or(1.0) as usize, number("deviceMemory"))
 }
 
 async fn read_sets(
