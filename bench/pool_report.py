@@ -29,8 +29,8 @@ lines.append(
     "(`trunk build --release`), its analysis worker driven through its own messages by `bench/pool_bench.mjs`: "
     f"a 2400 × 1800 photo without a marker (`lise synth`, {lise['photo']}), the model started on the CPU, "
     "then the whole estimate of 50 patches (sampled, cut, read by the network, their median) on one worker "
-    "(`workers=1`) and with the helper workers the app starts by default (one per core beyond the first: "
-    "`src/app/worker/helpers.rs`); median of 10 estimates after 2 untimed ones. ONNX Runtime Web: the network "
+    "(`workers=1`) and with one helper worker (`workers=2`; by default the app starts one per core beyond the "
+    "first two: `src/app/worker/helpers.rs`, `src/inference/spread.rs`); median of 10 estimates after 2 untimed ones. ONNX Runtime Web: the network "
     "alone on the same 50 inputs (16 + 16 + 16 + 2, `bench/ort_web_bench.mjs`, cross-origin isolated page), on "
     "1 and 2 threads, in the same run. The LISE figures include the sampling, cutting and median that ONNX "
     "Runtime's do not."
@@ -60,6 +60,22 @@ for width, px, model, what in SHAPES:
                  f"The same estimate on every run and worker count: {'yes' if same else 'NO'} "
                  f"({one['px_per_mm'][0]:.6g} px/mm). Helpers: {helpers}.")
     lines.append("")
+lines.append(
+    "How: the analysis worker starts its helpers with the model (when a photo is shown), each a dedicated worker "
+    "of the same script and module with its own copy of the model on the CPU; it sends each the photo's grayscale "
+    "levels once per photo, then, per batch of 8 patches, only where to cut them (a few numbers a patch); each "
+    "helper cuts and reads its batches and answers with their scales, two batches queued at a time, while the "
+    "analysis worker reads batches of its own (`src/inference/spread.rs`). Every count of workers reads the same "
+    "patches in the same batches, so the estimate is the same to the last bit (checked above and by the e2e test "
+    "`an estimate reads its patches on every core…`). A helper holds its copy of the model and the photo: the "
+    "memory figures above are each helper's wasm memory after its warm-up, before a photo (a 20 MP photo adds "
+    "20 MB to each). Workers rather than wasm threads: threads need a nightly std built with atomics and a "
+    "cross-origin isolated page (COOP/COEP headers), which a plain static host and the offline copy do not give, "
+    "and a panic in one thread would take the others down; workers need neither, and a helper that fails only "
+    "loses its batch, which the analysis worker then reads itself. `?workers=N` in the app's address sets the "
+    "count (1: the analysis worker alone); WebGPU, when chosen, runs without helpers."
+)
+lines.append("")
 lines.append("Reproduce: `scripts/bench-pool.sh` (or `DIST=path/to/built/app scripts/bench-pool.sh`).")
 lines.append("")
 section = "\n".join(lines)

@@ -60,12 +60,15 @@ pub const SPREAD_BATCH: usize = 8;
 
 /// Copies of the network beyond the first that a device with `cores`
 /// logical cores and `memory_gib` of memory (as the browser reports it,
-/// when it does) should run: one per core beyond the first, at most
-/// [`MAX_HELPERS`], and at most one per GiB. A helper of the bundled model
-/// holds tens of MB (BENCHMARKS.md, "All cores for a photo"); one per GiB
+/// when it does) should run by default: one per core beyond the first two,
+/// at most [`MAX_HELPERS`], and at most one per GiB. Two cores get none:
+/// the page and the browser need one of them, and in the app on a 2-core
+/// machine two workers were slower than one (BENCHMARKS.md, "All cores for
+/// a photo in the browser"), although they were faster with nothing else
+/// running. A helper of the bundled model holds tens of MB; one per GiB
 /// keeps a pool of them far from what a low-memory phone can give a tab.
 pub fn helpers_for(cores: usize, memory_gib: Option<f64>) -> usize {
-    let by_cores = cores.saturating_sub(1).min(MAX_HELPERS);
+    let by_cores = cores.saturating_sub(2).min(MAX_HELPERS);
     match memory_gib {
         Some(gib) if gib.is_finite() && gib >= 0.0 => by_cores.min(gib.floor() as usize),
         _ => by_cores,
@@ -345,13 +348,14 @@ mod tests {
     }
 
     #[test]
-    fn a_helper_per_core_beyond_the_first_and_per_gib() {
+    fn a_helper_per_core_beyond_the_first_two_and_per_gib() {
         assert_eq!(helpers_for(1, None), 0);
-        assert_eq!(helpers_for(2, None), 1);
+        assert_eq!(helpers_for(2, None), 0);
+        assert_eq!(helpers_for(3, None), 1);
         assert_eq!(helpers_for(8, Some(8.0)), MAX_HELPERS);
         assert_eq!(helpers_for(8, Some(2.0)), 2);
         assert_eq!(helpers_for(8, Some(0.5)), 0);
         assert_eq!(helpers_for(0, Some(4.0)), 0);
-        assert_eq!(helpers_for(4, Some(f64::NAN)), 3);
+        assert_eq!(helpers_for(6, Some(f64::NAN)), 3);
     }
 }

@@ -449,10 +449,12 @@ test('an estimate reads its patches on every core: helper workers give the answe
     return d;
   });
   const { cores, memory } = device;
-  // As src/inference/spread.rs sizes the pool: one helper per core beyond the first, at most 3, at most one per GiB.
-  const helpersWanted = Math.min(Math.max(cores - 1, 0), 3, memory === undefined ? 3 : Math.floor(memory));
+  // As src/inference/spread.rs sizes the pool by default: one helper per core beyond the first two,
+  // at most 3, at most one per GiB; at least two workers here, asked for where that gives fewer.
+  const helpersByDefault = Math.min(Math.max(cores - 2, 0), 3, memory === undefined ? 3 : Math.floor(memory));
+  const helpersWanted = Math.max(helpersByDefault, 1);
   const one = await timed(`${url}?backend=cpu&workers=1`, 1);
-  const pool = await timed(`${url}?backend=cpu`, 1 + helpersWanted);
+  const pool = await timed(helpersByDefault ? `${url}?backend=cpu` : `${url}?backend=cpu&workers=2`, 1 + helpersWanted);
   report.pool = { device, one, pool };
   console.log(`   50 patches on ${cores} cores (${memory ?? '?'} GiB): one worker ${one.workerMs} ms (click to result ${one.wallMs} ms), ` +
     `${pool.runs[0].workers} workers ${pool.workerMs} ms (${pool.wallMs} ms), ${(one.workerMs / pool.workerMs).toFixed(2)}× faster; ` +
@@ -862,6 +864,11 @@ test('touch: a pinch zooms about the fingers, two fingers pan, and taps draw a l
 
 test('zoomed in with the wheel, a line is still measured over its pixel length (within 0.5 %); a dragged vertex, undo, delete', async ({ context, url }) => {
   const { page, errors, truth, scale, canvas } = await openMarkerPhoto(context, url);
+  // Once the model has started for the photo (with its helper workers, which
+  // load while the photo is shown): in one full run on two cores the wheel
+  // notches below, sent while they loaded, did not zoom within 30 s (not
+  // seen when the test runs alone).
+  await page.locator('[data-testid="estimate-button"][data-engine]').waitFor({ timeout: 60_000 });
   const box = await canvas.boundingBox();
   assert((await page.getByTestId('zoom-level').textContent()).trim() === '100 %', 'starts fitted');
   // Zoom in about a point left of the middle, a few wheel notches.
