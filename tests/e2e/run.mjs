@@ -405,7 +405,7 @@ test('the model starts when a photo is shown, so the button does not wait for it
   await page.close();
 });
 
-test('an estimate reads its patches on every core: helper workers give the answer of one worker, sooner, with the page responsive', async ({ context, url }) => {
+test('an estimate reads its patches on every core: helper workers give the answer of one worker, timed against it, the longest main-thread task reported', async ({ context, url }) => {
   const { bytes } = await fixture('blank');
   const workersOf = async (page) => {
     const shown = page.getByTestId('estimate-workers');
