@@ -235,7 +235,7 @@ impl Analyser {
             ("photo", photo.into()),
             ("model", model.as_str().into()),
             ("prefer", prefer.into()),
-            ("workers", url_setting("workers").unwrap_or_else(|| "auto".into()).into()),
+            ("workers", workers_setting().into()),
         ]);
         match self.send(&msg) {
             Ok(()) => self.inner.borrow_mut().estimating = Some(id),
@@ -247,12 +247,11 @@ impl Analyser {
     /// `photo`'s estimates (or find it started), so that the button does
     /// not wait for it.
     pub async fn warm(&self, photo: u32, model: &str) -> Result<EngineReady, String> {
-        let workers = url_setting("workers").unwrap_or_else(|| "auto".into());
         let fields = [
             ("photo", photo.into()),
             ("model", model.into()),
             ("prefer", self.prefer().into()),
-            ("workers", workers.into()),
+            ("workers", workers_setting().into()),
         ];
         let answered = self.ask(Ask::Warm, &fields, None).await?;
         serde_json::from_str(&answered.text).map_err(|e| format!("the warm-up answered nonsense ({e})"))
@@ -510,6 +509,13 @@ fn message(fields: &[(&str, JsValue)]) -> js_sys::Object {
 /// or `auto`, the default (the faster of the two in a warm-up).
 pub fn backend_setting() -> String {
     url_setting("backend").unwrap_or_else(|| "auto".into())
+}
+
+/// The workers an estimate may use, as the page's address asks:
+/// `?workers=N` (1: the analysis worker alone), or `auto`, the default
+/// (sized from the device: `inference::spread::helpers_for`).
+fn workers_setting() -> String {
+    url_setting("workers").unwrap_or_else(|| "auto".into())
 }
 
 /// The value of the page address's query parameter `name`, if it has one:

@@ -63,9 +63,9 @@ pub const SPREAD_BATCH: usize = 8;
 /// when it does) should run by default: one per core beyond the first two,
 /// at most [`MAX_HELPERS`], and at most one per GiB. Two cores get none:
 /// the page and the browser need one of them, and in the app on a 2-core
-/// machine two workers were slower than one (BENCHMARKS.md, "All cores for
-/// a photo in the browser"), although they were faster with nothing else
-/// running. A helper of the bundled model holds tens of MB; one per GiB
+/// machine two workers were as often slower than one as faster
+/// (BENCHMARKS.md, "Helper workers in the app (two cores)"), although
+/// they were faster with no page beside them. A helper of the bundled model holds tens of MB; one per GiB
 /// keeps a pool of them far from what a low-memory phone can give a tab.
 pub fn helpers_for(cores: usize, memory_gib: Option<f64>) -> usize {
     let by_cores = cores.saturating_sub(2).min(MAX_HELPERS);

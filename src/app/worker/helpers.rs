@@ -56,11 +56,13 @@ impl HelperPool {
     /// `count` helpers for the model at `model_url`, each sent `bytes`. A
     /// helper that cannot be started is left out (with a console line): the
     /// estimate does not need it.
-    pub fn start(model_url: &str, bytes: &Uint8Array, count: usize) -> HelperPool {
+    pub fn start(model_url: &str, bytes: &[u8], count: usize) -> HelperPool {
         let name = model_url.rsplit('/').next().unwrap_or(model_url);
+        // One copy out of wasm memory for all of them (each message copies it again).
+        let bytes = Uint8Array::from(bytes);
         let helpers = (0..count)
             .filter_map(|_| {
-                HelperWorker::start(name, bytes)
+                HelperWorker::start(name, &bytes)
                     .map_err(|why| web_sys::console::warn_1(&format!("lise: no helper worker ({why})").into()))
                     .ok()
             })

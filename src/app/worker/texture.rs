@@ -45,9 +45,9 @@ pub struct TextureService {
     described: RefCell<Option<(String, Vec<u8>)>>,
     /// The estimate that should stop at its next batch.
     cancelled: Cell<Option<u32>>,
-    /// The started model's file as a JS array, for starting helpers
-    /// without reading the file again, with its URL.
-    started_bytes: RefCell<Option<(String, js_sys::Uint8Array)>>,
+    /// The started model's file, kept rather than dropped, for starting
+    /// helpers without reading it again, with its URL.
+    started_bytes: RefCell<Option<(String, Vec<u8>)>>,
     /// Other workers with copies of the started model, for the estimates.
     pool: RefCell<Option<Rc<HelperPool>>>,
 }
@@ -221,7 +221,7 @@ impl TextureService {
                 };
                 let name = model_url.rsplit('/').next().unwrap_or(model_url);
                 let model = model_file::from_bytes(&bytes, name, &Device::flex()).map_err(|e| e.to_string())?;
-                *self.started_bytes.borrow_mut() = Some((model_url.to_owned(), js_sys::Uint8Array::from(&bytes[..])));
+                *self.started_bytes.borrow_mut() = Some((model_url.to_owned(), bytes));
                 let engine = Engine::start(model, prefer).await;
                 Ok((engine, Some(now_ms() - t0)))
             }
