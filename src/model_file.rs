@@ -451,5 +451,8 @@ pub fn read(path: &std::path::Path, device: &Device) -> Result<LoadedModel, Mode
     from_bytes(&bytes, &name, device)
 }
 
+mod average;
+pub use average::average;
+
 #[cfg(test)]
 mod tests;

@@ -4,6 +4,9 @@
 //! subcommand lives in its own file under `src/bin/lise/`.
 
 #[cfg(not(target_arch = "wasm32"))]
+#[path = "lise/average.rs"]
+mod average;
+#[cfg(not(target_arch = "wasm32"))]
 #[path = "lise/calibrate.rs"]
 mod calibrate;
 #[cfg(not(target_arch = "wasm32"))]
@@ -36,7 +39,7 @@ mod train;
 
 #[cfg(not(target_arch = "wasm32"))]
 mod cli {
-    use super::{calibrate, detect, estimate, evaluate, label, patches, synth, train};
+    use super::{average, calibrate, detect, estimate, evaluate, label, patches, synth, train};
     use clap::{Parser, Subcommand};
 
     /// Scale estimation and measurement for visual inspection.
@@ -62,6 +65,8 @@ mod cli {
         Train(train::Args),
         /// Calibrate a model on its dataset's validation split: its output scale and its estimates' interval.
         Calibrate(calibrate::Args),
+        /// One model whose weights are the mean of several fine-tuned from the same start (a model soup).
+        Average(average::Args),
         /// Accuracy of a model on the held-out scenes: the thesis's table and plots.
         Evaluate(evaluate::Args),
         /// Estimate each photo's scale (px/mm) from its texture with a model.
@@ -76,6 +81,7 @@ mod cli {
             Command::Synth(args) => synth::run(args),
             Command::Train(args) => train::run(args),
             Command::Calibrate(args) => calibrate::run(args),
+            Command::Average(args) => average::run(args),
             Command::Evaluate(args) => evaluate::run(args),
             Command::Estimate(args) => estimate::run(args),
         }
