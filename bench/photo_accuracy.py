@@ -4,12 +4,15 @@
 surface's scale at the photo's centre).
 
     python3 bench/photo_accuracy.py estimates.jsonl [--by-texture] [--by-scale] [--field px_per_mm|trimmed_mean|mean]
+    python3 bench/photo_accuracy.py a.jsonl b.jsonl ...   # an ensemble of models
 
 Prints the mean ± sd, median and within-10 %/20 % shares of the absolute
 percentage error, the bias, and how often the stated interval held the truth;
 per texture photo with --by-texture, per band of true scale with --by-scale
-(0.4 px/mm wide from 0.5); with --json one object instead. Standard library
-only.
+(0.4 px/mm wide from 0.5); with --json one object instead. Given several
+files (the same photos estimated by several models), each photo's estimate is
+their geometric mean, an ensemble, and the interval is not scored. Standard
+library only.
 """
 import argparse
 import json
@@ -52,25 +55,26 @@ def line(name, s):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("estimates")
+    ap.add_argument("estimates", nargs="+")
     ap.add_argument("--field", default="px_per_mm")
     ap.add_argument("--by-texture", action="store_true")
     ap.add_argument("--by-scale", action="store_true")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
+    runs = [read_estimates(path) for path in args.estimates]
+    for path, run in zip(args.estimates[1:], runs[1:]):
+        if run.keys() != runs[0].keys():
+            sys.exit(f"{path}: not the photos of {args.estimates[0]}")
     rows = []
-    for text in Path(args.estimates).read_text().splitlines():
-        if not text.strip():
-            continue
-        e = json.loads(text)
-        truth, texture = truth_of(e["image"])
-        value = e[args.field]
+    for image, e in runs[0].items():
+        truth, texture = truth_of(image)
+        value = math.exp(statistics.fmean(math.log(run[image][args.field]) for run in runs))
         lo, hi = e.get("interval", [None, None])
-        held = None if lo is None or e.get("coverage") is None else lo <= truth <= hi
+        held = None if lo is None or e.get("coverage") is None or len(runs) > 1 else lo <= truth <= hi
         rows.append({"texture": texture, "truth": truth, "error": 100 * (value / truth - 1), "held": held,
                      "warnings": e.get("warnings", [])})
     if not rows:
-        sys.exit(f"{args.estimates}: no estimates")
+        sys.exit(f"{args.estimates[0]}: no estimates")
     total = summary(rows)
     groupings = []
     if args.by_texture:
@@ -91,6 +95,12 @@ def main():
         for name, s in groups.items():
             print(line(name, s))
     print(line("all", total))
+
+
+def read_estimates(path):
+    """The estimates of a `lise estimate --json` file, by image."""
+    lines = (json.loads(text) for text in Path(path).read_text().splitlines() if text.strip())
+    return {e["image"]: e for e in lines}
 
 
 def scale_band(row, start=0.5, width=0.4):

@@ -22,10 +22,15 @@
 # or any model file, such as the bundled demo model (INIT=static/models/demo.lise,
 # which makes run/best.lise unnecessary).
 #
+# MODE=average takes the models of earlier fine-tune runs with the seeds in
+# SEEDS (default "1 2"; the same PHOTOS and INIT) and averages each
+# structure's into one (`lise average`, a model soup), on the first run's
+# patches; it then calibrates and scores it as the others.
+#
 # Resumable per texture: a texture whose estimates are there is skipped.
 #
 #   WORK=/path/to/bench-real scripts/bench-per-structure.sh
-#   ABLATE=1 MODE=fine-tune|scratch|quick FT_EPOCHS=12 FT_LR=1e-3 TRAIN_PER_BIN=100 SEED=1 INIT=model.lise scripts/bench-per-structure.sh
+#   ABLATE=1 MODE=fine-tune|scratch|quick|average SEEDS="1 2" FT_EPOCHS=12 FT_LR=1e-3 TRAIN_PER_BIN=100 SEED=1 INIT=model.lise scripts/bench-per-structure.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 REPO="$PWD"
@@ -36,12 +41,17 @@ TRAIN_PER_BIN="${TRAIN_PER_BIN:-100}"
 SEED="${SEED:-1}" # of training (epoch order, augmentation; and initialisation from scratch)
 MODE="${MODE:-fine-tune}"
 PHOTOS="${PHOTOS:-18}"
-suffix=""
-[ "$PHOTOS" = 18 ] || suffix+="-$PHOTOS"
-[ "$SEED" = 1 ] || suffix+="-seed$SEED"
+SEEDS="${SEEDS:-1 2}"
 INIT="${INIT:+$(realpath "$INIT")}"
-[ -z "$INIT" ] || suffix+="-from-$(basename "$INIT" .lise)"
-NAME="${NAME:-per-structure-$MODE$suffix}"
+# The folder of a run: its mode, photos a structure, seed(s) and start.
+run_name() { # mode, seed(s)
+  local suffix=""
+  [ "$PHOTOS" = 18 ] || suffix+="-$PHOTOS"
+  [ "$2" = 1 ] || suffix+="-seed${2// /-}"
+  [ -z "$INIT" ] || suffix+="-from-$(basename "$INIT" .lise)"
+  echo "per-structure-$1$suffix"
+}
+if [ "$MODE" = average ]; then NAME="${NAME:-$(run_name average "$SEEDS")}"; else NAME="${NAME:-$(run_name "$MODE" "$SEED")}"; fi
 LISE="${CARGO_TARGET_DIR:-$PWD/target}/release/lise"
 cargo build --release --bin lise
 . scripts/real-benchmark.sh
@@ -76,6 +86,11 @@ for folder in "$OUT"/*/; do
   [ -f "$folder/labels.csv" ] && [ -f "$folder/photos.txt" ] || continue
   [ -s "$folder/estimates-seen.jsonl" ] && continue
   echo "== $texture"
+  if [ "$MODE" = average ] && [ ! -e "$folder/patches" ]; then
+    first_run="$(run_name fine-tune "${SEEDS%% *}")/$texture"
+    [ -f "$first_run/patches/manifest.json" ] || { echo "bench-per-structure.sh: $first_run has no patches: run MODE=fine-tune SEED=${SEEDS%% *} first" >&2; exit 1; }
+    ln -s "$PWD/$first_run/patches" "$folder/patches"
+  fi
   [ -f "$folder/patches/manifest.json" ] || "$LISE" patches --labels "$folder/labels.csv" --photos-from . \
     --out "$folder/patches" --patch-px "$PATCH_PX" --out-px 128 --train-per-bin "$TRAIN_PER_BIN" \
     --validation-per-bin $((TRAIN_PER_BIN / 2 > 0 ? TRAIN_PER_BIN / 2 : 1)) --test-per-photo 10
@@ -84,6 +99,12 @@ for folder in "$OUT"/*/; do
     quick)
       mkdir -p "$folder/run"
       cp "$INIT" "$folder/run/best.lise"
+      ;;
+    average)
+      mkdir -p "$folder/run"
+      models=()
+      for seed in $SEEDS; do models+=("$(run_name fine-tune "$seed")/$texture/run/best.lise"); done
+      "$LISE" average "${models[@]}" --out "$folder/run/best.lise"
       ;;
     fine-tune | scratch)
       if [ "$MODE" = scratch ]; then start=(--width 0.35); else start=(--init "$INIT"); fi
@@ -96,7 +117,7 @@ for folder in "$OUT"/*/; do
       touch "$folder/run/done"
       echo "$texture: trained in $((SECONDS - texture_started)) s"
       ;;
-    *) echo "bench-per-structure.sh: MODE must be fine-tune, scratch or quick, not $MODE" >&2; exit 1 ;;
+    *) echo "bench-per-structure.sh: MODE must be fine-tune, scratch, quick or average, not $MODE" >&2; exit 1 ;;
   esac
   "$LISE" calibrate --model "$folder/run/best.lise" --patches "$folder/patches"
   for part in "" -seen; do

@@ -348,9 +348,10 @@ fn the_default_recipe_learns_and_does_not_care_about_units() {
 /// A structure's marker photos straight to a model for it, in one command:
 /// `lise train --init M --labels labels.csv` cuts the patches itself, at the
 /// starting model's patch size and input, keeps no test split (the
-/// structure's marker-free photos are its test), fine-tunes and calibrates.
+/// structure's marker-free photos are its test), fine-tunes (here with two
+/// seeds, whose weights it averages) and calibrates.
 #[test]
-fn train_from_a_labels_file_cuts_patches_like_the_init_model_and_calibrates() {
+fn train_from_a_labels_file_cuts_patches_like_the_init_model_averages_seeds_and_calibrates() {
     let dir = tempfile::tempdir().unwrap();
     let survey = dir.path().join("structure");
     let s = survey.to_str().unwrap();
@@ -401,9 +402,17 @@ fn train_from_a_labels_file_cuts_patches_like_the_init_model_and_calibrates() {
         "1e-5",
         "--validation-per-bin",
         "3",
+        "--seeds",
+        "2",
     ];
     let out = ok(lise(&args), "train --labels");
     assert!(out.contains("output scale"), "calibrated after training: {out}");
+    let seed_of = |k: usize| -> u64 {
+        let cfg: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(run.join(format!("seed-{k}/run.json"))).unwrap()).unwrap();
+        cfg["seed"].as_u64().unwrap()
+    };
+    assert_eq!((seed_of(1), seed_of(2)), (1, 2), "one run per seed, from --seed on");
 
     let manifest: serde_json::Value =
         serde_json::from_slice(&std::fs::read(run.join("patches/manifest.json")).unwrap()).unwrap();
@@ -418,6 +427,20 @@ fn train_from_a_labels_file_cuts_patches_like_the_init_model_and_calibrates() {
     let meta = lise::model_file::read_meta(&tuned, "best.lise").unwrap();
     assert_ne!(meta.output_scale, 1.0, "the output scale was fitted");
     assert_eq!((meta.patch_px, meta.network.width), (init.patch_px, init.network.width));
+    assert!(meta.note.contains("mean of the weights of 2 models"), "{}", meta.note);
+    let runs: Vec<Vec<u8>> = (1..=2).map(|k| std::fs::read(run.join(format!("seed-{k}/best.lise"))).unwrap()).collect();
+    assert_ne!(runs[0], runs[1], "the seeds' runs differ");
+    assert!(runs.iter().all(|r| *r != tuned), "the model written is neither run's");
+
+    // Resumed once done, every seed's run is found and nothing is trained again.
+    let again = ok(
+        lise(&["train", "--resume", "--out", run.to_str().unwrap(), "--labels", labels.to_str().unwrap()]),
+        "resume",
+    );
+    assert!(again.contains("mean of the weights of the 2 runs"), "{again}");
+    let seeds_without_init = lise(&["train", "--patches", "p", "--out", "r", "--seeds", "2"]);
+    assert!(!seeds_without_init.status.success());
+    assert!(String::from_utf8_lossy(&seeds_without_init.stderr).contains("--init"));
 
     // A dataset and a labels file at once is a mistake, not a choice.
     let both = lise(&["train", "--labels", "labels.csv", "--patches", "p", "--out", "r"]);

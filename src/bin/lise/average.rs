@@ -6,7 +6,7 @@
 use anyhow::{Context, Result, bail};
 use lise::fsutil::{MAX_MODEL_FILE_BYTES, read_file, write_atomically};
 use lise::model_file;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -22,21 +22,25 @@ pub fn run(args: Args) -> Result<()> {
     if args.models.contains(&args.out) {
         bail!("{}: is one of the models to average; write the mean to another file", args.out.display());
     }
-    let files: Vec<(String, Vec<u8>)> = args
-        .models
+    write_mean(&args.models, &args.out)?;
+    println!(
+        "{}: the mean of the weights of {} models; calibrate it (lise calibrate) before use",
+        args.out.display(),
+        args.models.len()
+    );
+    Ok(())
+}
+
+/// Writes the model whose weights are the mean of `models`' to `out`.
+pub fn write_mean(models: &[PathBuf], out: &Path) -> Result<()> {
+    let files: Vec<(String, Vec<u8>)> = models
         .iter()
         .map(|path| {
             let name = path.display().to_string();
             read_file(path, MAX_MODEL_FILE_BYTES).with_context(|| name.clone()).map(|bytes| (name, bytes))
         })
         .collect::<Result<_>>()?;
-    let models: Vec<(&str, &[u8])> = files.iter().map(|(name, bytes)| (name.as_str(), bytes.as_slice())).collect();
-    let mean = model_file::average(&models)?;
-    write_atomically(&args.out, &mean).with_context(|| args.out.display().to_string())?;
-    println!(
-        "{}: the mean of the weights of {} models; calibrate it (lise calibrate) before use",
-        args.out.display(),
-        models.len()
-    );
-    Ok(())
+    let named: Vec<(&str, &[u8])> = files.iter().map(|(name, bytes)| (name.as_str(), bytes.as_slice())).collect();
+    let mean = model_file::average(&named)?;
+    write_atomically(out, &mean).with_context(|| out.display().to_string())
 }

@@ -2,7 +2,7 @@
 //! bar, per-epoch metrics and checkpoints, and `--resume` after a stop.
 
 use crate::ranges::within;
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use lise::dataset::{DatasetConfig, PatchSizeRule};
 use lise::evaluate::EpochMetrics;
@@ -97,6 +97,12 @@ pub struct Args {
     pub freeze: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// With --init: fine-tune this many times, with seeds --seed, --seed + 1, …, each run in `<out>/seed-K`, and
+    /// write the mean of their weights as `<out>/best.lise` (a model soup, as `lise average` makes): one model,
+    /// for the time of N runs, that reads the parts of a structure its photos did not show better than one run
+    /// (docs/accuracy.md). --resume resumes every seed's run (1–16).
+    #[arg(long, default_value_t = 1, value_name = "N", value_parser = within(1usize, 16))]
+    pub seeds: usize,
     /// Switch off the brightness ×[0.8, 1.2] augmentation.
     #[arg(long)]
     pub no_brightness: bool,
@@ -118,6 +124,10 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
+    let seeds = if args.resume { args.seeds.max(seed_runs_in(&args.out)) } else { args.seeds };
+    if seeds > 1 && args.init.is_none() && !args.resume {
+        bail!("--seeds {seeds} needs --init: the mean of runs' weights means something only when they start alike");
+    }
     let device = args.backend.device().map_err(anyhow::Error::msg)?;
     let init = args.init.as_deref().map(super::calibrate::read_model_meta).transpose()?;
     let (network, log_output) = match &init {
@@ -130,16 +140,32 @@ pub fn run(args: Args) -> Result<()> {
     };
     // A resumed run keeps its saved settings, its dataset's place included.
     let cfg = if args.resume {
-        lise::train::checkpoint::read_run_config(&args.out.join("run.json"))?
+        let first = if seeds > 1 { seed_dir(&args.out, 1) } else { args.out.clone() };
+        lise::train::checkpoint::read_run_config(&first.join("run.json"))?
     } else {
         let mut cfg = config(&args, &patches, network)?;
         cfg.log_output = log_output;
         cfg
     };
-    let start = if args.resume { Start::Resume { epochs: args.epochs } } else { Start::New };
+    let best_model = if seeds > 1 {
+        train_seeds(&cfg, &args, seeds, &device)?
+    } else {
+        let start = if args.resume { Start::Resume { epochs: args.epochs } } else { Start::New };
+        train_one(&cfg, &args.out, start, &device)?
+    };
+    if args.labels.is_some() {
+        let how = super::calibrate::Calibration { photos_from: args.photos_from.clone(), ..Default::default() };
+        super::calibrate::calibrate(&best_model, &patches, &how, device)?;
+    } else if seeds > 1 {
+        println!("calibrate it before use: lise calibrate --model {} --patches …", best_model.display());
+    }
+    Ok(())
+}
+
+/// One run in `dir`; its best model's path.
+fn train_one(cfg: &TrainConfig, dir: &Path, start: Start, device: &burn::tensor::Device) -> Result<PathBuf> {
     let mut bar = Bars::new();
-    let summary = train(&cfg, &args.out, start, &device, &mut bar)
-        .with_context(|| format!("training in {}", args.out.display()))?;
+    let summary = train(cfg, dir, start, device, &mut bar).with_context(|| format!("training in {}", dir.display()))?;
     bar.finish();
     println!(
         "best: epoch {} with validation MAPE {:.2} % → {}",
@@ -147,11 +173,36 @@ pub fn run(args: Args) -> Result<()> {
         summary.best_validation_mape,
         summary.best_model.display()
     );
-    if args.labels.is_some() {
-        let how = super::calibrate::Calibration { photos_from: args.photos_from.clone(), ..Default::default() };
-        super::calibrate::calibrate(&summary.best_model, &patches, &how, device)?;
+    Ok(summary.best_model)
+}
+
+/// The folder of the `k`-th (from 1) of several seeds' runs.
+fn seed_dir(out: &Path, k: usize) -> PathBuf {
+    out.join(format!("seed-{k}"))
+}
+
+/// How many seeds' runs `out` holds (0 for a single run).
+fn seed_runs_in(out: &Path) -> usize {
+    (1..).take_while(|&k| seed_dir(out, k).join("run.json").is_file()).count()
+}
+
+/// `seeds` runs of `cfg` with consecutive seeds from its own, each resumed
+/// where it has begun (on `--resume`), then their weights' mean as
+/// `<out>/best.lise`, its path.
+fn train_seeds(cfg: &TrainConfig, args: &Args, seeds: usize, device: &burn::tensor::Device) -> Result<PathBuf> {
+    let mut models = Vec::with_capacity(seeds);
+    for k in 1..=seeds {
+        let dir = seed_dir(&args.out, k);
+        let begun = dir.join("run.json").is_file();
+        let start = if args.resume && begun { Start::Resume { epochs: args.epochs } } else { Start::New };
+        let cfg = TrainConfig { seed: cfg.seed + (k as u64 - 1), ..cfg.clone() };
+        eprintln!("seed {} ({k} of {seeds}) in {}", cfg.seed, dir.display());
+        models.push(train_one(&cfg, &dir, start, device)?);
     }
-    Ok(())
+    let out = args.out.join("best.lise");
+    super::average::write_mean(&models, &out)?;
+    println!("the mean of the weights of the {seeds} runs → {}", out.display());
+    Ok(out)
 }
 
 /// The patches of `--labels`, in `<out>/patches`: cut now, or, on `--resume`,
