@@ -24,13 +24,15 @@
 #
 # MODE=average takes the models of earlier fine-tune runs with the seeds in
 # SEEDS (default "1 2"; the same PHOTOS and INIT) and averages each
-# structure's into one (`lise average`, a model soup), on the first run's
-# patches; it then calibrates and scores it as the others.
+# structure's into one (`lise average`, a model soup, its batch norms'
+# statistics measured on the first run's patches); it then calibrates and
+# scores it as the others. FREEZE=N fine-tunes with the first N blocks left
+# as they start (`lise train --freeze`).
 #
 # Resumable per texture: a texture whose estimates are there is skipped.
 #
 #   WORK=/path/to/bench-real scripts/bench-per-structure.sh
-#   ABLATE=1 MODE=fine-tune|scratch|quick|average SEEDS="1 2" FT_EPOCHS=12 FT_LR=1e-3 TRAIN_PER_BIN=100 SEED=1 INIT=model.lise scripts/bench-per-structure.sh
+#   ABLATE=1 MODE=fine-tune|scratch|quick|average SEEDS="1 2" FREEZE=0 FT_EPOCHS=12 FT_LR=1e-3 TRAIN_PER_BIN=100 SEED=1 INIT=model.lise scripts/bench-per-structure.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 REPO="$PWD"
@@ -38,6 +40,7 @@ WORK="${WORK:-$PWD/.cache/data/bench-real}"
 FT_EPOCHS="${FT_EPOCHS:-12}"
 FT_LR="${FT_LR:-1e-3}"
 TRAIN_PER_BIN="${TRAIN_PER_BIN:-100}"
+FREEZE="${FREEZE:-0}" # first blocks left as they start (lise train --freeze)
 SEED="${SEED:-1}" # of training (epoch order, augmentation; and initialisation from scratch)
 MODE="${MODE:-fine-tune}"
 PHOTOS="${PHOTOS:-18}"
@@ -49,6 +52,7 @@ run_name() { # mode, seed(s)
   [ "$PHOTOS" = 18 ] || suffix+="-$PHOTOS"
   [ "$2" = 1 ] || suffix+="-seed${2// /-}"
   [ -z "$INIT" ] || suffix+="-from-$(basename "$INIT" .lise)"
+  [ "$FREEZE" = 0 ] || suffix+="-freeze$FREEZE"
   echo "per-structure-$1$suffix"
 }
 if [ "$MODE" = average ]; then NAME="${NAME:-$(run_name average "$SEEDS")}"; else NAME="${NAME:-$(run_name "$MODE" "$SEED")}"; fi
@@ -104,14 +108,14 @@ for folder in "$OUT"/*/; do
       mkdir -p "$folder/run"
       models=()
       for seed in $SEEDS; do models+=("$(run_name fine-tune "$seed")/$texture/run/best.lise"); done
-      "$LISE" average "${models[@]}" --out "$folder/run/best.lise"
+      "$LISE" average "${models[@]}" --out "$folder/run/best.lise" --patches "$folder/patches"
       ;;
     fine-tune | scratch)
       if [ "$MODE" = scratch ]; then start=(--width 0.35); else start=(--init "$INIT"); fi
       if [ -f "$folder/run/run.json" ]; then
         [ -f "$folder/run/done" ] || "$LISE" train --resume --patches "$folder/patches" --out "$folder/run" --epochs "$FT_EPOCHS"
       else
-        "$LISE" train "${start[@]}" --patches "$folder/patches" --out "$folder/run" --epochs "$FT_EPOCHS" --lr "$FT_LR" --seed "$SEED" \
+        "$LISE" train "${start[@]}" --patches "$folder/patches" --out "$folder/run" --epochs "$FT_EPOCHS" --lr "$FT_LR" --seed "$SEED" --freeze "$FREEZE" \
           --trained-on "real-texture benchmark, structure $texture (train half)"
       fi
       touch "$folder/run/done"

@@ -161,6 +161,15 @@ impl ConvUnit {
         ConvUnit { conv, norm: None, relu6: self.relu6, by_input }
     }
 
+    /// The unit with its batch norm's running-statistics momentum set to
+    /// `momentum` (none to set once folded).
+    pub fn with_batch_norm_momentum(mut self, momentum: f64) -> Self {
+        if let Some(norm) = self.norm.as_mut() {
+            norm.momentum = momentum;
+        }
+        self
+    }
+
     /// The weight and bias of a folded unit (`None` before the fold).
     fn folded(&self) -> Option<(Tensor<4>, Tensor<1>)> {
         let bias = self.conv.bias.as_ref().filter(|_| self.norm.is_none())?;
@@ -261,6 +270,15 @@ impl InvertedResidual {
             expand: self.expand.map(ConvUnit::fuse_batch_norm),
             depthwise: self.depthwise.fuse_batch_norm(),
             project: self.project.fuse_batch_norm(),
+            residual: self.residual,
+        }
+    }
+
+    pub fn with_batch_norm_momentum(self, momentum: f64) -> Self {
+        InvertedResidual {
+            expand: self.expand.map(|unit| unit.with_batch_norm_momentum(momentum)),
+            depthwise: self.depthwise.with_batch_norm_momentum(momentum),
+            project: self.project.with_batch_norm_momentum(momentum),
             residual: self.residual,
         }
     }

@@ -357,6 +357,19 @@ impl ScaleNet {
         }
     }
 
+    /// The network with every batch norm's running-statistics momentum set
+    /// to `momentum`: the weight a training step's batch statistics get in
+    /// the running ones (Burn's default 0.1; `1 / (k + 1)` at the `k`-th of
+    /// a series of batches makes the running statistics their mean).
+    pub fn with_batch_norm_momentum(self, momentum: f64) -> Self {
+        ScaleNet {
+            stem: self.stem.with_batch_norm_momentum(momentum),
+            blocks: self.blocks.into_iter().map(|b| b.with_batch_norm_momentum(momentum)).collect(),
+            last: self.last.with_batch_norm_momentum(momentum),
+            ..self
+        }
+    }
+
     /// Whether [`ScaleNet::fold_for_inference`] has been applied.
     pub fn is_folded(&self) -> bool {
         self.stem.is_fused()

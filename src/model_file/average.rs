@@ -6,10 +6,12 @@
 //! weights (a "model soup") keeps one network, so the estimate costs what
 //! one model costs, in the app as on the command line.
 //!
-//! Batch norm's running statistics are averaged too; with the same start
-//! and the same patches they differ little between runs. The result is
-//! uncalibrated: its output scale is the geometric mean of the models' and
-//! its interval is dropped, for `lise calibrate` to fit again.
+//! Batch norm's running statistics are averaged too, which is only a start:
+//! the mean network's layers give other statistics (two fine-tunes' mean
+//! read 6–10 % low with them), which `train::refresh_running_statistics`
+//! measures afresh on the training patches. The result is uncalibrated: its
+//! output scale is the geometric mean of the models' and its interval is
+//! dropped, for `lise calibrate` to fit again.
 
 use super::{ModelFileError, ModelMeta, Reader, rewrite, verify};
 use burn::store::burn_pack::Tensor as PackTensor;

@@ -21,6 +21,8 @@
 pub mod checkpoint;
 pub mod data;
 pub mod replicas;
+mod running_statistics;
+pub use running_statistics::refresh_running_statistics;
 
 pub use data::PatchSet;
 

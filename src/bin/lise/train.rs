@@ -200,7 +200,7 @@ fn train_seeds(cfg: &TrainConfig, args: &Args, seeds: usize, device: &burn::tens
         models.push(train_one(&cfg, &dir, start, device)?);
     }
     let out = args.out.join("best.lise");
-    super::average::write_mean(&models, &out)?;
+    super::average::write_mean(&models, &out, Some(&cfg.patches))?;
     println!("the mean of the weights of the {seeds} runs → {}", out.display());
     Ok(out)
 }
