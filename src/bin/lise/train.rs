@@ -98,9 +98,10 @@ pub struct Args {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// With --init: fine-tune this many times, with seeds --seed, --seed + 1, …, each run in `<out>/seed-K`, and
-    /// write the mean of their weights as `<out>/best.lise` (a model soup, as `lise average` makes): one model,
-    /// for the time of N runs, that reads the parts of a structure its photos did not show better than one run
-    /// (docs/accuracy.md). --resume resumes every seed's run (1–16).
+    /// write the mean of their weights, its batch-norm statistics measured on the training patches, as
+    /// `<out>/best.lise` (as `lise average --patches` makes it): one model, for the time of N runs. Measured with 2
+    /// on the real-texture benchmark: half a point better on the parts of a structure its photos did not show, a
+    /// point worse on those they did (docs/accuracy.md). --resume resumes every seed's run (1–16).
     #[arg(long, default_value_t = 1, value_name = "N", value_parser = within(1usize, 16))]
     pub seeds: usize,
     /// Switch off the brightness ×[0.8, 1.2] augmentation.
