@@ -29,6 +29,10 @@
 # scores it as the others. FREEZE=N fine-tunes with the first N blocks left
 # as they start (`lise train --freeze`).
 #
+# TRAIN_PER_BIN sets the training patches cut per scale bin (default 100, half
+# as many for validation). TEXTURES="01 02 …" runs only the textures whose
+# folder names start so (default: all 15, in order).
+#
 # Resumable per texture: a texture whose estimates are there is skipped.
 #
 #   WORK=/path/to/bench-real scripts/bench-per-structure.sh
@@ -43,6 +47,7 @@ TRAIN_PER_BIN="${TRAIN_PER_BIN:-100}"
 FREEZE="${FREEZE:-0}" # first blocks left as they start (lise train --freeze)
 SEED="${SEED:-1}" # of training (epoch order, augmentation; and initialisation from scratch)
 MODE="${MODE:-fine-tune}"
+TEXTURES="${TEXTURES:-}"
 PHOTOS="${PHOTOS:-18}"
 SEEDS="${SEEDS:-1 2}"
 INIT="${INIT:+$(realpath "$INIT")}"
@@ -53,6 +58,7 @@ run_name() { # mode, seed(s)
   [ "$2" = 1 ] || suffix+="-seed${2// /-}"
   [ -z "$INIT" ] || suffix+="-from-$(basename "$INIT" .lise)"
   [ "$FREEZE" = 0 ] || suffix+="-freeze$FREEZE"
+  [ "$TRAIN_PER_BIN" = 100 ] || suffix+="-p$TRAIN_PER_BIN"
   echo "per-structure-$1$suffix"
 }
 if [ "$MODE" = average ]; then NAME="${NAME:-$(run_name average "$SEEDS")}"; else NAME="${NAME:-$(run_name "$MODE" "$SEED")}"; fi
@@ -84,11 +90,18 @@ mkdir -p "$OUT"
 # The same field of view as the model it starts from.
 # (the model file's metadata is JSON text among its bytes)
 PATCH_PX=$(python3 -c 'import re, sys; print(float(re.search(rb"\"patch_px\":\s*([0-9.]+)", open(sys.argv[1], "rb").read())[1]))' "$INIT")
+chosen() { # texture folder name: in TEXTURES, or TEXTURES empty
+  [ -z "$TEXTURES" ] && return 0
+  local t
+  for t in $TEXTURES; do [[ "$1" == "$t"* ]] && return 0; done
+  return 1
+}
 started=$SECONDS
 for folder in "$OUT"/*/; do
   texture=$(basename "$folder")
   [ -f "$folder/labels.csv" ] && [ -f "$folder/photos.txt" ] || continue
   [ -s "$folder/estimates-seen.jsonl" ] && continue
+  chosen "$texture" || continue
   echo "== $texture"
   if [ "$MODE" = average ] && [ ! -e "$folder/patches" ]; then
     first_run="$(run_name fine-tune "${SEEDS%% *}")/$texture"

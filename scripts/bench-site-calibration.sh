@@ -17,7 +17,11 @@
 #   tuned-N    fine-tuned on the first N marker photos and calibrated on them:
 #              `lise train --init demo.lise --labels` (only with FINE_TUNE=1;
 #              N = each of TUNE_PHOTOS, default 10; the marker survey grows to
-#              the largest N, its first 20 scenes unchanged)
+#              the largest N, its first 20 scenes unchanged); TUNE_ARGS adds
+#              `lise train` options, and TUNE_TAG (needed with them) names
+#              those runs tuned-N-TAG
+#
+# TEXTURES picks the structures (default: concrete asphalt masonry).
 #
 # Resumable: a model whose estimates are there is skipped.
 #
@@ -29,6 +33,13 @@ WORK="${WORK:-$PWD/.cache/data/site-calibration}"
 PROFILE="${PROFILE:-release}"
 FINE_TUNE="${FINE_TUNE:-0}"
 TUNE_PHOTOS="${TUNE_PHOTOS:-10}"
+read -r -a TUNE_ARGS <<< "${TUNE_ARGS:-}"
+TUNE_TAG="${TUNE_TAG:-}"
+if (( ${#TUNE_ARGS[@]} )) && [ -z "$TUNE_TAG" ]; then
+  echo "TUNE_ARGS needs a TUNE_TAG to name its runs" >&2
+  exit 2
+fi
+TEXTURES="${TEXTURES:-concrete asphalt masonry}"
 MARKER_SCENES=20
 if [ "$FINE_TUNE" = 1 ]; then
   for n in $TUNE_PHOTOS; do (( n > MARKER_SCENES )) && MARKER_SCENES=$n; done
@@ -53,7 +64,7 @@ score() { # <name> <model> <texture>
 }
 
 started=$SECONDS
-for texture in concrete asphalt masonry; do
+for texture in $TEXTURES; do
   # Scenes are drawn from (seed, index): a larger survey starts with the smaller one's scenes.
   if [ ! -f "$texture/markers/survey.json" ] ||
     (( $(find "$texture/markers" -mindepth 1 -maxdepth 1 -type d | wc -l) < MARKER_SCENES )); then
@@ -91,7 +102,7 @@ for texture in concrete asphalt masonry; do
   done
   [ "$FINE_TUNE" = 1 ] || continue
   for n in $TUNE_PHOTOS; do
-    name="tuned-$n"
+    name="tuned-$n${TUNE_TAG:+-$TUNE_TAG}"
     if [ ! -s "$texture/$name.jsonl" ]; then
       if [ ! -d "$texture/photos-$n" ]; then
         mkdir -p "$texture/photos-$n"
@@ -100,7 +111,7 @@ for texture in concrete asphalt masonry; do
       [ -f "$texture/labels-$n.csv" ] || "$LISE" label "$texture/photos-$n" "${MARKER[@]}" --out "$texture/labels-$n.csv"
       t=$SECONDS
       [ -f "$texture/$name/run.json" ] && start=(--resume) || start=(--init "$DEMO")
-      "$LISE" train "${start[@]}" --labels "$texture/labels-$n.csv" --out "$texture/$name" \
+      "$LISE" train "${start[@]}" ${TUNE_ARGS[@]+"${TUNE_ARGS[@]}"} --labels "$texture/labels-$n.csv" --out "$texture/$name" \
         > "$texture/$name.log" 2>&1 || { cat "$texture/$name.log"; exit 1; }
       echo "$texture $name: tuned and calibrated in $((SECONDS - t)) s" | tee -a results.txt
     fi
