@@ -30,7 +30,7 @@
 # as they start (`lise train --freeze`).
 #
 # TRAIN_PER_BIN sets the training patches cut per scale bin (default 100, half
-# as many for validation). TEXTURES="01 02 …" runs only the textures whose
+# as many for validation). ONLY="01 02 …" runs only the textures whose
 # folder names start so (default: all 15, in order).
 #
 # Resumable per texture: a texture whose estimates are there is skipped.
@@ -47,7 +47,7 @@ TRAIN_PER_BIN="${TRAIN_PER_BIN:-100}"
 FREEZE="${FREEZE:-0}" # first blocks left as they start (lise train --freeze)
 SEED="${SEED:-1}" # of training (epoch order, augmentation; and initialisation from scratch)
 MODE="${MODE:-fine-tune}"
-TEXTURES="${TEXTURES:-}"
+ONLY="${ONLY:-}"
 PHOTOS="${PHOTOS:-18}"
 SEEDS="${SEEDS:-1 2}"
 INIT="${INIT:+$(realpath "$INIT")}"
@@ -90,10 +90,10 @@ mkdir -p "$OUT"
 # The same field of view as the model it starts from.
 # (the model file's metadata is JSON text among its bytes)
 PATCH_PX=$(python3 -c 'import re, sys; print(float(re.search(rb"\"patch_px\":\s*([0-9.]+)", open(sys.argv[1], "rb").read())[1]))' "$INIT")
-chosen() { # texture folder name: in TEXTURES, or TEXTURES empty
-  [ -z "$TEXTURES" ] && return 0
+chosen() { # texture folder name: in ONLY, or ONLY empty
+  [ -z "$ONLY" ] && return 0
   local t
-  for t in $TEXTURES; do [[ "$1" == "$t"* ]] && return 0; done
+  for t in $ONLY; do [[ "$1" == "$t"* ]] && return 0; done
   return 1
 }
 started=$SECONDS
