@@ -407,6 +407,11 @@ fn train_from_a_labels_file_cuts_patches_like_the_init_model_averages_seeds_and_
     ];
     let out = ok(lise(&args), "train --labels");
     assert!(out.contains("output scale"), "calibrated after training: {out}");
+    // 3 scenes leave one for validation: its 2 photos alone are too few to set the scale by.
+    assert!(
+        out.contains("calibrating on the training photos too") && out.contains("training and validation patches"),
+        "a split of a few photos is calibrated on all of them: {out}"
+    );
     let seed_of = |k: usize| -> u64 {
         let cfg: serde_json::Value =
             serde_json::from_slice(&std::fs::read(run.join(format!("seed-{k}/run.json"))).unwrap()).unwrap();

@@ -27,12 +27,18 @@ pub struct Args {
     /// The model file, rewritten in place with its new output scale.
     #[arg(long)]
     pub model: PathBuf,
-    /// The dataset folder written by `lise patches`; its validation split is used (never the test split).
+    /// The dataset folder written by `lise patches`; its validation split is used (with --with-training-photos
+    /// its training split too; never the test split).
     #[arg(long, default_value = "patches", conflicts_with = "photos")]
     pub patches: PathBuf,
     /// Folder the manifest's relative photo paths start from (default: the current folder).
     #[arg(long, value_name = "DIR", conflicts_with = "photos")]
     pub photos_from: Option<PathBuf>,
+    /// Calibrate on the dataset's training photos too (their patches and the photos), not only its validation
+    /// ones: for a dataset of a few photos, whose one or two validation photos would set the model's scale by
+    /// their own chance error (`lise train --labels` does this below 8 validation photos).
+    #[arg(long, conflicts_with = "photos")]
+    pub with_training_photos: bool,
     /// Calibrate on a structure's marker photos instead of a dataset: the photos in this folder (directly inside
     /// or in scene folders) are labelled by their markers and cut into examples at the model's patch size, as the
     /// app cuts them; the correction is written only if it reads each photo, left out in turn, better.
@@ -81,8 +87,12 @@ pub struct Args {
 pub fn run(args: Args) -> Result<()> {
     let device = args.backend.device().map_err(anyhow::Error::msg)?;
     let Some(photos) = args.photos.clone() else {
-        let how =
-            Calibration { photos_from: args.photos_from, photo_patches: args.photo_patches, estimate: args.estimate };
+        let how = Calibration {
+            photos_from: args.photos_from,
+            photo_patches: args.photo_patches,
+            estimate: args.estimate,
+            with_training_photos: args.with_training_photos,
+        };
         return calibrate(&args.model, &args.patches, &how, device);
     };
     calibrate_on_photos(&photos, args, device)
@@ -144,7 +154,7 @@ fn calibrate_on_photos(dir: &Path, args: Args, device: burn::tensor::Device) -> 
     let was = meta.output_scale;
     meta.output_scale = was * correction.factor;
     let net = loaded.net.with_output_scale(meta.output_scale);
-    let how = Calibration { photos_from: None, photo_patches: args.photo_patches, estimate: args.estimate };
+    let how = Calibration { photo_patches: args.photo_patches, estimate: args.estimate, ..Default::default() };
     let truths: Vec<(PathBuf, f64)> = examples.iter().map(|(path, e)| (path.clone(), e.marker_px_per_mm)).collect();
     meta.reliability = fit_reliability(&how, &truths, &net, &meta, device)?;
     let rewritten = model_file::replace_meta(&bytes, &name, &meta)?;
@@ -197,7 +207,7 @@ fn tune_on_photos(
     }
     let tuned = tuned_model_bytes(bytes, &name, &tuning, &dir.display().to_string())?;
     let tuned_model = model_file::from_bytes(&tuned, &name, &device)?;
-    let how = Calibration { photos_from: None, photo_patches: args.photo_patches, estimate: args.estimate };
+    let how = Calibration { photo_patches: args.photo_patches, estimate: args.estimate, ..Default::default() };
     let truths: Vec<(PathBuf, f64)> = examples.iter().map(|(path, e)| (path.clone(), e.marker_px_per_mm)).collect();
     let mut meta = tuned_model.meta;
     meta.reliability = fit_reliability(&how, &truths, &tuned_model.net, &meta, device)?;
@@ -253,22 +263,40 @@ fn structure_photos(dir: &Path) -> Result<Vec<SurveyPhoto>> {
     Ok(photos)
 }
 
-/// How the validation photos are estimated when a model is calibrated.
+/// Which photos a model is calibrated on, and how they are estimated.
 pub struct Calibration {
     pub photos_from: Option<PathBuf>,
     pub photo_patches: usize,
     pub estimate: EstimateFlags,
+    /// The training split's patches and photos as well as the validation split's.
+    pub with_training_photos: bool,
 }
 
 impl Default for Calibration {
     /// As `lise calibrate` does by default.
     fn default() -> Self {
-        Calibration { photos_from: None, photo_patches: 50, estimate: EstimateFlags::default() }
+        Calibration {
+            photos_from: None,
+            photo_patches: 50,
+            estimate: EstimateFlags::default(),
+            with_training_photos: false,
+        }
+    }
+}
+
+impl Calibration {
+    fn splits(&self) -> &'static [Split] {
+        if self.with_training_photos { &[Split::Train, Split::Validation] } else { &[Split::Validation] }
+    }
+
+    fn photos_named(&self) -> &'static str {
+        if self.with_training_photos { "training and validation" } else { "validation" }
     }
 }
 
 /// Rewrites `model` with the output scale its validation patches in
-/// `patches` ask for, and the reliability of its estimates of their photos.
+/// `patches` ask for (with the training ones too, if `how` says so), and the
+/// reliability of its estimates of their photos.
 pub fn calibrate(model: &Path, patches: &Path, how: &Calibration, device: burn::tensor::Device) -> Result<()> {
     let name = model.display().to_string();
     let bytes = lise::fsutil::read_file(model, lise::fsutil::MAX_MODEL_FILE_BYTES)
@@ -283,19 +311,24 @@ pub fn calibrate(model: &Path, patches: &Path, how: &Calibration, device: burn::
             manifest.out_px
         );
     }
-    let set = PatchSet::load(&manifest, patches, Split::Validation)?;
-    if set.is_empty() {
-        bail!("{} has no validation patches to calibrate on", patches.display());
-    }
     let net = loaded.net.with_output_scale(1.0);
-    let raw = predict(&net, &set, &device);
-    let labels: Vec<f64> = set.labels.iter().map(|&l| f64::from(l)).collect();
-    let factor = calibration_factor(&raw, &labels).context("no usable validation prediction")?;
+    let (mut raw, mut labels) = (Vec::new(), Vec::new());
+    for &split in how.splits() {
+        let set = PatchSet::load(&manifest, patches, split)?;
+        raw.extend(predict(&net, &set, &device));
+        labels.extend(set.labels.iter().map(|&l| f64::from(l)));
+    }
+    if raw.is_empty() {
+        bail!("{} has no {} patches to calibrate on", patches.display(), how.photos_named());
+    }
+    let factor = calibration_factor(&raw, &labels)
+        .with_context(|| format!("no usable prediction of the {} patches", how.photos_named()))?;
     if !(0.5..=2.0).contains(&factor) {
         let (way, times) = if factor > 1.0 { ("low", factor) } else { ("high", 1.0 / factor) };
         bail!(
-            "{name} reads the validation patches of {} {times:.3}× too {way} (the median of label / prediction): \
+            "{name} reads the {} patches of {} {times:.3}× too {way} (the median of label / prediction): \
              a calibration corrects up to 2×, so this model has not learnt these photos' scales; train it on them",
+            how.photos_named(),
             patches.display()
         );
     }
@@ -306,15 +339,16 @@ pub fn calibrate(model: &Path, patches: &Path, how: &Calibration, device: burn::
     let truths: Vec<(PathBuf, f64)> = manifest
         .photos
         .iter()
-        .filter(|p| p.split == Split::Validation)
+        .filter(|p| how.splits().contains(&p.split))
         .map(|p| (photo_path(how.photos_from.as_deref(), &p.path), p.px_per_mm))
         .collect();
     meta.reliability = fit_reliability(how, &truths, &net, &meta, device.clone())?;
     let rewritten = model_file::replace_meta(&bytes, &name, &meta)?;
     lise::fsutil::write_atomically(model, &rewritten).with_context(|| format!("cannot write {name}"))?;
     println!(
-        "{name}: output scale {was:.4} → {factor:.4}; on {} validation patches the bias is {:+.2} % → {:+.2} %, MAPE {:.2} % → {:.2} %",
+        "{name}: output scale {was:.4} → {factor:.4}; on {} {} patches the bias is {:+.2} % → {:+.2} %, MAPE {:.2} % → {:.2} %",
         raw.len(),
+        how.photos_named(),
         bias(&raw, &labels, 1.0),
         bias(&raw, &labels, factor),
         mape(&raw, &labels, 1.0),
@@ -345,17 +379,19 @@ fn fit_reliability(
     }
     let Some(reliability) = Reliability::fit(&outcomes, COVERAGE) else {
         eprintln!(
-            "lise: only {} validation photos could be estimated, too few to calibrate the interval; estimates will \
+            "lise: only {} {} photos could be estimated, too few to calibrate the interval; estimates will \
              say so",
-            outcomes.len()
+            outcomes.len(),
+            how.photos_named()
         );
         return Ok(None);
     };
     let errors: Vec<f64> = outcomes.iter().map(|o| 100.0 * (o.estimate / o.truth - 1.0).abs()).collect();
     println!(
-        "interval: fitted on {} validation photos ({} patches each, mean error {:.2} %): the truth lies within \
+        "interval: fitted on {} {} photos ({} patches each, mean error {:.2} %): the truth lies within \
          ×exp({:+.2}…{:+.2} · s/√n) of an estimate {:.0} % of the time",
         reliability.photos,
+        how.photos_named(),
         options.patches,
         errors.iter().sum::<f64>() / errors.len().max(1) as f64,
         reliability.lower,

@@ -22,8 +22,9 @@ pub struct Args {
     /// Train on the photos of this labels CSV (written by `lise label`) directly: they are cut into patches in
     /// `<out>/patches` first, as `lise patches` would with the --init model's patch size and input (else its
     /// defaults), their scenes split into training and validation only; the best epoch is then calibrated on
-    /// the validation photos, as `lise calibrate` does. A small folder of one structure's marker photos and
-    /// --init with a model trained on many surfaces is a model for that structure in one command.
+    /// the validation photos, as `lise calibrate` does (on all the photos when fewer than 8 are for validation).
+    /// A small folder of one structure's marker photos and --init with a model trained on many surfaces is a
+    /// model for that structure in one command.
     #[arg(long, value_name = "CSV", conflicts_with = "patches")]
     pub labels: Option<PathBuf>,
     /// With --labels: the folder its relative photo paths start from (default: the current folder).
@@ -155,7 +156,12 @@ pub fn run(args: Args) -> Result<()> {
         train_one(&cfg, &args.out, start, &device)?
     };
     if args.labels.is_some() {
-        let how = super::calibrate::Calibration { photos_from: args.photos_from.clone(), ..Default::default() };
+        let with_training_photos = too_few_to_calibrate_on(&patches)?;
+        let how = super::calibrate::Calibration {
+            photos_from: args.photos_from.clone(),
+            with_training_photos,
+            ..Default::default()
+        };
         super::calibrate::calibrate(&best_model, &patches, &how, device)?;
     } else if seeds > 1 {
         println!("calibrate it before use: lise calibrate --model {} --patches …", best_model.display());
@@ -204,6 +210,26 @@ fn train_seeds(cfg: &TrainConfig, args: &Args, seeds: usize, device: &burn::tens
     super::average::write_mean(&models, &out, Some(&cfg.patches))?;
     println!("the mean of the weights of the {seeds} runs → {}", out.display());
     Ok(out)
+}
+
+/// Whether the validation split of `patches` has too few photos to calibrate
+/// on alone (fewer than an interval needs), said on stdout when so. On one
+/// structure's ten marker photos, whose split leaves two for validation, those
+/// two set the output scale by their own error: 8–15 % low on three
+/// `lise synth` structures, where the training photos as well read the
+/// marker-free photos 2–46 % closer (docs/site-calibration.md).
+fn too_few_to_calibrate_on(patches: &Path) -> Result<bool> {
+    let manifest = lise::dataset::Manifest::read(&patches.join("manifest.json"))?;
+    let validation = manifest.photos.iter().filter(|p| p.split == lise::dataset::Split::Validation).count();
+    let too_few = validation < lise::estimate::confidence::MIN_PHOTOS;
+    if too_few {
+        println!(
+            "{validation} validation photos are too few to calibrate on (an interval needs {}): calibrating on the \
+             training photos too",
+            lise::estimate::confidence::MIN_PHOTOS
+        );
+    }
+    Ok(too_few)
 }
 
 /// The patches of `--labels`, in `<out>/patches`: cut now, or, on `--resume`,
