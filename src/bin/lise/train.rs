@@ -30,8 +30,10 @@ pub struct Args {
     /// With --labels: the folder its relative photo paths start from (default: the current folder).
     #[arg(long, value_name = "DIR", requires = "labels")]
     pub photos_from: Option<PathBuf>,
-    /// With --labels: training patches per scale bin (1–20000).
-    #[arg(long, default_value_t = 100, value_name = "N", value_parser = within(1usize, 20_000))]
+    /// With --labels: training patches per scale bin (1–20000). Fine-tuned on 100 marker photos of each of
+    /// three `lise synth` structures, 300 read their marker-free photos 3.1 % off on average against 5.3 % with
+    /// 100, for about three times the training time (docs/site-calibration.md).
+    #[arg(long, default_value_t = 300, value_name = "N", value_parser = within(1usize, 20_000))]
     pub train_per_bin: usize,
     /// With --labels: validation patches per scale bin (1–20000).
     #[arg(long, default_value_t = 50, value_name = "N", value_parser = within(1usize, 20_000))]
