@@ -217,9 +217,9 @@ fn train_seeds(cfg: &TrainConfig, args: &Args, seeds: usize, device: &burn::tens
 /// Whether the validation split of `patches` has too few photos to calibrate
 /// on alone (fewer than an interval needs), said on stdout when so. On one
 /// structure's ten marker photos, whose split leaves two for validation, those
-/// two set the output scale by their own error: 8–15 % low on three
-/// `lise synth` structures, where the training photos as well read the
-/// marker-free photos 2–46 % closer (docs/site-calibration.md).
+/// two set the output scale by their own error: 6–14 % lower than all ten
+/// give, on three `lise synth` structures, where calibrating on all ten read
+/// the marker-free photos 5–45 % closer (docs/site-calibration.md).
 fn too_few_to_calibrate_on(patches: &Path) -> Result<bool> {
     let manifest = lise::dataset::Manifest::read(&patches.join("manifest.json"))?;
     let validation = manifest.photos.iter().filter(|p| p.split == lise::dataset::Split::Validation).count();
